@@ -1,0 +1,279 @@
+//! The equations of motion (1) as a first-order system, allocation-free.
+//!
+//! State y = (theta, delta_1..n, theta', delta_1'..n'), q = (theta, delta). With
+//! M(delta) = M0 + s e0 e0^T, s = delta^T Mw delta (zero for the paper's equations),
+//!
+//!   M(delta) q'' = r,   r_0 = T - g1,   r_j = theta'^2 (Mw delta)_j - (K delta)_j,
+//!   g1 = 2 theta' delta^T Mw delta'   (full model only; the paper sets g1 = 0).
+//!
+//! M(delta)^-1 is a rank-one (Sherman-Morrison) update of the constant M0^-1, so one evaluation
+//! costs O(n^2) and never factorizes.
+
+use super::matrices::ArmMatrices;
+use super::params::{ArmParams, ModelVariant, ParamError};
+use crate::integrator::OdeSystem;
+
+/// Everything the right-hand side needs, precomputed once per parameter set.
+#[derive(Debug, Clone)]
+pub struct ArmDynamics {
+    pub variant: ModelVariant,
+    pub n: usize,
+    /// M0^-1, row-major, (n+1)^2.
+    m0_inv: Vec<f64>,
+    /// Mw, row-major, n^2.
+    mw: Vec<f64>,
+    /// K as integrated (full) or its diagonal (paper), row-major, n^2.
+    k: Vec<f64>,
+    /// M0 and phi_j(1), for energies and outputs.
+    pub m0: Vec<f64>,
+    pub phi_tip: Vec<f64>,
+    /// Beam length, for the tip position.
+    pub l: f64,
+    /// Hub torque T, held constant by the integrator over a communication step.
+    pub torque: f64,
+}
+
+impl ArmDynamics {
+    pub fn new(params: &ArmParams, variant: ModelVariant) -> Result<Self, ParamError> {
+        params.validate()?;
+        if params.modes() > MAX_MODES {
+            return Err(ParamError(format!(
+                "{} modes exceed the supported {MAX_MODES}",
+                params.modes()
+            )));
+        }
+        let mats = ArmMatrices::new(params);
+        let n = mats.n;
+        let m0_inv = mats.mass.clone().cholesky().map(|c| c.inverse()).ok_or_else(|| {
+            ParamError("the mass matrix is not positive definite for these parameters".into())
+        })?;
+        let k = mats.stiffness_used(variant == ModelVariant::Paper);
+        let row_major = |m: &nalgebra::DMatrix<f64>| m.transpose().as_slice().to_vec();
+        Ok(ArmDynamics {
+            variant,
+            n,
+            m0_inv: row_major(&m0_inv),
+            mw: row_major(&mats.mw),
+            k: row_major(&k),
+            m0: row_major(&mats.mass),
+            phi_tip: mats.phi_tip.clone(),
+            l: params.l,
+            torque: 0.0,
+        })
+    }
+
+    pub fn state_len(&self) -> usize {
+        2 * (self.n + 1)
+    }
+
+    /// delta^T A x for an n x n row-major A.
+    fn quad(&self, a: &[f64], delta: &[f64], x: &[f64]) -> f64 {
+        let n = self.n;
+        let mut acc = 0.0;
+        for j in 0..n {
+            let row = &a[j * n..(j + 1) * n];
+            acc += delta[j] * row.iter().zip(x).map(|(r, v)| r * v).sum::<f64>();
+        }
+        acc
+    }
+
+    /// The rotary-inertia increment s = delta^T Mw delta of the full model.
+    fn rotary_increment(&self, delta: &[f64]) -> f64 {
+        match self.variant {
+            ModelVariant::Paper => 0.0,
+            ModelVariant::Full => self.quad(&self.mw, delta, delta),
+        }
+    }
+
+    /// Kinetic plus elastic energy of the equations integrated.
+    pub fn energy(&self, y: &[f64]) -> f64 {
+        let d = self.n + 1;
+        let (q, qd) = y.split_at(d);
+        let delta = &q[1..];
+        let mut kinetic = 0.0;
+        for i in 0..d {
+            for j in 0..d {
+                kinetic += qd[i] * self.m0[i * d + j] * qd[j];
+            }
+        }
+        kinetic += self.rotary_increment(delta) * qd[0] * qd[0];
+        0.5 * kinetic + 0.5 * self.quad(&self.k, delta, delta)
+    }
+
+    /// Angular momentum about the hub, dL/dt = T in both variants.
+    pub fn angular_momentum(&self, y: &[f64]) -> f64 {
+        let d = self.n + 1;
+        let (q, qd) = y.split_at(d);
+        let row0: f64 = (0..d).map(|j| self.m0[j] * qd[j]).sum();
+        row0 + self.rotary_increment(&q[1..]) * qd[0]
+    }
+
+    /// Power the paper's truncated equations inject with zero torque: dE/dt = theta'^2 delta'^T Mw delta.
+    /// (Zero for the full model, whose g1 cancels it.)
+    pub fn spurious_power(&self, y: &[f64]) -> f64 {
+        let d = self.n + 1;
+        match self.variant {
+            ModelVariant::Full => 0.0,
+            ModelVariant::Paper => y[d] * y[d] * self.quad(&self.mw, &y[d + 1..], &y[1..d]),
+        }
+    }
+
+    /// Tip deflection w(L) = sum_j phi_j(1) delta_j.
+    pub fn tip_deflection(&self, y: &[f64]) -> f64 {
+        self.phi_tip.iter().zip(&y[1..=self.n]).map(|(p, d)| p * d).sum()
+    }
+
+    /// Tip position (x, y) in the base frame: rotation theta of the point (L, w(L)).
+    pub fn tip_position(&self, y: &[f64]) -> (f64, f64) {
+        let w = self.tip_deflection(y);
+        let (s, c) = y[0].sin_cos();
+        (self.l * c - w * s, self.l * s + w * c)
+    }
+}
+
+impl OdeSystem for ArmDynamics {
+    fn dim(&self) -> usize {
+        self.state_len()
+    }
+
+    fn rhs(&self, y: &[f64], dy: &mut [f64]) {
+        let n = self.n;
+        let d = n + 1;
+        let (q, qd) = y.split_at(d);
+        let delta = &q[1..];
+        let theta_dot = qd[0];
+        dy[..d].copy_from_slice(qd);
+
+        // Generalized forces r, written into the acceleration half of dy before solving in place.
+        let (_, acc) = dy.split_at_mut(d);
+        let g1 = match self.variant {
+            ModelVariant::Paper => 0.0,
+            ModelVariant::Full => 2.0 * theta_dot * self.quad(&self.mw, delta, &qd[1..]),
+        };
+        let mut scratch = [0.0f64; MAX_MODES + 1];
+        let r = &mut scratch[..d];
+        r[0] = self.torque - g1;
+        let w2 = theta_dot * theta_dot;
+        for j in 0..n {
+            let mw_row = &self.mw[j * n..(j + 1) * n];
+            let k_row = &self.k[j * n..(j + 1) * n];
+            let mut acc_j = 0.0;
+            for (kk, &dk) in delta.iter().enumerate() {
+                acc_j += (w2 * mw_row[kk] - k_row[kk]) * dk;
+            }
+            r[j + 1] = acc_j;
+        }
+        for i in 0..d {
+            let row = &self.m0_inv[i * d..(i + 1) * d];
+            acc[i] = row.iter().zip(r.iter()).map(|(m, v)| m * v).sum();
+        }
+        let s = self.rotary_increment(delta);
+        if s != 0.0 {
+            // (M0 + s e0 e0^T)^-1 r = u - s u_0 / (1 + s c_0) c, with u = M0^-1 r, c = M0^-1 e0.
+            let c0 = self.m0_inv[0];
+            let factor = s * acc[0] / (1.0 + s * c0);
+            for i in 0..d {
+                acc[i] -= factor * self.m0_inv[i * d];
+            }
+        }
+    }
+}
+
+/// The largest number of modes: the right-hand side keeps its forces in a stack array this long.
+pub const MAX_MODES: usize = 15;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DVector;
+
+    fn state(n: usize, seed: f64) -> Vec<f64> {
+        (0..2 * (n + 1)).map(|i| ((i as f64 + 1.0) * seed).sin() * 0.1).collect()
+    }
+
+    /// The Sherman-Morrison path against a direct solve with the assembled M(delta).
+    #[test]
+    fn accelerations_solve_the_assembled_equations() {
+        let p = ArmParams::paper();
+        let mats = ArmMatrices::new(&p);
+        for variant in [ModelVariant::Paper, ModelVariant::Full] {
+            let mut dynamics = ArmDynamics::new(&p, variant).unwrap();
+            dynamics.torque = 3.5;
+            let y = state(2, 0.7);
+            let mut dy = vec![0.0; 6];
+            dynamics.rhs(&y, &mut dy);
+            let delta = DVector::from_column_slice(&y[1..3]);
+            let delta_dot = DVector::from_column_slice(&y[4..6]);
+            let theta_dot = y[3];
+            let mut m = mats.mass.clone();
+            let k = mats.stiffness_used(variant == ModelVariant::Paper);
+            let mut rhs = DVector::zeros(3);
+            rhs[0] = 3.5;
+            let elastic = (&mats.mw * &delta) * theta_dot.powi(2) - &k * &delta;
+            rhs.rows_mut(1, 2).copy_from(&elastic);
+            if variant == ModelVariant::Full {
+                m[(0, 0)] += (delta.transpose() * &mats.mw * &delta)[0];
+                rhs[0] -= 2.0 * theta_dot * (delta.transpose() * &mats.mw * &delta_dot)[0];
+            }
+            let want = m.lu().solve(&rhs).unwrap();
+            for i in 0..3 {
+                assert!((dy[3 + i] - want[i]).abs() < 1e-12 * want[i].abs().max(1.0), "{variant:?} {i}");
+                assert_eq!(dy[i], y[3 + i]);
+            }
+        }
+    }
+
+    /// Lagrange's equations from the energy, by finite differences of T - V, give the same forces.
+    #[test]
+    fn full_model_is_the_euler_lagrange_system_of_its_energy() {
+        let p = ArmParams::paper();
+        let dynamics = ArmDynamics::new(&p, ModelVariant::Full).unwrap();
+        let y = state(2, 1.3);
+        let mut dy = vec![0.0; 6];
+        dynamics.rhs(&y, &mut dy);
+        // d/dt (dL/dq') - dL/dq = 0 along the motion: check with q'' from rhs.
+        let lag = |q: &[f64], qd: &[f64]| {
+            let mut yy = q.to_vec();
+            yy.extend_from_slice(qd);
+            let kinetic = dynamics.energy(&yy) - 0.5 * dynamics.quad(&dynamics.k, &q[1..], &q[1..]);
+            kinetic - 0.5 * dynamics.quad(&dynamics.k, &q[1..], &q[1..])
+        };
+        let (q, qd) = y.split_at(3);
+        let qdd = &dy[3..];
+        let h = 1e-4;
+        for i in 0..3 {
+            let dl_dqd = |q: &[f64], qd: &[f64]| {
+                let mut a = qd.to_vec();
+                let mut b = qd.to_vec();
+                a[i] += h;
+                b[i] -= h;
+                (lag(q, &a) - lag(q, &b)) / (2.0 * h)
+            };
+            // Total time derivative of dL/dq'_i along (q', q''), by a step in time.
+            let dt = 1e-4;
+            let fwd_q: Vec<f64> = q.iter().zip(qd).map(|(a, b)| a + dt * b).collect();
+            let fwd_qd: Vec<f64> = qd.iter().zip(qdd).map(|(a, b)| a + dt * b).collect();
+            let bwd_q: Vec<f64> = q.iter().zip(qd).map(|(a, b)| a - dt * b).collect();
+            let bwd_qd: Vec<f64> = qd.iter().zip(qdd).map(|(a, b)| a - dt * b).collect();
+            let ddt = (dl_dqd(&fwd_q, &fwd_qd) - dl_dqd(&bwd_q, &bwd_qd)) / (2.0 * dt);
+            let mut qa = q.to_vec();
+            let mut qb = q.to_vec();
+            qa[i] += h;
+            qb[i] -= h;
+            let dl_dq = (lag(&qa, qd) - lag(&qb, qd)) / (2.0 * h);
+            assert!((ddt - dl_dq).abs() < 1e-6 * dl_dq.abs().max(1.0), "coordinate {i}: {ddt} vs {dl_dq}");
+        }
+    }
+
+    #[test]
+    fn tip_position_is_a_rotation_of_the_deflected_tip() {
+        let dynamics = ArmDynamics::new(&ArmParams::paper(), ModelVariant::Paper).unwrap();
+        let mut y = vec![0.0; 6];
+        y[0] = std::f64::consts::FRAC_PI_2;
+        y[1] = 0.01;
+        let w = dynamics.tip_deflection(&y);
+        let (x, yy) = dynamics.tip_position(&y);
+        assert!((w - 0.01 * 1.600_224_319).abs() < 1e-9);
+        assert!((x + w).abs() < 1e-15 && (yy - 1.2).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,10 @@
+//! The one-link flexible arm: mode shapes, matrices, equations of motion. Safe Rust, no FMI.
+
+pub mod dynamics;
+pub mod matrices;
+pub mod modes;
+pub mod params;
+
+pub use dynamics::ArmDynamics;
+pub use matrices::ArmMatrices;
+pub use params::{ArmParams, ModelVariant, ParamError};

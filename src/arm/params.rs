@@ -1,0 +1,151 @@
+//! Physical parameters of the one-link arm, with the paper's values (appendix A).
+
+use std::fmt;
+
+/// Which equations of motion the plant integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelVariant {
+    /// The paper's equations: M independent of delta, g1 = 0, diagonal K, g2 of (A.14)-(A.15).
+    Paper,
+    /// The assumed-modes Lagrangian kept whole: M11 gains delta^T Mw delta, g1 its Coriolis term,
+    /// and K keeps its (small) off-diagonal coupling. Conserves energy exactly.
+    Full,
+}
+
+impl ModelVariant {
+    /// The FMI Enumeration value of `model` (1 = paper, 2 = full).
+    pub fn from_fmi(value: i32) -> Option<Self> {
+        match value {
+            1 => Some(ModelVariant::Paper),
+            2 => Some(ModelVariant::Full),
+            _ => None,
+        }
+    }
+
+    pub fn to_fmi(self) -> i32 {
+        match self {
+            ModelVariant::Paper => 1,
+            ModelVariant::Full => 2,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmParams {
+    /// Joint (hub) inertia J_h [kg m2].
+    pub j_h: f64,
+    /// Beam mass m [kg].
+    pub m_beam: f64,
+    /// Payload mass M_p [kg].
+    pub m_payload: f64,
+    /// Payload inertia J_p [kg m2].
+    pub j_payload: f64,
+    /// Beam length L [m].
+    pub l: f64,
+    /// Flexural rigidity EI [N m2].
+    pub ei: f64,
+    /// Mode eigenvalues a_j of (A.1); their number is the number of modes.
+    pub a: Vec<f64>,
+}
+
+/// A parameter set that cannot describe an arm; names the parameter and the rule it breaks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamError(pub String);
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+impl ArmParams {
+    /// The paper's arm: section 4 and appendix A.
+    pub fn paper() -> Self {
+        ArmParams {
+            j_h: 2.0,
+            m_beam: 0.2,
+            m_payload: 0.1,
+            j_payload: 0.001,
+            l: 1.2,
+            ei: 60.0,
+            a: vec![1.42, 4.11],
+        }
+    }
+
+    pub fn modes(&self) -> usize {
+        self.a.len()
+    }
+
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let positive = [("m_beam", self.m_beam), ("L", self.l), ("EI", self.ei)];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ParamError(format!("parameter {name} = {v} must be finite and > 0")));
+            }
+        }
+        let non_negative = [
+            ("J_h", self.j_h),
+            ("m_payload", self.m_payload),
+            ("J_payload", self.j_payload),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ParamError(format!("parameter {name} = {v} must be finite and >= 0")));
+            }
+        }
+        if self.a.is_empty() {
+            return Err(ParamError("the arm needs at least one mode eigenvalue a[j]".into()));
+        }
+        for (j, &a) in self.a.iter().enumerate() {
+            // Beyond a ~ 30 the sinh/cosh terms of (A.1) cancel to round-off in double precision.
+            if !(a.is_finite() && a > 0.0 && a <= 30.0) {
+                return Err(ParamError(format!("parameter a[{}] = {a} must lie in (0, 30]", j + 1)));
+            }
+            if self.a[..j].iter().any(|&b| (b - a).abs() <= 1e-9 * a) {
+                return Err(ParamError(format!(
+                    "parameter a[{}] = {a} repeats an earlier eigenvalue: the modes must be distinct",
+                    j + 1
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_parameters_are_valid() {
+        ArmParams::paper().validate().unwrap();
+    }
+
+    #[test]
+    fn each_bad_value_is_named() {
+        let cases: Vec<(&str, Box<dyn Fn(&mut ArmParams)>)> = vec![
+            ("m_beam", Box::new(|p| p.m_beam = 0.0)),
+            ("L", Box::new(|p| p.l = -1.0)),
+            ("EI", Box::new(|p| p.ei = f64::NAN)),
+            ("J_h", Box::new(|p| p.j_h = -0.1)),
+            ("m_payload", Box::new(|p| p.m_payload = f64::INFINITY)),
+            ("J_payload", Box::new(|p| p.j_payload = -1e-3)),
+            ("a[2]", Box::new(|p| p.a[1] = 1.42)),
+            ("a[1]", Box::new(|p| p.a[0] = 0.0)),
+        ];
+        for (name, spoil) in cases {
+            let mut p = ArmParams::paper();
+            spoil(&mut p);
+            let err = p.validate().unwrap_err().0;
+            assert!(err.contains(name), "{name}: {err}");
+        }
+    }
+
+    #[test]
+    fn zero_joint_inertia_is_allowed() {
+        let p = ArmParams { j_h: 0.0, ..ArmParams::paper() };
+        p.validate().unwrap();
+    }
+}
