@@ -1,1 +1,358 @@
-fn main(){}
+//! Pre-compile generation: each `modelDescription/<Model>.xml` is the one source of that FMU's
+//! interface. This script
+//!   - computes the GUID from the file's text (any change to the interface changes it),
+//!   - checks ModelStructure against ModelVariables (every output listed, indices right),
+//!   - writes `$OUT_DIR/<Model>.xml` (the packaged modelDescription, GUID filled in) and
+//!     `$OUT_DIR/interfaces.rs` (value references, the variable table, the GUID) for the crate.
+//!
+//! It cannot package the cdylib (that is built after it runs): `cargo run --bin package` does.
+
+use quick_xml::events::{BytesStart, Event};
+use quick_xml::Reader;
+use std::collections::{BTreeSet, HashMap};
+use std::fmt::Write as _;
+use std::path::Path;
+
+const GUID_PLACEHOLDER: &str = "@GUID@";
+
+#[derive(Debug, Default)]
+struct Var {
+    name: String,
+    vr: u32,
+    causality: String,
+    variability: String,
+    initial: String,
+    ty: String,
+    start: Option<String>,
+}
+
+#[derive(Debug, Default)]
+struct Description {
+    model_identifier: String,
+    tolerance: Option<String>,
+    log_categories: Vec<String>,
+    vars: Vec<Var>,
+    outputs: Vec<(usize, Option<String>)>,
+    initial_unknowns: Vec<usize>,
+}
+
+fn attrs(e: &BytesStart) -> HashMap<String, String> {
+    e.attributes()
+        .map(|a| {
+            let a = a.expect("well-formed attribute");
+            (
+                String::from_utf8_lossy(a.key.as_ref()).into_owned(),
+                a.unescape_value().expect("attribute value").into_owned(),
+            )
+        })
+        .collect()
+}
+
+fn parse(text: &str) -> Description {
+    let mut reader = Reader::from_str(text);
+    let mut d = Description::default();
+    let mut section = String::new();
+    loop {
+        match reader.read_event().expect("well-formed XML") {
+            Event::Eof => break,
+            Event::Start(e) | Event::Empty(e) => {
+                let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                let a = attrs(&e);
+                match tag.as_str() {
+                    "CoSimulation" => d.model_identifier = a["modelIdentifier"].clone(),
+                    "DefaultExperiment" => d.tolerance = a.get("tolerance").cloned(),
+                    "Category" => d.log_categories.push(a["name"].clone()),
+                    "Outputs" | "InitialUnknowns" | "Derivatives" => section = tag.clone(),
+                    "ScalarVariable" => {
+                        let causality = a.get("causality").cloned().unwrap_or("local".into());
+                        let variability =
+                            a.get("variability").cloned().unwrap_or("continuous".into());
+                        let initial = a
+                            .get("initial")
+                            .cloned()
+                            .unwrap_or_else(|| default_initial(&causality, &variability));
+                        d.vars.push(Var {
+                            name: a["name"].clone(),
+                            vr: a["valueReference"]
+                                .parse()
+                                .expect("valueReference is an integer"),
+                            causality,
+                            variability,
+                            initial,
+                            ..Var::default()
+                        });
+                    }
+                    "Real" | "Integer" | "Enumeration" | "Boolean" | "String"
+                        if !d.vars.is_empty() && section.is_empty() =>
+                    {
+                        let v = d.vars.last_mut().unwrap();
+                        if v.ty.is_empty() {
+                            v.ty = tag.clone();
+                            v.start = a.get("start").cloned();
+                        }
+                    }
+                    "Unknown" => {
+                        let index: usize = a["index"].parse().expect("index is an integer");
+                        match section.as_str() {
+                            "Outputs" => d.outputs.push((index, a.get("dependencies").cloned())),
+                            "InitialUnknowns" => d.initial_unknowns.push(index),
+                            _ => panic!("Unknown in unsupported section {section}"),
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            _ => {}
+        }
+    }
+    d
+}
+
+/// FMI 2.0 section 2.2.7: the initial attribute implied when it is not given.
+fn default_initial(causality: &str, variability: &str) -> String {
+    match (causality, variability) {
+        (_, "constant") => "exact",
+        ("parameter", _) => "exact",
+        ("calculatedParameter", _) | ("output", _) | ("local", _) => "calculated",
+        _ => "none",
+    }
+    .into()
+}
+
+fn check(model: &str, d: &Description) {
+    let fail = |msg: String| panic!("modelDescription/{model}.xml: {msg}");
+    let mut names = BTreeSet::new();
+    let mut refs = BTreeSet::new();
+    for v in &d.vars {
+        if v.ty.is_empty() {
+            fail(format!("variable {} has no type element", v.name));
+        }
+        if !names.insert(v.name.clone()) {
+            fail(format!("variable name {} is used twice", v.name));
+        }
+        let base = if v.ty == "Enumeration" {
+            "Integer"
+        } else {
+            v.ty.as_str()
+        };
+        if !refs.insert((base.to_string(), v.vr)) {
+            fail(format!(
+                "value reference {} of type {base} is used twice",
+                v.vr
+            ));
+        }
+        let needs_start = v.causality == "input" || v.initial == "exact" || v.initial == "approx";
+        if needs_start != v.start.is_some() {
+            fail(format!("variable {}: start must be given exactly when it is an input or initial is exact/approx", v.name));
+        }
+    }
+    let outputs: BTreeSet<usize> = d
+        .vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == "output")
+        .map(|(i, _)| i + 1)
+        .collect();
+    let listed: BTreeSet<usize> = d.outputs.iter().map(|(i, _)| *i).collect();
+    if outputs != listed || listed.len() != d.outputs.len() {
+        fail(format!(
+            "ModelStructure/Outputs lists {listed:?}, the outputs are {outputs:?}"
+        ));
+    }
+    for (index, deps) in &d.outputs {
+        for dep in deps.iter().flat_map(|s| s.split_whitespace()) {
+            let i: usize = dep.parse().expect("dependency index");
+            if d.vars.get(i - 1).map(|v| v.causality.as_str()) != Some("input") {
+                fail(format!(
+                    "output {index} depends on {i}, which is not an input"
+                ));
+            }
+        }
+    }
+    let expected: BTreeSet<usize> = d
+        .vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            (v.causality == "output" && v.initial != "exact")
+                || v.causality == "calculatedParameter"
+        })
+        .map(|(i, _)| i + 1)
+        .collect();
+    let initial: BTreeSet<usize> = d.initial_unknowns.iter().copied().collect();
+    if expected != initial {
+        fail(format!(
+            "ModelStructure/InitialUnknowns lists {initial:?}, FMI 2.0 requires {expected:?}"
+        ));
+    }
+}
+
+/// 128 bits of two FNV-1a hashes with different offsets, formatted as a GUID.
+fn guid_of(text: &str) -> String {
+    let fnv = |offset: u64| {
+        text.bytes().fold(offset, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    };
+    let (a, b) = (fnv(0xcbf2_9ce4_8422_2325), fnv(0x6c62_272e_07bb_0142));
+    format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        a >> 32,
+        (a >> 16) & 0xffff,
+        a & 0xffff,
+        b >> 48,
+        b & 0xffff_ffff_ffff
+    )
+}
+
+fn ident(name: &str) -> String {
+    name.replace(['[', '.'], "_")
+        .replace(']', "")
+        .to_uppercase()
+}
+
+fn snake(model: &str) -> String {
+    let mut s = String::new();
+    for (i, c) in model.chars().enumerate() {
+        if c.is_uppercase() && i > 0 {
+            s.push('_');
+        }
+        s.push(c.to_ascii_lowercase());
+    }
+    s
+}
+
+fn variant(kind: &str, value: &str) -> String {
+    let mut c = value.chars();
+    let head: String = c
+        .next()
+        .map(|h| h.to_uppercase().collect())
+        .unwrap_or_default();
+    format!("{kind}::{head}{}", c.as_str())
+}
+
+fn main() {
+    let out_dir = std::env::var("OUT_DIR").unwrap();
+    let dir = Path::new("modelDescription");
+    println!("cargo:rerun-if-changed=modelDescription");
+    let mut models: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "xml"))
+        .collect();
+    models.sort();
+    let mut rust =
+        String::from("// Generated by build.rs from modelDescription/*.xml. Do not edit.\n");
+    for path in models {
+        println!("cargo:rerun-if-changed={}", path.display());
+        let model = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(
+            text.matches(GUID_PLACEHOLDER).count(),
+            1,
+            "{model}.xml needs guid=\"{GUID_PLACEHOLDER}\" once"
+        );
+        let d = parse(&text);
+        assert_eq!(
+            d.model_identifier, model,
+            "{model}.xml: modelIdentifier must match the file name"
+        );
+        check(&model, &d);
+        let guid = guid_of(&text);
+        std::fs::write(
+            Path::new(&out_dir).join(format!("{model}.xml")),
+            text.replace(GUID_PLACEHOLDER, &guid),
+        )
+        .unwrap();
+
+        let m = snake(&model);
+        writeln!(
+            rust,
+            "\n/// The interface of {model}, from modelDescription/{model}.xml.\npub mod {m} {{"
+        )
+        .unwrap();
+        writeln!(rust, "    use crate::interface::*;").unwrap();
+        writeln!(
+            rust,
+            "    /// Value references, named after the variables.\n    pub mod vr {{"
+        )
+        .unwrap();
+        for v in &d.vars {
+            writeln!(
+                rust,
+                "        /// `{}` ({}).\n        pub const {}: u32 = {};",
+                v.name,
+                v.ty,
+                ident(&v.name),
+                v.vr
+            )
+            .unwrap();
+        }
+        writeln!(rust, "    }}").unwrap();
+        writeln!(
+            rust,
+            "    pub static VARIABLES: [Variable; {}] = [",
+            d.vars.len()
+        )
+        .unwrap();
+        for v in &d.vars {
+            let start = match (&v.start, v.ty.as_str()) {
+                (None, _) => "None".to_string(),
+                (Some(s), "String") => format!("Some(Start::String({s:?}))"),
+                (Some(s), "Boolean") => format!(
+                    "Some(Start::Number({}.0))",
+                    if s == "true" || s == "1" { 1 } else { 0 }
+                ),
+                (Some(s), _) => format!(
+                    "Some(Start::Number({:?}))",
+                    s.parse::<f64>().expect("numeric start")
+                ),
+            };
+            writeln!(
+                rust,
+                "        Variable {{ name: {:?}, vr: {}, ty: VarType::{}, causality: {}, variability: {}, initial: {}, start: {start} }},",
+                v.name,
+                v.vr,
+                v.ty,
+                variant("Causality", &v.causality),
+                variant("Variability", &v.variability),
+                variant("Initial", &v.initial),
+            )
+            .unwrap();
+        }
+        writeln!(rust, "    ];").unwrap();
+        let unknowns: Vec<String> = d
+            .initial_unknowns
+            .iter()
+            .map(|i| d.vars[i - 1].vr.to_string())
+            .collect();
+        writeln!(
+            rust,
+            "    pub static INITIAL_UNKNOWNS: [u32; {}] = [{}];",
+            unknowns.len(),
+            unknowns.join(", ")
+        )
+        .unwrap();
+        let cats: Vec<String> = d.log_categories.iter().map(|c| format!("{c:?}")).collect();
+        writeln!(
+            rust,
+            "    pub static LOG_CATEGORIES: [&str; {}] = [{}];",
+            cats.len(),
+            cats.join(", ")
+        )
+        .unwrap();
+        let tol = d
+            .tolerance
+            .as_deref()
+            .unwrap_or("1e-6")
+            .parse::<f64>()
+            .unwrap();
+        writeln!(
+            rust,
+            "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n    }};"
+        )
+        .unwrap();
+        writeln!(rust, "}}").unwrap();
+    }
+    std::fs::write(Path::new(&out_dir).join("interfaces.rs"), rust).unwrap();
+}

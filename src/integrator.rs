@@ -65,10 +65,16 @@ impl std::fmt::Display for StepFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             StepFailure::StepSizeUnderflow { reached } => {
-                write!(f, "step size underflow at t = {reached}: the tolerance cannot be met")
+                write!(
+                    f,
+                    "step size underflow at t = {reached}: the tolerance cannot be met"
+                )
             }
             StepFailure::NonFinite { reached } => {
-                write!(f, "the equations gave a non-finite derivative at t = {reached}")
+                write!(
+                    f,
+                    "the equations gave a non-finite derivative at t = {reached}"
+                )
             }
             StepFailure::TooManySteps { reached } => write!(
                 f,
@@ -146,7 +152,11 @@ impl Dopri5 {
         tol: Tolerance,
     ) -> Result<(), StepFailure> {
         let span = t1 - t0;
-        let mut h = if self.h_next > 0.0 { self.h_next.min(span) } else { span.min(1e-3) };
+        let mut h = if self.h_next > 0.0 {
+            self.h_next.min(span)
+        } else {
+            span.min(1e-3)
+        };
         let mut t = t0;
         sys.rhs(y, &mut self.k[0]);
         self.evaluations += 1;
@@ -168,7 +178,11 @@ impl Dopri5 {
                 y.copy_from_slice(&self.y_new);
                 self.k.swap(0, 6); // first same as last
                 self.accepted += 1;
-                let grow = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+                let grow = if err == 0.0 {
+                    5.0
+                } else {
+                    (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                };
                 let proposal = h * grow;
                 if last {
                     // A landing step shortened to t1 says little about the step the error allows.
@@ -179,7 +193,11 @@ impl Dopri5 {
                 h = proposal;
             } else {
                 self.rejected += 1;
-                let shrink = if err.is_finite() { (0.9 * err.powf(-0.2)).clamp(0.2, 1.0) } else { 0.1 };
+                let shrink = if err.is_finite() {
+                    (0.9 * err.powf(-0.2)).clamp(0.2, 1.0)
+                } else {
+                    0.1
+                };
                 h *= shrink;
                 if h <= 1e-14 * t.abs().max(span).max(1e-300) {
                     self.h_next = 0.0;
@@ -198,7 +216,13 @@ impl Dopri5 {
 
     /// One trial step of size h from y (k[0] = f(y) already); fills y_new and k[6] = f(y_new)
     /// and returns the scaled error (infinite when anything is not finite).
-    fn try_step<S: OdeSystem + ?Sized>(&mut self, sys: &S, y: &[f64], h: f64, tol: Tolerance) -> f64 {
+    fn try_step<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &S,
+        y: &[f64],
+        h: f64,
+        tol: Tolerance,
+    ) -> f64 {
         let n = y.len();
         let stages: [&[f64]; 6] = [
             &[A21],
@@ -226,7 +250,10 @@ impl Dopri5 {
         let mut sum = 0.0;
         for i in 0..n {
             let e = h
-                * (E1 * self.k[0][i] + E3 * self.k[2][i] + E4 * self.k[3][i] + E5 * self.k[4][i]
+                * (E1 * self.k[0][i]
+                    + E3 * self.k[2][i]
+                    + E4 * self.k[3][i]
+                    + E5 * self.k[4][i]
                     + E6 * self.k[5][i]
                     + E7 * self.k[6][i]);
             let scale = tol.atol + tol.rtol * y[i].abs().max(self.y_new[i].abs());
@@ -285,7 +312,9 @@ mod tests {
             .map(|&rtol| {
                 let mut solver = Dopri5::new(2);
                 let mut y = [1.0, 0.0];
-                solver.advance(&Oscillator(w), &mut y, 0.0, 2.0, Tolerance::from_rtol(rtol)).unwrap();
+                solver
+                    .advance(&Oscillator(w), &mut y, 0.0, 2.0, Tolerance::from_rtol(rtol))
+                    .unwrap();
                 (y[0] - (w * 2.0f64).cos()).abs()
             })
             .collect();
@@ -303,13 +332,28 @@ mod tests {
             let h = 1.0 / steps as f64;
             for i in 0..steps {
                 solver.h_next = h;
-                let loose = Tolerance { rtol: 1e3, atol: 1e3 };
-                solver.advance(&Oscillator(3.0), &mut y, i as f64 * h, (i + 1) as f64 * h, loose).unwrap();
+                let loose = Tolerance {
+                    rtol: 1e3,
+                    atol: 1e3,
+                };
+                solver
+                    .advance(
+                        &Oscillator(3.0),
+                        &mut y,
+                        i as f64 * h,
+                        (i + 1) as f64 * h,
+                        loose,
+                    )
+                    .unwrap();
             }
             (y[0] - 3.0f64.cos()).abs()
         };
         let ratio = err_at(50) / err_at(100);
-        assert!((ratio.log2() - 5.0).abs() < 0.3, "observed order {}", ratio.log2());
+        assert!(
+            (ratio.log2() - 5.0).abs() < 0.3,
+            "observed order {}",
+            ratio.log2()
+        );
     }
 
     struct Blowup;
@@ -327,7 +371,9 @@ mod tests {
         // y' = y^2, y(0) = 1 blows up at t = 1.
         let mut solver = Dopri5::new(1);
         let mut y = [1.0];
-        let err = solver.advance(&Blowup, &mut y, 0.0, 2.0, Tolerance::default()).unwrap_err();
+        let err = solver
+            .advance(&Blowup, &mut y, 0.0, 2.0, Tolerance::default())
+            .unwrap_err();
         assert!((err.reached() - 1.0).abs() < 1e-3, "{err:?}");
         assert!(y[0].is_finite());
     }
@@ -340,7 +386,15 @@ mod tests {
         let t0 = 0.0;
         for i in 0..1_000_000u64 {
             let tc = t0 + i as f64 * h;
-            solver.advance(&Oscillator(1.0), &mut y, tc, t0 + (i + 1) as f64 * h, Tolerance::default()).unwrap();
+            solver
+                .advance(
+                    &Oscillator(1.0),
+                    &mut y,
+                    tc,
+                    t0 + (i + 1) as f64 * h,
+                    Tolerance::default(),
+                )
+                .unwrap();
         }
         assert!((y[0] - 1.0f64.cos()).abs() < 1e-9, "{}", y[0]);
     }

@@ -98,7 +98,10 @@ mod tests {
         for a in [1.42_f64, 4.11, 7.85, 11.0] {
             let got = rule.integrate(|x| (a * x).sinh() * (a * x).sin());
             let want = (a.cosh() * a.sin() - a.sinh() * a.cos()) / (2.0 * a);
-            assert!((got - want).abs() <= 1e-13 * want.abs().max(1.0), "a={a}: {got} vs {want}");
+            assert!(
+                (got - want).abs() <= 1e-13 * want.abs().max(1.0),
+                "a={a}: {got} vs {want}"
+            );
         }
     }
 }

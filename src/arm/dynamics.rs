@@ -44,9 +44,14 @@ impl ArmDynamics {
         }
         let mats = ArmMatrices::new(params);
         let n = mats.n;
-        let m0_inv = mats.mass.clone().cholesky().map(|c| c.inverse()).ok_or_else(|| {
-            ParamError("the mass matrix is not positive definite for these parameters".into())
-        })?;
+        let m0_inv = mats
+            .mass
+            .clone()
+            .cholesky()
+            .map(|c| c.inverse())
+            .ok_or_else(|| {
+                ParamError("the mass matrix is not positive definite for these parameters".into())
+            })?;
         let k = mats.stiffness_used(variant == ModelVariant::Paper);
         let row_major = |m: &nalgebra::DMatrix<f64>| m.transpose().as_slice().to_vec();
         Ok(ArmDynamics {
@@ -120,7 +125,11 @@ impl ArmDynamics {
 
     /// Tip deflection w(L) = sum_j phi_j(1) delta_j.
     pub fn tip_deflection(&self, y: &[f64]) -> f64 {
-        self.phi_tip.iter().zip(&y[1..=self.n]).map(|(p, d)| p * d).sum()
+        self.phi_tip
+            .iter()
+            .zip(&y[1..=self.n])
+            .map(|(p, d)| p * d)
+            .sum()
     }
 
     /// Tip position (x, y) in the base frame: rotation theta of the point (L, w(L)).
@@ -188,7 +197,9 @@ mod tests {
     use nalgebra::DVector;
 
     fn state(n: usize, seed: f64) -> Vec<f64> {
-        (0..2 * (n + 1)).map(|i| ((i as f64 + 1.0) * seed).sin() * 0.1).collect()
+        (0..2 * (n + 1))
+            .map(|i| ((i as f64 + 1.0) * seed).sin() * 0.1)
+            .collect()
     }
 
     /// The Sherman-Morrison path against a direct solve with the assembled M(delta).
@@ -217,7 +228,10 @@ mod tests {
             }
             let want = m.lu().solve(&rhs).unwrap();
             for i in 0..3 {
-                assert!((dy[3 + i] - want[i]).abs() < 1e-12 * want[i].abs().max(1.0), "{variant:?} {i}");
+                assert!(
+                    (dy[3 + i] - want[i]).abs() < 1e-12 * want[i].abs().max(1.0),
+                    "{variant:?} {i}"
+                );
                 assert_eq!(dy[i], y[3 + i]);
             }
         }
@@ -261,7 +275,10 @@ mod tests {
             qa[i] += h;
             qb[i] -= h;
             let dl_dq = (lag(&qa, qd) - lag(&qb, qd)) / (2.0 * h);
-            assert!((ddt - dl_dq).abs() < 1e-6 * dl_dq.abs().max(1.0), "coordinate {i}: {ddt} vs {dl_dq}");
+            assert!(
+                (ddt - dl_dq).abs() < 1e-6 * dl_dq.abs().max(1.0),
+                "coordinate {i}: {ddt} vs {dl_dq}"
+            );
         }
     }
 

@@ -44,7 +44,10 @@ impl ModeIntegrals {
         let modes: Vec<Mode> = a.iter().map(|&a| Mode::new(a)).collect();
         let n = modes.len();
         let rule = UnitRule::beam();
-        let xi_phi = modes.iter().map(|m| rule.integrate(|x| x * m.phi(x))).collect();
+        let xi_phi = modes
+            .iter()
+            .map(|m| rule.integrate(|x| x * m.phi(x)))
+            .collect();
         let phi_phi = DMatrix::from_fn(n, n, |j, k| {
             rule.integrate(|x| modes[j].phi(x) * modes[k].phi(x))
         });
@@ -130,7 +133,8 @@ impl ArmMatrices {
     pub fn free_frequencies(&self, diagonal_stiffness: bool) -> Vec<f64> {
         let n = self.n;
         let mut k = DMatrix::zeros(n + 1, n + 1);
-        k.view_mut((1, 1), (n, n)).copy_from(&self.stiffness_used(diagonal_stiffness));
+        k.view_mut((1, 1), (n, n))
+            .copy_from(&self.stiffness_used(diagonal_stiffness));
         generalized_frequencies(&k, &self.mass)
     }
 
@@ -145,8 +149,14 @@ impl ArmMatrices {
 
 /// sqrt of the eigenvalues of K x = w^2 M x, ascending, via the Cholesky factor of M.
 pub fn generalized_frequencies(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Vec<f64> {
-    let chol = m.clone().cholesky().expect("a mass matrix is positive definite");
-    let l_inv = chol.l().try_inverse().expect("a Cholesky factor is invertible");
+    let chol = m
+        .clone()
+        .cholesky()
+        .expect("a mass matrix is positive definite");
+    let l_inv = chol
+        .l()
+        .try_inverse()
+        .expect("a Cholesky factor is invertible");
     let sym = &l_inv * k * l_inv.transpose();
     let sym = (&sym + sym.transpose()) * 0.5;
     let mut w2: Vec<f64> = sym.symmetric_eigenvalues().iter().copied().collect();
@@ -194,7 +204,10 @@ mod tests {
             ("A.16 k2", c.d2phi_d2phi[(1, 1)], 290.059, 5e-6),
         ];
         for (name, got, printed, tol) in checks {
-            assert!(close(got, printed, tol), "{name}: derived {got}, printed {printed}");
+            assert!(
+                close(got, printed, tol),
+                "{name}: derived {got}, printed {printed}"
+            );
         }
         // The one misprint: (A.14)'s M_p delta_1 coefficient.
         let mp_d1 = c.phi_tip[0] * c.phi_tip[0];
@@ -207,7 +220,8 @@ mod tests {
     fn printed_m12_is_the_derived_one_divided_by_l() {
         let p = ArmParams::paper();
         let mats = ArmMatrices::new(&p);
-        let printed_m12 = 2.33741 * p.j_payload / (p.l * p.l) + 0.444843 * p.m_beam + 1.6002 * p.m_payload;
+        let printed_m12 =
+            2.33741 * p.j_payload / (p.l * p.l) + 0.444843 * p.m_beam + 1.6002 * p.m_payload;
         let printed_m13 =
             -6.89773 * p.j_payload / (p.l * p.l) + 0.381995 * p.m_beam - 0.525115 * p.m_payload;
         assert!(close(mats.mass[(0, 1)], printed_m12 * p.l, 2e-5));

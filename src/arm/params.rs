@@ -82,7 +82,9 @@ impl ArmParams {
         let positive = [("m_beam", self.m_beam), ("L", self.l), ("EI", self.ei)];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(ParamError(format!("parameter {name} = {v} must be finite and > 0")));
+                return Err(ParamError(format!(
+                    "parameter {name} = {v} must be finite and > 0"
+                )));
             }
         }
         let non_negative = [
@@ -92,16 +94,23 @@ impl ArmParams {
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(ParamError(format!("parameter {name} = {v} must be finite and >= 0")));
+                return Err(ParamError(format!(
+                    "parameter {name} = {v} must be finite and >= 0"
+                )));
             }
         }
         if self.a.is_empty() {
-            return Err(ParamError("the arm needs at least one mode eigenvalue a[j]".into()));
+            return Err(ParamError(
+                "the arm needs at least one mode eigenvalue a[j]".into(),
+            ));
         }
         for (j, &a) in self.a.iter().enumerate() {
             // Beyond a ~ 30 the sinh/cosh terms of (A.1) cancel to round-off in double precision.
             if !(a.is_finite() && a > 0.0 && a <= 30.0) {
-                return Err(ParamError(format!("parameter a[{}] = {a} must lie in (0, 30]", j + 1)));
+                return Err(ParamError(format!(
+                    "parameter a[{}] = {a} must lie in (0, 30]",
+                    j + 1
+                )));
             }
             if self.a[..j].iter().any(|&b| (b - a).abs() <= 1e-9 * a) {
                 return Err(ParamError(format!(
@@ -125,15 +134,16 @@ mod tests {
 
     #[test]
     fn each_bad_value_is_named() {
-        let cases: Vec<(&str, Box<dyn Fn(&mut ArmParams)>)> = vec![
-            ("m_beam", Box::new(|p| p.m_beam = 0.0)),
-            ("L", Box::new(|p| p.l = -1.0)),
-            ("EI", Box::new(|p| p.ei = f64::NAN)),
-            ("J_h", Box::new(|p| p.j_h = -0.1)),
-            ("m_payload", Box::new(|p| p.m_payload = f64::INFINITY)),
-            ("J_payload", Box::new(|p| p.j_payload = -1e-3)),
-            ("a[2]", Box::new(|p| p.a[1] = 1.42)),
-            ("a[1]", Box::new(|p| p.a[0] = 0.0)),
+        type Spoil = fn(&mut ArmParams);
+        let cases: [(&str, Spoil); 8] = [
+            ("m_beam", |p| p.m_beam = 0.0),
+            ("L", |p| p.l = -1.0),
+            ("EI", |p| p.ei = f64::NAN),
+            ("J_h", |p| p.j_h = -0.1),
+            ("m_payload", |p| p.m_payload = f64::INFINITY),
+            ("J_payload", |p| p.j_payload = -1e-3),
+            ("a[2]", |p| p.a[1] = 1.42),
+            ("a[1]", |p| p.a[0] = 0.0),
         ];
         for (name, spoil) in cases {
             let mut p = ArmParams::paper();
@@ -145,7 +155,10 @@ mod tests {
 
     #[test]
     fn zero_joint_inertia_is_allowed() {
-        let p = ArmParams { j_h: 0.0, ..ArmParams::paper() };
+        let p = ArmParams {
+            j_h: 0.0,
+            ..ArmParams::paper()
+        };
         p.validate().unwrap();
     }
 }

@@ -1,1 +1,134 @@
-fn main(){}
+//! Packages every model of the library as `fmus/<Model>.fmu`:
+//! modelDescription.xml, binaries/linux64/<Model>.so, documentation/index.html.
+//!
+//! build.rs cannot do this (it runs before the cdylib exists), so this binary first has cargo
+//! build the cdylib in the same profile, then zips it.
+//!
+//! Usage: cargo run --release --bin package [-- OUT_DIR]   (default OUT_DIR: fmus)
+
+use flexarm_fmu::interface::{Causality, Interface, Start, Variable};
+use flexarm_fmu::models::REGISTRY;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use zip::write::SimpleFileOptions;
+
+fn build_cdylib(release: bool) -> PathBuf {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.args(["build", "--lib"]);
+    if release {
+        cmd.arg("--release");
+    }
+    let status = cmd.status().expect("cargo runs");
+    assert!(status.success(), "building the cdylib failed");
+    let target = std::env::var("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"));
+    target
+        .join(if release { "release" } else { "debug" })
+        .join("libflexarm_fmu.so")
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+fn causality(v: &Variable) -> &'static str {
+    match v.causality {
+        Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculated parameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+        Causality::Independent => "independent",
+    }
+}
+
+/// documentation/index.html: the model's hand-written page with the variable table appended.
+fn documentation(interface: &Interface) -> String {
+    let page = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("docs")
+        .join(format!("{}.html", interface.model_identifier));
+    let body = std::fs::read_to_string(&page).unwrap_or_else(|e| panic!("{}: {e}", page.display()));
+    let xml = interface.model_description;
+    let mut rows = String::new();
+    for v in interface.variables {
+        // Descriptions and units come from the modelDescription itself, the one source.
+        let element = xml
+            .split("<ScalarVariable")
+            .find(|e| e.contains(&format!("name=\"{}\"", v.name)))
+            .unwrap_or("");
+        let attr = |key: &str| {
+            element
+                .split(&format!(" {key}=\""))
+                .nth(1)
+                .and_then(|rest| rest.split('"').next())
+                .unwrap_or("")
+                .to_string()
+        };
+        let start = match v.start {
+            Some(Start::Number(x)) => format!("{x}"),
+            Some(Start::String(s)) => s.to_string(),
+            None => String::new(),
+        };
+        rows.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            html_escape(v.name),
+            v.vr,
+            causality(v),
+            html_escape(&attr("unit")),
+            start,
+            html_escape(&attr("description"))
+        ));
+    }
+    format!(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{id}</title>\n<style>body{{font-family:sans-serif;max-width:60em;margin:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px}}</style></head><body>\n{body}\n<h2>Variables</h2>\n<p>GUID <code>{guid}</code></p>\n<table><tr><th>name</th><th>value reference</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>\n{rows}</table>\n</body></html>\n",
+        id = interface.model_identifier,
+        guid = interface.guid,
+    )
+}
+
+fn package(interface: &Interface, library: &[u8], out_dir: &Path) -> PathBuf {
+    let path = out_dir.join(format!("{}.fmu", interface.model_identifier));
+    let file = std::fs::File::create(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let doc = documentation(interface);
+    let entries: [(String, &[u8]); 3] = [
+        (
+            "modelDescription.xml".into(),
+            interface.model_description.as_bytes(),
+        ),
+        (
+            format!("binaries/linux64/{}.so", interface.model_identifier),
+            library,
+        ),
+        ("documentation/index.html".into(), doc.as_bytes()),
+    ];
+    for (name, bytes) in entries {
+        zip.start_file(name, options).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap();
+    path
+}
+
+fn main() {
+    let out_dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "fmus".into()));
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let library_path = build_cdylib(!cfg!(debug_assertions));
+    let library =
+        std::fs::read(&library_path).unwrap_or_else(|e| panic!("{}: {e}", library_path.display()));
+    for model in REGISTRY {
+        let path = package(model.interface, &library, &out_dir);
+        println!(
+            "wrote {} ({} {})",
+            path.display(),
+            model.interface.model_identifier,
+            model.interface.guid
+        );
+    }
+}

@@ -1,0 +1,134 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- The single source of the FlexibleArm interface. build.rs computes the guid from this text,
+     checks ModelStructure against ModelVariables, and generates the Rust value references. -->
+<fmiModelDescription
+  fmiVersion="2.0"
+  modelName="FlexibleArm"
+  guid="@GUID@"
+  description="One-link flexible arm in the horizontal plane (Lagrange assumed modes, two modes), driven by a hub torque"
+  generationTool="flexarm-fmu"
+  variableNamingConvention="structured"
+  numberOfEventIndicators="0">
+
+  <CoSimulation
+    modelIdentifier="FlexibleArm"
+    needsExecutionTool="false"
+    canHandleVariableCommunicationStepSize="true"
+    canInterpolateInputs="false"
+    maxOutputDerivativeOrder="0"
+    canRunAsynchronuously="false"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>
+
+  <UnitDefinitions>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/></Unit>
+    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/><DisplayUnit name="deg/s" factor="57.29577951308232"/></Unit>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+    <Unit name="kg"><BaseUnit kg="1"/></Unit>
+    <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
+    <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="N.m2"><BaseUnit kg="1" m="3" s="-2"/></Unit>
+    <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="kg.m2/s"><BaseUnit kg="1" m="2" s="-1"/></Unit>
+  </UnitDefinitions>
+
+  <TypeDefinitions>
+    <SimpleType name="ModelVariant" description="Which equations of motion are integrated">
+      <Enumeration>
+        <Item name="paper" value="1" description="The paper's equations: M independent of delta, g1 = 0, diagonal K, g2 of (A.14)-(A.15)"/>
+        <Item name="full" value="2" description="The whole assumed-modes Lagrangian: M11 with delta' Mw delta, its Coriolis term g1, full K; conserves energy"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+
+  <LogCategories>
+    <Category name="logStatusWarning" description="Warnings"/>
+    <Category name="logStatusDiscard" description="Rejected input values and integration steps that stopped short"/>
+    <Category name="logStatusError" description="Errors: broken rules of the FMI standard, bad parameters"/>
+    <Category name="logStatusFatal" description="Fatal errors"/>
+    <Category name="logCalls" description="Every call of an FMI function"/>
+  </LogCategories>
+
+  <DefaultExperiment startTime="0" stopTime="5" tolerance="1e-6" stepSize="1e-3"/>
+
+  <ModelVariables>
+    <!-- 1 --><ScalarVariable name="time" valueReference="0" causality="independent" variability="continuous" description="Simulation time">
+      <Real unit="s"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="torque" valueReference="1" causality="input" variability="continuous" description="Hub torque T, held over each communication step">
+      <Real unit="N.m" start="0"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="theta" valueReference="10" causality="output" variability="continuous" initial="calculated" description="Joint angle">
+      <Real unit="rad" displayUnit="deg"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="theta_dot" valueReference="11" causality="output" variability="continuous" initial="calculated" description="Joint angular velocity">
+      <Real unit="rad/s"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="delta[1]" valueReference="12" causality="output" variability="continuous" initial="calculated" description="First modal deflection delta_1">
+      <Real unit="m"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="delta[2]" valueReference="13" causality="output" variability="continuous" initial="calculated" description="Second modal deflection delta_2">
+      <Real unit="m"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="delta_dot[1]" valueReference="14" causality="output" variability="continuous" initial="calculated" description="Rate of the first modal deflection">
+      <Real unit="m/s"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="delta_dot[2]" valueReference="15" causality="output" variability="continuous" initial="calculated" description="Rate of the second modal deflection">
+      <Real unit="m/s"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="tip_x" valueReference="16" causality="output" variability="continuous" initial="calculated" description="Tip position along X0 (base frame): L cos(theta) - w(L) sin(theta)">
+      <Real unit="m"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="tip_y" valueReference="17" causality="output" variability="continuous" initial="calculated" description="Tip position along Y0 (base frame): L sin(theta) + w(L) cos(theta)">
+      <Real unit="m"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="tip_deflection" valueReference="18" causality="output" variability="continuous" initial="calculated" description="Tip deflection w(L) = sum_j phi_j(L) delta_j, in the rotating frame">
+      <Real unit="m"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="energy" valueReference="30" causality="local" variability="continuous" initial="calculated" description="Kinetic plus elastic energy of the integrated equations">
+      <Real unit="J"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="angular_momentum" valueReference="31" causality="local" variability="continuous" initial="calculated" description="Angular momentum about the hub (its rate is the torque)">
+      <Real unit="kg.m2/s"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="J_h" valueReference="100" causality="parameter" variability="fixed" description="Joint (hub) inertia, >= 0">
+      <Real unit="kg.m2" start="2" min="0"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="m_beam" valueReference="101" causality="parameter" variability="fixed" description="Beam mass, > 0">
+      <Real unit="kg" start="0.2" min="0"/></ScalarVariable>
+    <!-- 16 --><ScalarVariable name="m_payload" valueReference="102" causality="parameter" variability="fixed" description="Payload (tip) mass M_p, >= 0">
+      <Real unit="kg" start="0.1" min="0"/></ScalarVariable>
+    <!-- 17 --><ScalarVariable name="J_payload" valueReference="103" causality="parameter" variability="fixed" description="Payload (tip) inertia J_p, >= 0">
+      <Real unit="kg.m2" start="0.001" min="0"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="L" valueReference="104" causality="parameter" variability="fixed" description="Beam length, > 0">
+      <Real unit="m" start="1.2" min="0"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="EI" valueReference="105" causality="parameter" variability="fixed" description="Flexural rigidity, > 0">
+      <Real unit="N.m2" start="60" min="0"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="a[1]" valueReference="106" causality="parameter" variability="fixed" description="Eigenvalue of the first mode shape (A.1)">
+      <Real start="1.42" min="0"/></ScalarVariable>
+    <!-- 21 --><ScalarVariable name="a[2]" valueReference="107" causality="parameter" variability="fixed" description="Eigenvalue of the second mode shape (A.1)">
+      <Real start="4.11" min="0"/></ScalarVariable>
+    <!-- 22 --><ScalarVariable name="theta_start" valueReference="108" causality="parameter" variability="fixed" description="Initial joint angle">
+      <Real unit="rad" displayUnit="deg" start="0"/></ScalarVariable>
+    <!-- 23 --><ScalarVariable name="theta_dot_start" valueReference="109" causality="parameter" variability="fixed" description="Initial joint angular velocity">
+      <Real unit="rad/s" start="0"/></ScalarVariable>
+    <!-- 24 --><ScalarVariable name="model" valueReference="110" causality="parameter" variability="fixed" description="Equations of motion: paper (default) or full">
+      <Enumeration declaredType="ModelVariant" start="1"/></ScalarVariable>
+  </ModelVariables>
+
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="3" dependencies=""/>
+      <Unknown index="4" dependencies=""/>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

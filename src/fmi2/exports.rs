@@ -1,0 +1,709 @@
+//! The C boundary: every exported fmi2 function. The only `unsafe` of the crate is here: it
+//! turns the importer's pointers into Rust references and slices after checking them, catches
+//! every panic (returned as fmi2Fatal), and hands the call to the safe `Instance`.
+
+#![allow(
+    non_snake_case,
+    clippy::missing_safety_doc,
+    clippy::not_unsafe_ptr_arg_deref
+)]
+
+use super::instance::{Instance, Status};
+use super::state::{Func, State};
+use crate::interface::BaseType;
+use libc::{c_char, c_int, c_void, size_t};
+use std::ffi::{CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+type Fmi2Component = *mut c_void;
+type Fmi2String = *const c_char;
+type Fmi2Boolean = c_int;
+type Fmi2Status = c_int;
+
+type LoggerFn =
+    unsafe extern "C" fn(*mut c_void, Fmi2String, Fmi2Status, Fmi2String, Fmi2String, ...);
+
+#[repr(C)]
+pub struct CallbackFunctions {
+    logger: Option<LoggerFn>,
+    allocate_memory: Option<unsafe extern "C" fn(size_t, size_t) -> *mut c_void>,
+    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    step_finished: Option<unsafe extern "C" fn(*mut c_void, Fmi2Status)>,
+    component_environment: *mut c_void,
+}
+
+/// The importer's logger and environment; the importer promises both stay valid while the
+/// instance lives (FMI 2.0 2.1.5).
+struct CLogger {
+    logger: LoggerFn,
+    environment: *mut c_void,
+    instance_name: CString,
+}
+
+// SAFETY: the logger is a plain C function the importer lets any thread call for this instance.
+unsafe impl Send for CLogger {}
+
+impl CLogger {
+    fn call(&self, status: Status, category: &str, message: &str) {
+        let category = CString::new(category).unwrap_or_default();
+        let message = CString::new(message.replace('\0', " ")).unwrap_or_default();
+        // SAFETY: all strings are NUL-terminated and outlive the call; "%s" keeps any '%' in
+        // the message from being read as a format directive.
+        unsafe {
+            (self.logger)(
+                self.environment,
+                self.instance_name.as_ptr(),
+                status as Fmi2Status,
+                category.as_ptr(),
+                c"%s".as_ptr(),
+                message.as_ptr(),
+            )
+        }
+    }
+}
+
+fn text<'a>(p: Fmi2String) -> Option<&'a str> {
+    if p.is_null() {
+        None
+    } else {
+        // SAFETY: a non-NULL fmi2String is a NUL-terminated string (2.1.2).
+        unsafe { CStr::from_ptr(p) }.to_str().ok()
+    }
+}
+
+fn instance<'a>(c: Fmi2Component) -> Option<&'a mut Instance> {
+    // SAFETY: a non-NULL component is one fmi2Instantiate returned and fmi2FreeInstance has
+    // not yet released (the importer's obligation, 2.1.5).
+    unsafe { (c as *mut Instance).as_mut() }
+}
+
+/// A slice from (pointer, length): NULL is allowed only with length zero.
+fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
+    if n == 0 {
+        Some(&[])
+    } else if p.is_null() {
+        None
+    } else {
+        // SAFETY: the importer passes arrays of at least n elements (2.1.7).
+        Some(unsafe { std::slice::from_raw_parts(p, n) })
+    }
+}
+
+fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
+    if n == 0 {
+        Some(&mut [])
+    } else if p.is_null() {
+        None
+    } else {
+        // SAFETY: as for `slice`, and the array is the importer's to be written.
+        Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
+    }
+}
+
+/// Runs one FMI call on an instance: NULL check, the call-order check, panic capture.
+fn call(c: Fmi2Component, f: Func, body: impl FnOnce(&mut Instance) -> Status) -> Fmi2Status {
+    let Some(inst) = instance(c) else {
+        return Status::Error as Fmi2Status;
+    };
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        if let Err(s) = inst.enter(f) {
+            return s;
+        }
+        body(inst)
+    }));
+    match result {
+        Ok(s) => s as Fmi2Status,
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                inst.fatal(f, &format!("internal error (panic): {what}"))
+            }));
+            inst.state = State::Fatal;
+            Status::Fatal as Fmi2Status
+        }
+    }
+}
+
+fn null_argument(inst: &mut Instance, f: Func, name: &str) -> Status {
+    inst.fail(
+        f,
+        &format!("argument {name} must not be NULL when its length is > 0"),
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetTypesPlatform() -> Fmi2String {
+    c"default".as_ptr()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetVersion() -> Fmi2String {
+    c"2.0".as_ptr()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Instantiate(
+    instance_name: Fmi2String,
+    fmu_type: c_int,
+    guid: Fmi2String,
+    resource_location: Fmi2String,
+    functions: *const CallbackFunctions,
+    _visible: Fmi2Boolean,
+    logging_on: Fmi2Boolean,
+) -> Fmi2Component {
+    let made = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: a non-NULL pointer to the importer's callback struct (2.1.5).
+        let functions = unsafe { functions.as_ref() }?;
+        let logger = functions.logger?;
+        let name = text(instance_name).unwrap_or("");
+        let log = CLogger {
+            logger,
+            environment: functions.component_environment,
+            instance_name: CString::new(name).unwrap_or_default(),
+        };
+        let refuse = |why: &str| {
+            log.call(
+                Status::Error,
+                "logStatusError",
+                &format!("fmi2Instantiate: {why}"),
+            );
+            None
+        };
+        if instance_name.is_null() || name.is_empty() {
+            return refuse("instanceName must be a non-empty string");
+        }
+        if fmu_type != 1 {
+            return refuse(
+                "this FMU implements co-simulation only (fmuType must be fmi2CoSimulation)",
+            );
+        }
+        let Some(guid) = text(guid) else {
+            return refuse("fmuGUID must not be NULL");
+        };
+        let Some(model) = crate::models::by_guid(guid) else {
+            let known: Vec<String> = crate::models::REGISTRY
+                .iter()
+                .map(|r| format!("{} {}", r.interface.model_identifier, r.interface.guid))
+                .collect();
+            return refuse(&format!(
+                "fmuGUID {guid} matches no model of this binary ({})",
+                known.join(", ")
+            ));
+        };
+        if resource_location.is_null() {
+            return refuse("fmuResourceLocation must not be NULL");
+        }
+        let instance = Instance::new(
+            name,
+            model.interface,
+            model.create,
+            Box::new(move |status, category, message| log.call(status, category, message)),
+            logging_on != 0,
+        );
+        Some(Box::new(instance))
+    }));
+    match made {
+        Ok(Some(instance)) => Box::into_raw(instance) as Fmi2Component,
+        _ => std::ptr::null_mut(),
+    }
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: c came from Box::into_raw in fmi2Instantiate and is freed only here, once.
+        drop(unsafe { Box::from_raw(c as *mut Instance) });
+    }));
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetDebugLogging(
+    c: Fmi2Component,
+    logging_on: Fmi2Boolean,
+    n: size_t,
+    categories: *const Fmi2String,
+) -> Fmi2Status {
+    call(c, Func::SetDebugLogging, |inst| {
+        let Some(list) = slice(categories, n) else {
+            return null_argument(inst, Func::SetDebugLogging, "categories");
+        };
+        let mut names = Vec::with_capacity(list.len());
+        for &p in list {
+            match text(p) {
+                Some(s) => names.push(s),
+                None => return inst.fail(Func::SetDebugLogging, "a category is NULL or not UTF-8"),
+            }
+        }
+        inst.set_debug_logging(logging_on != 0, &names)
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetupExperiment(
+    c: Fmi2Component,
+    tolerance_defined: Fmi2Boolean,
+    tolerance: f64,
+    start_time: f64,
+    stop_time_defined: Fmi2Boolean,
+    stop_time: f64,
+) -> Fmi2Status {
+    call(c, Func::SetupExperiment, |inst| {
+        inst.trace(
+            Func::SetupExperiment,
+            format_args!(
+                "{tolerance_defined}, {tolerance}, {start_time}, {stop_time_defined}, {stop_time}"
+            ),
+        );
+        inst.setup_experiment(
+            (tolerance_defined != 0).then_some(tolerance),
+            start_time,
+            (stop_time_defined != 0).then_some(stop_time),
+        )
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
+    call(c, Func::EnterInitializationMode, |inst| {
+        inst.enter_initialization_mode()
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
+    call(c, Func::ExitInitializationMode, |inst| {
+        inst.exit_initialization_mode()
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
+    call(c, Func::Terminate, |inst| inst.terminate())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
+    call(c, Func::Reset, |inst| inst.reset())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetReal(
+    c: Fmi2Component,
+    vr: *const u32,
+    n: size_t,
+    value: *mut f64,
+) -> Fmi2Status {
+    call(c, Func::GetReal, |inst| {
+        match (slice(vr, n), slice_mut(value, n)) {
+            (Some(vr), Some(value)) => inst.get_real(vr, value),
+            (None, _) => null_argument(inst, Func::GetReal, "vr"),
+            (_, None) => null_argument(inst, Func::GetReal, "value"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetInteger(
+    c: Fmi2Component,
+    vr: *const u32,
+    n: size_t,
+    value: *mut c_int,
+) -> Fmi2Status {
+    call(c, Func::GetInteger, |inst| {
+        match (slice(vr, n), slice_mut(value, n)) {
+            (Some(vr), Some(value)) => inst.get_integer(vr, value),
+            (None, _) => null_argument(inst, Func::GetInteger, "vr"),
+            (_, None) => null_argument(inst, Func::GetInteger, "value"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetBoolean(
+    c: Fmi2Component,
+    vr: *const u32,
+    n: size_t,
+    value: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    call(c, Func::GetBoolean, |inst| {
+        match (slice(vr, n), slice_mut(value, n)) {
+            (Some(vr), Some(_)) => inst.check_untyped(Func::GetBoolean, BaseType::Boolean, vr),
+            (None, _) => null_argument(inst, Func::GetBoolean, "vr"),
+            (_, None) => null_argument(inst, Func::GetBoolean, "value"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetString(
+    c: Fmi2Component,
+    vr: *const u32,
+    n: size_t,
+    value: *mut Fmi2String,
+) -> Fmi2Status {
+    call(c, Func::GetString, |inst| {
+        match (slice(vr, n), slice_mut(value, n)) {
+            (Some(vr), Some(_)) => inst.check_untyped(Func::GetString, BaseType::String, vr),
+            (None, _) => null_argument(inst, Func::GetString, "vr"),
+            (_, None) => null_argument(inst, Func::GetString, "value"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetReal(
+    c: Fmi2Component,
+    vr: *const u32,
+    n: size_t,
+    value: *const f64,
+) -> Fmi2Status {
+    call(c, Func::SetReal, |inst| {
+        match (slice(vr, n), slice(value, n)) {
+            (Some(vr), Some(value)) => inst.set_real(vr, value),
+            (None, _) => null_argument(inst, Func::SetReal, "vr"),
+            (_, None) => null_argument(inst, Func::SetReal, "value"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetInteger(
+    c: Fmi2Component,
+    vr: *const u32,
+    n: size_t,
+    value: *const c_int,
+) -> Fmi2Status {
+    call(c, Func::SetInteger, |inst| {
+        match (slice(vr, n), slice(value, n)) {
+            (Some(vr), Some(value)) => inst.set_integer(vr, value),
+            (None, _) => null_argument(inst, Func::SetInteger, "vr"),
+            (_, None) => null_argument(inst, Func::SetInteger, "value"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetBoolean(
+    c: Fmi2Component,
+    vr: *const u32,
+    n: size_t,
+    value: *const Fmi2Boolean,
+) -> Fmi2Status {
+    call(c, Func::SetBoolean, |inst| {
+        match (slice(vr, n), slice(value, n)) {
+            (Some(vr), Some(_)) => inst.check_untyped(Func::SetBoolean, BaseType::Boolean, vr),
+            (None, _) => null_argument(inst, Func::SetBoolean, "vr"),
+            (_, None) => null_argument(inst, Func::SetBoolean, "value"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetString(
+    c: Fmi2Component,
+    vr: *const u32,
+    n: size_t,
+    value: *const Fmi2String,
+) -> Fmi2Status {
+    call(c, Func::SetString, |inst| {
+        match (slice(vr, n), slice(value, n)) {
+            (Some(vr), Some(_)) => inst.check_untyped(Func::SetString, BaseType::String, vr),
+            (None, _) => null_argument(inst, Func::SetString, "vr"),
+            (_, None) => null_argument(inst, Func::SetString, "value"),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut *mut c_void) -> Fmi2Status {
+    call(c, Func::GetFMUstate, |inst| {
+        // SAFETY: a non-NULL pointer to the importer's fmi2FMUstate variable.
+        let Some(slot) = (unsafe { state.as_mut() }) else {
+            return inst.fail(Func::GetFMUstate, "argument FMUstate must not be NULL");
+        };
+        let existing = (!slot.is_null()).then_some(*slot as usize);
+        match inst.get_fmu_state(existing) {
+            Ok(handle) => {
+                *slot = handle as *mut c_void;
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: *mut c_void) -> Fmi2Status {
+    call(c, Func::SetFMUstate, |inst| {
+        inst.set_fmu_state(state as usize)
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut *mut c_void) -> Fmi2Status {
+    call(c, Func::FreeFMUstate, |inst| {
+        // SAFETY: a non-NULL pointer to the importer's fmi2FMUstate variable.
+        let Some(slot) = (unsafe { state.as_mut() }) else {
+            return inst.fail(Func::FreeFMUstate, "argument FMUstate must not be NULL");
+        };
+        if slot.is_null() {
+            return Status::Ok; // 2.1.8: freeing a NULL state does nothing.
+        }
+        let s = inst.free_fmu_state(*slot as usize);
+        if s == Status::Ok {
+            *slot = std::ptr::null_mut();
+        }
+        s
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SerializedFMUstateSize(
+    c: Fmi2Component,
+    state: *mut c_void,
+    size: *mut size_t,
+) -> Fmi2Status {
+    call(c, Func::SerializedFMUstateSize, |inst| {
+        // SAFETY: a non-NULL pointer to the importer's size_t.
+        let Some(size) = (unsafe { size.as_mut() }) else {
+            return inst.fail(
+                Func::SerializedFMUstateSize,
+                "argument size must not be NULL",
+            );
+        };
+        match inst.serialized_bytes(Func::SerializedFMUstateSize, state as usize) {
+            Ok(bytes) => {
+                *size = bytes.len();
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SerializeFMUstate(
+    c: Fmi2Component,
+    state: *mut c_void,
+    out: *mut c_char,
+    size: size_t,
+) -> Fmi2Status {
+    call(c, Func::SerializeFMUstate, |inst| {
+        let bytes = match inst.serialized_bytes(Func::SerializeFMUstate, state as usize) {
+            Ok(b) => b,
+            Err(s) => return s,
+        };
+        if size < bytes.len() {
+            let need = bytes.len();
+            return inst.fail(
+                Func::SerializeFMUstate,
+                &format!("size = {size} is less than fmi2SerializedFMUstateSize = {need}"),
+            );
+        }
+        let Some(out) = slice_mut(out as *mut u8, bytes.len()) else {
+            return null_argument(inst, Func::SerializeFMUstate, "serializedState");
+        };
+        out.copy_from_slice(&bytes);
+        Status::Ok
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2DeSerializeFMUstate(
+    c: Fmi2Component,
+    bytes: *const c_char,
+    size: size_t,
+    state: *mut *mut c_void,
+) -> Fmi2Status {
+    call(c, Func::DeSerializeFMUstate, |inst| {
+        let Some(bytes) = slice(bytes as *const u8, size) else {
+            return null_argument(inst, Func::DeSerializeFMUstate, "serializedState");
+        };
+        // SAFETY: a non-NULL pointer to the importer's fmi2FMUstate variable.
+        let Some(slot) = (unsafe { state.as_mut() }) else {
+            return inst.fail(
+                Func::DeSerializeFMUstate,
+                "argument FMUstate must not be NULL",
+            );
+        };
+        match inst.deserialize_fmu_state(bytes) {
+            Ok(handle) => {
+                *slot = handle as *mut c_void;
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetDirectionalDerivative(
+    c: Fmi2Component,
+    _unknown: *const u32,
+    _n_unknown: size_t,
+    _known: *const u32,
+    _n_known: size_t,
+    _dv_known: *const f64,
+    _dv_unknown: *mut f64,
+) -> Fmi2Status {
+    call(c, Func::GetDirectionalDerivative, |inst| {
+        inst.unsupported(
+            Func::GetDirectionalDerivative,
+            "providesDirectionalDerivative is false",
+        )
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetRealInputDerivatives(
+    c: Fmi2Component,
+    _vr: *const u32,
+    _n: size_t,
+    _order: *const c_int,
+    _value: *const f64,
+) -> Fmi2Status {
+    call(c, Func::SetRealInputDerivatives, |inst| {
+        inst.unsupported(
+            Func::SetRealInputDerivatives,
+            "canInterpolateInputs is false: inputs are held over a step",
+        )
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetRealOutputDerivatives(
+    c: Fmi2Component,
+    _vr: *const u32,
+    _n: size_t,
+    _order: *const c_int,
+    _value: *mut f64,
+) -> Fmi2Status {
+    call(c, Func::GetRealOutputDerivatives, |inst| {
+        inst.unsupported(
+            Func::GetRealOutputDerivatives,
+            "maxOutputDerivativeOrder is 0",
+        )
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2DoStep(
+    c: Fmi2Component,
+    tc: f64,
+    h: f64,
+    _no_set_prior: Fmi2Boolean,
+) -> Fmi2Status {
+    // noSetFMUStatePriorToCurrentPoint only permits discarding history; this FMU keeps none.
+    call(c, Func::DoStep, |inst| inst.do_step(tc, h))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
+    // Never allowed: fmi2DoStep is synchronous, so no step is ever in progress.
+    call(c, Func::CancelStep, |_| Status::Error)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetStatus(
+    c: Fmi2Component,
+    _kind: c_int,
+    value: *mut Fmi2Status,
+) -> Fmi2Status {
+    call(c, Func::GetStatus, |inst| {
+        if value.is_null() {
+            return inst.fail(Func::GetStatus, "argument value must not be NULL");
+        }
+        inst.log(
+            Status::Discard,
+            "fmi2GetStatus: no asynchronous step is ever pending",
+        );
+        Status::Discard
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetRealStatus(c: Fmi2Component, kind: c_int, value: *mut f64) -> Fmi2Status {
+    call(c, Func::GetRealStatus, |inst| {
+        // SAFETY: a non-NULL pointer to the importer's fmi2Real.
+        let Some(value) = (unsafe { value.as_mut() }) else {
+            return inst.fail(Func::GetRealStatus, "argument value must not be NULL");
+        };
+        if kind == 2 {
+            *value = inst.last_successful_time();
+            Status::Ok
+        } else {
+            inst.log(
+                Status::Discard,
+                &format!("fmi2GetRealStatus: status kind {kind} has no Real value"),
+            );
+            Status::Discard
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetIntegerStatus(
+    c: Fmi2Component,
+    kind: c_int,
+    value: *mut c_int,
+) -> Fmi2Status {
+    call(c, Func::GetIntegerStatus, |inst| {
+        if value.is_null() {
+            return inst.fail(Func::GetIntegerStatus, "argument value must not be NULL");
+        }
+        inst.log(
+            Status::Discard,
+            &format!("fmi2GetIntegerStatus: status kind {kind} has no Integer value"),
+        );
+        Status::Discard
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetBooleanStatus(
+    c: Fmi2Component,
+    kind: c_int,
+    value: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    call(c, Func::GetBooleanStatus, |inst| {
+        // SAFETY: a non-NULL pointer to the importer's fmi2Boolean.
+        let Some(value) = (unsafe { value.as_mut() }) else {
+            return inst.fail(Func::GetBooleanStatus, "argument value must not be NULL");
+        };
+        if kind == 3 {
+            *value = 0; // The slave never asks to end the simulation.
+            Status::Ok
+        } else {
+            inst.log(
+                Status::Discard,
+                &format!("fmi2GetBooleanStatus: status kind {kind} has no Boolean value"),
+            );
+            Status::Discard
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetStringStatus(
+    c: Fmi2Component,
+    kind: c_int,
+    value: *mut Fmi2String,
+) -> Fmi2Status {
+    call(c, Func::GetStringStatus, |inst| {
+        if value.is_null() {
+            return inst.fail(Func::GetStringStatus, "argument value must not be NULL");
+        }
+        inst.log(
+            Status::Discard,
+            &format!("fmi2GetStringStatus: status kind {kind} has no String value"),
+        );
+        Status::Discard
+    })
+}

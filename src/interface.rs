@@ -1,0 +1,115 @@
+//! The description of an FMU's variables, as build.rs generates it from modelDescription/*.xml.
+//! The FMI layer checks every get and set against it; the models only map value references.
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+    Enumeration,
+    Boolean,
+    String,
+}
+
+impl VarType {
+    /// The fmi2Get/Set function family that reaches a variable of this type.
+    pub fn base(self) -> BaseType {
+        match self {
+            VarType::Real => BaseType::Real,
+            VarType::Integer | VarType::Enumeration => BaseType::Integer,
+            VarType::Boolean => BaseType::Boolean,
+            VarType::String => BaseType::String,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BaseType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl BaseType {
+    pub fn name(self) -> &'static str {
+        match self {
+            BaseType::Real => "Real",
+            BaseType::Integer => "Integer",
+            BaseType::Boolean => "Boolean",
+            BaseType::String => "String",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Start {
+    Number(f64),
+    String(&'static str),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Variable {
+    pub name: &'static str,
+    pub vr: u32,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub initial: Initial,
+    pub start: Option<Start>,
+}
+
+#[derive(Debug)]
+pub struct Interface {
+    pub model_identifier: &'static str,
+    pub guid: &'static str,
+    /// The packaged modelDescription.xml, GUID filled in.
+    pub model_description: &'static str,
+    pub variables: &'static [Variable],
+    /// Value references listed under ModelStructure/InitialUnknowns.
+    pub initial_unknowns: &'static [u32],
+    pub log_categories: &'static [&'static str],
+    /// DefaultExperiment/@tolerance: the integrator's relative tolerance unless the importer sets one.
+    pub default_tolerance: f64,
+}
+
+impl Interface {
+    /// The variable with this value reference reached through the `base` family of functions.
+    pub fn find(&self, base: BaseType, vr: u32) -> Option<&'static Variable> {
+        self.variables
+            .iter()
+            .find(|v| v.vr == vr && v.ty.base() == base)
+    }
+
+    pub fn by_name(&self, name: &str) -> Option<&'static Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+}
+
+include!(concat!(env!("OUT_DIR"), "/interfaces.rs"));
