@@ -20,16 +20,17 @@ type Fmi2String = *const c_char;
 type Fmi2Boolean = c_int;
 type Fmi2Status = c_int;
 
-type LoggerFn =
+/// fmi2CallbackLogger.
+pub type LoggerFn =
     unsafe extern "C" fn(*mut c_void, Fmi2String, Fmi2Status, Fmi2String, Fmi2String, ...);
 
 #[repr(C)]
 pub struct CallbackFunctions {
-    logger: Option<LoggerFn>,
-    allocate_memory: Option<unsafe extern "C" fn(size_t, size_t) -> *mut c_void>,
-    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
-    step_finished: Option<unsafe extern "C" fn(*mut c_void, Fmi2Status)>,
-    component_environment: *mut c_void,
+    pub logger: Option<LoggerFn>,
+    pub allocate_memory: Option<unsafe extern "C" fn(size_t, size_t) -> *mut c_void>,
+    pub free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    pub step_finished: Option<unsafe extern "C" fn(*mut c_void, Fmi2Status)>,
+    pub component_environment: *mut c_void,
 }
 
 /// The importer's logger and environment; the importer promises both stay valid while the

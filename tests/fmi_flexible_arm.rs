@@ -1,0 +1,356 @@
+//! The FlexibleArm FMU called in-process through its exported C functions.
+
+mod common;
+
+use common::*;
+use flexarm_fmu::fmi2::exports::*;
+use flexarm_fmu::interface::flexible_arm::{vr, INTERFACE};
+use flexarm_fmu::interface::{BaseType, Causality, VarType, Variability};
+use std::ptr::null_mut;
+
+fn plant() -> Fmu {
+    Fmu::instantiate(INTERFACE.guid).expect("the plant instantiates")
+}
+
+const STATE: [u32; 6] = [
+    vr::THETA,
+    vr::DELTA_1,
+    vr::DELTA_2,
+    vr::THETA_DOT,
+    vr::DELTA_DOT_1,
+    vr::DELTA_DOT_2,
+];
+
+fn run(fmu: &Fmu, t0: f64, h: f64, steps: usize, torque: impl Fn(f64) -> f64) -> f64 {
+    let mut t = t0;
+    for i in 0..steps {
+        assert_eq!(fmu.set_real(vr::TORQUE, torque(t)), OK);
+        assert_eq!(fmu.step(t, h), OK, "{:?}", fmu.messages());
+        t = t0 + (i + 1) as f64 * h;
+    }
+    t
+}
+
+#[test]
+fn a_wrong_guid_is_refused_with_a_reason() {
+    assert!(Fmu::instantiate("{00000000-0000-0000-0000-000000000000}").is_none());
+    let log: Box<Log> = Box::default();
+    let cb = callbacks(&log);
+    let c = fmi2Instantiate(
+        c"x".as_ptr(),
+        1,
+        c"{bad}".as_ptr(),
+        c"file:///".as_ptr(),
+        &*cb,
+        0,
+        0,
+    );
+    assert!(c.is_null());
+    let messages = log.lock().unwrap();
+    assert!(
+        messages[0].2.contains("fmuGUID {bad} matches no model"),
+        "{messages:?}"
+    );
+}
+
+#[test]
+fn model_exchange_and_empty_names_are_refused() {
+    assert!(Fmu::instantiate_with("test", 0, INTERFACE.guid).is_none());
+    assert!(Fmu::instantiate_with("", 1, INTERFACE.guid).is_none());
+}
+
+#[test]
+fn the_logger_gets_the_component_environment_and_a_copied_instance_name() {
+    let fmu = plant();
+    // An error message can only have reached our Log through componentEnvironment.
+    assert_eq!(fmu.set_real(vr::THETA, 1.0), ERROR);
+    let log = fmu.log.lock().unwrap();
+    assert_eq!(log[0].0, ERROR);
+    assert_eq!(log[0].1, "logStatusError");
+    assert!(
+        log[0].2.contains("theta is calculated by the FMU"),
+        "{log:?}"
+    );
+}
+
+#[test]
+fn open_loop_constant_torque_matches_the_momentum_balance() {
+    let fmu = plant();
+    fmu.initialize();
+    let t = run(&fmu, 0.0, 1e-3, 1500, |_| 2.0);
+    assert_eq!(fmu.get_real(vr::TIME), t);
+    // d(angular momentum)/dt = T exactly, whatever the beam does.
+    assert!((fmu.get_real(vr::ANGULAR_MOMENTUM) - 2.0 * 1.5).abs() < 1e-8);
+    assert!(
+        fmu.get_real(vr::DELTA_1) < 0.0,
+        "the beam lags behind an accelerating hub"
+    );
+}
+
+#[test]
+fn tip_outputs_are_consistent() {
+    let fmu = plant();
+    fmu.initialize();
+    run(&fmu, 0.0, 1e-3, 500, |t| if t < 0.2 { 10.0 } else { -10.0 });
+    let [theta, d1, d2, x, y, w] = fmu.reals(&[
+        vr::THETA,
+        vr::DELTA_1,
+        vr::DELTA_2,
+        vr::TIP_X,
+        vr::TIP_Y,
+        vr::TIP_DEFLECTION,
+    ])[..] else {
+        unreachable!()
+    };
+    let w_expected = 1.600_224_319_4 * d1 - 0.525_114_738_5 * d2;
+    assert!((w - w_expected).abs() < 1e-9 * w.abs().max(1e-6));
+    assert!((x - (1.2 * theta.cos() - w * theta.sin())).abs() < 1e-12);
+    assert!((y - (1.2 * theta.sin() + w * theta.cos())).abs() < 1e-12);
+}
+
+#[test]
+fn a_non_finite_torque_is_discarded_and_changes_nothing() {
+    let fmu = plant();
+    fmu.initialize();
+    run(&fmu, 0.0, 1e-3, 100, |_| 1.0);
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert_eq!(fmu.set_real(vr::TORQUE, bad), DISCARD);
+        assert_eq!(fmu.get_real(vr::TORQUE), 1.0);
+    }
+    // Still usable: the next step is the one the old torque gives.
+    let reference = plant();
+    reference.initialize();
+    run(&reference, 0.0, 1e-3, 101, |_| 1.0);
+    assert_eq!(fmu.step(0.1, 1e-3), OK);
+    assert_eq!(fmu.reals(&STATE), reference.reals(&STATE));
+}
+
+#[test]
+fn bad_parameters_are_errors_that_name_the_parameter() {
+    let cases = [
+        (vr::M_BEAM, 0.0, "m_beam"),
+        (vr::L, -1.0, "L"),
+        (vr::EI, f64::NAN, "EI"),
+        (vr::J_H, -1.0, "J_h"),
+        (vr::J_PAYLOAD, f64::INFINITY, "J_payload"),
+        (vr::M_PAYLOAD, -0.1, "m_payload"),
+    ];
+    for (r, v, name) in cases {
+        let fmu = plant();
+        assert_eq!(fmu.set_real(r, v), ERROR, "{name}");
+        assert!(
+            fmu.last_message().contains(&format!("parameter {name} = ")),
+            "{}",
+            fmu.last_message()
+        );
+        // The standard's remedy after fmi2Error: fmi2Reset, and the defaults are back.
+        assert_eq!(fmi2Reset(fmu.c), OK);
+        fmu.initialize();
+        assert_eq!(fmu.reals(&[vr::THETA])[0], 0.0);
+    }
+    // A combination is checked when the parameters are final.
+    let fmu = plant();
+    assert_eq!(fmu.set_real(vr::A_2, 1.42), OK);
+    assert_eq!(fmu.setup(None, 0.0, None), OK);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), ERROR);
+    assert!(
+        fmu.last_message().contains("a[2]"),
+        "{}",
+        fmu.last_message()
+    );
+}
+
+#[test]
+fn the_model_parameter_is_an_enumeration() {
+    let fmu = plant();
+    assert_eq!(fmu.set_integer(vr::MODEL, 3), ERROR);
+    assert!(fmu.last_message().contains("not an item of ModelVariant"));
+    let fmu = plant();
+    assert_eq!(fmu.set_integer(vr::MODEL, 2), OK);
+    fmu.initialize();
+    run(&fmu, 0.0, 1e-3, 200, |_| 5.0);
+    let e = fmu.get_real(vr::ENERGY);
+    run(&fmu, 0.2, 1e-3, 300, |_| 0.0);
+    assert!(
+        (fmu.get_real(vr::ENERGY) - e).abs() < 1e-6 * e,
+        "the full model conserves energy"
+    );
+}
+
+#[test]
+fn fmu_state_rollback_continues_bit_identically() {
+    let fmu = plant();
+    fmu.initialize();
+    run(&fmu, 0.0, 1e-3, 300, |t| 5.0 * (7.0 * t).sin());
+    let mut state = null_mut();
+    assert_eq!(fmi2GetFMUstate(fmu.c, &mut state), OK);
+    run(&fmu, 0.3, 1e-3, 200, |_| -3.0);
+    let first = fmu.reals(&STATE);
+    assert_eq!(fmi2SetFMUstate(fmu.c, state), OK);
+    assert_eq!(fmu.get_real(vr::TIME), 0.3);
+    run(&fmu, 0.3, 1e-3, 200, |_| -3.0);
+    assert_eq!(fmu.reals(&STATE), first);
+    assert_eq!(fmi2FreeFMUstate(fmu.c, &mut state), OK);
+    assert!(state.is_null());
+    // A freed state is gone; using it is an error, not a crash.
+    assert_eq!(fmi2SetFMUstate(fmu.c, 1 as *mut _), ERROR);
+}
+
+#[test]
+fn serialized_state_restores_in_another_instance_bit_identically() {
+    let a = plant();
+    a.initialize();
+    run(&a, 0.0, 1e-3, 250, |t| 4.0 * (3.0 * t).cos());
+    let mut state = null_mut();
+    assert_eq!(fmi2GetFMUstate(a.c, &mut state), OK);
+    let mut size = 0;
+    assert_eq!(fmi2SerializedFMUstateSize(a.c, state, &mut size), OK);
+    let mut bytes = vec![0 as libc::c_char; size];
+    assert_eq!(
+        fmi2SerializeFMUstate(a.c, state, bytes.as_mut_ptr(), size),
+        OK
+    );
+
+    let b = plant();
+    let mut restored = null_mut();
+    assert_eq!(
+        fmi2DeSerializeFMUstate(b.c, bytes.as_ptr(), size, &mut restored),
+        OK,
+        "{:?}",
+        b.messages()
+    );
+    assert_eq!(fmi2SetFMUstate(b.c, restored), OK);
+    run(&a, 0.25, 1e-3, 100, |_| 1.0);
+    run(&b, 0.25, 1e-3, 100, |_| 1.0);
+    assert_eq!(a.reals(&STATE), b.reals(&STATE));
+
+    // Corrupt, truncated and foreign bytes are errors.
+    for spoil in 0..3 {
+        let c = plant();
+        let mut bad = bytes.clone();
+        match spoil {
+            0 => bad[size / 2] ^= 1,
+            1 => bad.truncate(size - 3),
+            _ => bad = vec![7; 64],
+        }
+        let mut s = null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(c.c, bad.as_ptr(), bad.len(), &mut s),
+            ERROR
+        );
+        assert!(s.is_null());
+    }
+}
+
+#[test]
+fn variable_communication_steps_and_exact_landing() {
+    let fmu = plant();
+    fmu.initialize();
+    let mut t = 0.0;
+    for h in [1e-3, 3e-4, 2e-6, 0.05, 1e-3].iter().cycle().take(200) {
+        assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
+        assert_eq!(fmu.step(t, *h), OK);
+        t += h;
+        assert_eq!(fmu.get_real(vr::TIME), t);
+    }
+    // A master that is off by more than round-off is told so.
+    assert_eq!(fmu.step(t + 1e-3, 1e-3), ERROR);
+    assert!(fmu.last_message().contains("currentCommunicationPoint"));
+}
+
+#[test]
+fn stepping_past_the_stop_time_is_an_error() {
+    let fmu = plant();
+    assert_eq!(fmu.setup(None, 0.0, Some(0.01)), OK);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), OK);
+    assert_eq!(fmu.step(0.0, 0.01), OK);
+    assert_eq!(fmu.step(0.01, 0.01), ERROR);
+    assert!(fmu.last_message().contains("stopTime"));
+}
+
+/// One source of truth: every variable of the modelDescription reaches the model through the
+/// generated table, and the GUID is the hash of the XML text.
+#[test]
+fn the_interface_and_the_model_cannot_drift_apart() {
+    let fmu = plant();
+    for v in INTERFACE.variables {
+        if v.causality == Causality::Parameter {
+            let s = match v.ty {
+                VarType::Real => fmu.set_real(
+                    v.vr,
+                    match v.start {
+                        Some(flexarm_fmu::interface::Start::Number(x)) => x,
+                        _ => unreachable!(),
+                    },
+                ),
+                _ => fmu.set_integer(v.vr, 1),
+            };
+            assert_eq!(s, OK, "{} is not settable: {:?}", v.name, fmu.messages());
+        }
+    }
+    fmu.initialize();
+    assert_eq!(fmu.step(0.0, 1e-3), OK);
+    for v in INTERFACE.variables {
+        let status = match v.ty.base() {
+            BaseType::Real => fmi2GetReal(fmu.c, &v.vr, 1, &mut 0.0),
+            BaseType::Integer => fmi2GetInteger(fmu.c, &v.vr, 1, &mut 0),
+            _ => unreachable!("FlexibleArm has no Boolean or String variables"),
+        };
+        assert_eq!(
+            status,
+            OK,
+            "{} is not readable: {:?}",
+            v.name,
+            fmu.messages()
+        );
+    }
+    assert!(INTERFACE
+        .variables
+        .iter()
+        .all(|v| v.causality != Causality::Parameter || v.variability == Variability::Fixed));
+
+    let source = std::fs::read_to_string("modelDescription/FlexibleArm.xml").unwrap();
+    assert_eq!(
+        INTERFACE.model_description,
+        source.replace("@GUID@", INTERFACE.guid)
+    );
+    let fnv = |offset: u64| {
+        source
+            .bytes()
+            .fold(offset, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+    };
+    let (a, b) = (fnv(0xcbf2_9ce4_8422_2325), fnv(0x6c62_272e_07bb_0142));
+    assert!(
+        INTERFACE.guid.starts_with(&format!("{{{:08x}-", a >> 32))
+            && INTERFACE
+                .guid
+                .ends_with(&format!("{:012x}}}", b & 0xffff_ffff_ffff))
+    );
+}
+
+#[test]
+fn many_instances_in_threads_match_serial_runs() {
+    let serial: Vec<Vec<f64>> = (0..4)
+        .map(|k| {
+            let fmu = plant();
+            fmu.initialize();
+            run(&fmu, 0.0, 1e-3, 300, move |t| k as f64 * (5.0 * t).sin());
+            fmu.reals(&STATE)
+        })
+        .collect();
+    let threads: Vec<_> = (0..4)
+        .map(|k| {
+            std::thread::spawn(move || {
+                let fmu = plant();
+                fmu.initialize();
+                run(&fmu, 0.0, 1e-3, 300, move |t| k as f64 * (5.0 * t).sin());
+                fmu.reals(&STATE)
+            })
+        })
+        .collect();
+    for (k, t) in threads.into_iter().enumerate() {
+        assert_eq!(t.join().unwrap(), serial[k]);
+    }
+}
