@@ -191,10 +191,11 @@ fn fmu_state_rollback_continues_bit_identically() {
     assert_eq!(fmu.get_real(vr::TIME), 0.3);
     run(&fmu, 0.3, 1e-3, 200, |_| -3.0);
     assert_eq!(fmu.reals(&STATE), first);
+    let freed = state;
     assert_eq!(fmi2FreeFMUstate(fmu.c, &mut state), OK);
     assert!(state.is_null());
     // A freed state is gone; using it is an error, not a crash.
-    assert_eq!(fmi2SetFMUstate(fmu.c, 1 as *mut _), ERROR);
+    assert_eq!(fmi2SetFMUstate(fmu.c, freed), ERROR);
 }
 
 #[test]
