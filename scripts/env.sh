@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Creates .venv with the pinned Python packages (idempotent); prints nothing when up to date.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+venv="$root/.venv"
+stamp="$venv/.requirements"
+if [ ! -x "$venv/bin/python" ]; then
+  python3 -m venv "$venv"
+fi
+if ! cmp -s "$root/tests/requirements.txt" "$stamp"; then
+  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$root/tests/requirements.txt"
+  cp "$root/tests/requirements.txt" "$stamp"
+fi

@@ -1,0 +1,19 @@
+"""Shared fixtures: the packaged FMUs (built by scripts/build-fmus.sh before pytest runs)."""
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FMUS = ROOT / "fmus"
+
+
+def fmu_path(name):
+    path = FMUS / f"{name}.fmu"
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run scripts/build-fmus.sh first")
+    return str(path)
+
+
+@pytest.fixture(scope="session")
+def plant():
+    return fmu_path("FlexibleArm")
