@@ -291,7 +291,7 @@ fn main() {
         writeln!(rust, "    }}").unwrap();
         writeln!(
             rust,
-            "    pub static VARIABLES: [Variable; {}] = [",
+            "    #[allow(clippy::approx_constant)] // start values keep the XML digits (pi/2)\n    pub static VARIABLES: [Variable; {}] = [",
             d.vars.len()
         )
         .unwrap();

@@ -8,6 +8,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod arm;
+pub mod control;
 pub mod fmi2;
 pub mod integrator;
 pub mod interface;

@@ -151,7 +151,8 @@ pub extern "C" fn fmi2Instantiate(
     instance_name: Fmi2String,
     fmu_type: c_int,
     guid: Fmi2String,
-    resource_location: Fmi2String,
+    // The FMUs ship no resources; fmpy's container FMU passes NULL here, so it is not required.
+    _resource_location: Fmi2String,
     functions: *const CallbackFunctions,
     _visible: Fmi2Boolean,
     logging_on: Fmi2Boolean,
@@ -195,9 +196,6 @@ pub extern "C" fn fmi2Instantiate(
                 known.join(", ")
             ));
         };
-        if resource_location.is_null() {
-            return refuse("fmuResourceLocation must not be NULL");
-        }
         let instance = Instance::new(
             name,
             model.interface,

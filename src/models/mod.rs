@@ -1,5 +1,6 @@
 //! The FMUs this library implements, each a thin mapping of its modelDescription onto a model.
 
+pub mod arm_controller;
 pub mod flexible_arm;
 
 use crate::interface::Interface;
@@ -11,10 +12,16 @@ pub struct Registered {
     pub create: fn() -> Box<dyn Model>,
 }
 
-pub static REGISTRY: &[Registered] = &[Registered {
-    interface: &crate::interface::flexible_arm::INTERFACE,
-    create: flexible_arm::FlexibleArm::create,
-}];
+pub static REGISTRY: &[Registered] = &[
+    Registered {
+        interface: &crate::interface::flexible_arm::INTERFACE,
+        create: flexible_arm::FlexibleArm::create,
+    },
+    Registered {
+        interface: &crate::interface::arm_controller::INTERFACE,
+        create: arm_controller::ArmController::create,
+    },
+];
 
 pub fn by_guid(guid: &str) -> Option<&'static Registered> {
     REGISTRY.iter().find(|r| r.interface.guid == guid)

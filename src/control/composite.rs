@@ -1,0 +1,314 @@
+//! The paper's two controllers for the one-link arm: computed torque (2) and the composite
+//! slow/fast law (17)-(20) built on the singular perturbation model (3)-(16).
+//!
+//! The arm moves in the horizontal plane, so f1 = f2 = 0 and, at delta = 0, M and hence
+//! H = M^-1 (3) do not depend on theta: every gain is a constant computed once, and the laws are
+//! allocation-free functions of the measured state, fit for an FMU's doStep.
+
+use super::care::{lqr, CareError};
+use crate::arm::ArmMatrices;
+use nalgebra::{Complex, DMatrix};
+use std::fmt;
+
+/// Tuning of both laws; the paper's values are `ControlParams::paper()`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlParams {
+    /// Position gain k_p of (2)/(18).
+    pub k_p: f64,
+    /// Velocity gain k_v of (2)/(18).
+    pub k_v: f64,
+    /// LQR state weight: Q = q I on (eta1, eta2).
+    pub q: f64,
+    /// LQR input weight R = r on T_f.
+    pub r: f64,
+}
+
+impl ControlParams {
+    /// Section 4: k_p = omega_n^2, k_v = 2 omega_n with omega_n = 4 rad/s (23), well below the
+    /// first clamped frequency (~26 rad/s) so the rigid loop does not excite it; Q = 30 I, R = 5.
+    pub fn paper() -> Self {
+        ControlParams {
+            k_p: 16.0,
+            k_v: 8.0,
+            q: 30.0,
+            r: 5.0,
+        }
+    }
+}
+
+/// The desired joint trajectory at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reference {
+    pub theta: f64,
+    pub theta_dot: f64,
+    pub theta_ddot: f64,
+}
+
+/// What the controller measures: hub angle and rate, modal deflections and their rates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmMeasurement<'a> {
+    pub theta: f64,
+    pub theta_dot: f64,
+    pub delta: &'a [f64],
+    pub delta_dot: &'a [f64],
+}
+
+/// Why a controller cannot be designed from these parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DesignError {
+    /// An LQR weight is not finite and > 0 (q = 0 would leave the fast modes undamped, r <= 0
+    /// makes the cost unbounded below).
+    InvalidWeight { name: &'static str, value: f64 },
+    /// k_p or k_v not finite and > 0.
+    UnstableRigidLoop { k_p: f64, k_v: f64 },
+    /// The arm matrices cannot be split as (3)-(7) requires.
+    InvalidArm(String),
+    /// The boundary-layer pair (19) admits no stabilizing LQR.
+    FastNotStabilizable(CareError),
+    /// The fast closed loop came out with an eigenvalue off the open left half plane.
+    FastNotHurwitz { eigenvalue: Complex<f64> },
+}
+
+impl fmt::Display for DesignError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DesignError::InvalidWeight { name, value } => write!(
+                f,
+                "LQR weight {name} = {value} must be finite and > 0 for the fast control (20) \
+                 to be a well-posed regulator"
+            ),
+            DesignError::UnstableRigidLoop { k_p, k_v } => write!(
+                f,
+                "k_p = {k_p}, k_v = {k_v}: both must be finite and > 0, otherwise the rigid \
+                 tracking-error dynamics s^2 + k_v s + k_p of (2)/(18) is not asymptotically stable"
+            ),
+            DesignError::InvalidArm(why) => write!(f, "arm model unusable for the design: {why}"),
+            DesignError::FastNotStabilizable(e) => {
+                write!(
+                    f,
+                    "the boundary-layer system (19) cannot be stabilized: {e}"
+                )
+            }
+            DesignError::FastNotHurwitz { eigenvalue } => write!(
+                f,
+                "the fast closed loop (16) with (20) has the eigenvalue {eigenvalue}, not in the \
+                 open left half plane"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for DesignError {}
+
+/// The singular perturbation model of the arm at delta = 0: the pieces of (3)-(16) that the
+/// composite law needs. K enters through its diagonal only, as in (5)-(6) and the paper's plant
+/// equations: the off-diagonal coupling of the integrated K (under 0.2% for the paper's shapes)
+/// has no place in the scaling zeta = k k_tilde delta.
+#[derive(Debug, Clone)]
+pub struct SingularPerturbation {
+    /// M11, the rigid-arm inertia of (11)/(13).
+    pub m11: f64,
+    /// H21 and H22 of (3).
+    pub h21: Vec<f64>,
+    pub h22: DMatrix<f64>,
+    /// k_i of (5), the diagonal of K.
+    pub spring_constants: Vec<f64>,
+    /// The common scale k = min k_i, mu = 1/k and epsilon = sqrt(mu).
+    pub k: f64,
+    pub mu: f64,
+    pub epsilon: f64,
+    /// H22^-1 H21: the quasi-steady elastic force (9) is zeta_bar = this * T_bar.
+    pub zeta_bar_gain: Vec<f64>,
+    /// The boundary-layer pair (19) in the fast time tau = t / epsilon, scaled by k_tilde as
+    /// (8b) implies: A = [[0, I], [-k_tilde H22, 0]], B = [[0], [k_tilde H21]].
+    pub a_fast: DMatrix<f64>,
+    pub b_fast: DMatrix<f64>,
+}
+
+impl SingularPerturbation {
+    pub fn new(mats: &ArmMatrices) -> Result<Self, DesignError> {
+        let n = mats.n;
+        let bad = |why: String| Err(DesignError::InvalidArm(why));
+        if n == 0 {
+            return bad("there are no elastic modes to control".into());
+        }
+        if mats.mass.shape() != (n + 1, n + 1) || mats.stiffness.shape() != (n, n) {
+            return bad(format!("matrix sizes do not match n = {n} modes"));
+        }
+        if mats
+            .mass
+            .iter()
+            .chain(mats.stiffness.iter())
+            .any(|v| !v.is_finite())
+        {
+            return bad("the mass or stiffness matrix has a NaN or infinite entry".into());
+        }
+        let h = match mats.mass.clone().cholesky() {
+            Some(c) => c.inverse(),
+            None => return bad("the mass matrix is not positive definite".into()),
+        };
+        let spring_constants = mats.spring_constants();
+        if let Some(k) = spring_constants.iter().find(|k| k.is_nan() || **k <= 0.0) {
+            return bad(format!(
+                "spring constant {k} must be > 0 for the scaling (5)"
+            ));
+        }
+        let k = spring_constants
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let h21: Vec<f64> = (0..n)
+            .map(|i| 0.5 * (h[(i + 1, 0)] + h[(0, i + 1)]))
+            .collect();
+        let h22 = h.view((1, 1), (n, n)).into_owned();
+        let h22 = (&h22 + h22.transpose()) * 0.5;
+        // A principal block of the positive definite H: always factorizable.
+        let Some(h22_chol) = h22.clone().cholesky() else {
+            return bad("H22 is not positive definite".into());
+        };
+        let zeta_bar_gain = h22_chol.solve(&nalgebra::DVector::from_column_slice(&h21));
+        let mut a_fast = DMatrix::zeros(2 * n, 2 * n);
+        let mut b_fast = DMatrix::zeros(2 * n, 1);
+        for i in 0..n {
+            let k_tilde = spring_constants[i] / k;
+            a_fast[(i, n + i)] = 1.0;
+            for j in 0..n {
+                a_fast[(n + i, j)] = -k_tilde * h22[(i, j)];
+            }
+            b_fast[(n + i, 0)] = k_tilde * h21[i];
+        }
+        Ok(SingularPerturbation {
+            m11: mats.mass[(0, 0)],
+            h21,
+            h22,
+            spring_constants,
+            k,
+            mu: 1.0 / k,
+            epsilon: (1.0 / k).sqrt(),
+            zeta_bar_gain: zeta_bar_gain.iter().copied().collect(),
+            a_fast,
+            b_fast,
+        })
+    }
+}
+
+/// Both controllers' constants, designed once per parameter set.
+#[derive(Debug, Clone)]
+pub struct CompositeDesign {
+    pub params: ControlParams,
+    pub n: usize,
+    pub m11: f64,
+    /// H22^-1 H21, see `SingularPerturbation::zeta_bar_gain`.
+    pub zeta_bar_gain: Vec<f64>,
+    pub spring_constants: Vec<f64>,
+    pub epsilon: f64,
+    pub mu: f64,
+    /// The fast gains of (20), with the sign convention T_f = -(k_pf . eta1 + k_vf . eta2), the
+    /// one under which the paper's printed values come out of the LQR.
+    pub k_pf: Vec<f64>,
+    pub k_vf: Vec<f64>,
+    /// Eigenvalues of the fast closed loop, in the fast time scale tau = t / epsilon (divide by
+    /// epsilon for rad/s).
+    pub fast_eigenvalues: Vec<Complex<f64>>,
+}
+
+impl CompositeDesign {
+    pub fn new(mats: &ArmMatrices, params: &ControlParams) -> Result<Self, DesignError> {
+        for (name, value) in [("q", params.q), ("r", params.r)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(DesignError::InvalidWeight { name, value });
+            }
+        }
+        let gains_ok = |g: f64| g.is_finite() && g > 0.0;
+        if !(gains_ok(params.k_p) && gains_ok(params.k_v)) {
+            return Err(DesignError::UnstableRigidLoop {
+                k_p: params.k_p,
+                k_v: params.k_v,
+            });
+        }
+        let sp = SingularPerturbation::new(mats)?;
+        let n = mats.n;
+        let q = DMatrix::identity(2 * n, 2 * n) * params.q;
+        let r = DMatrix::from_element(1, 1, params.r);
+        let design =
+            lqr(&sp.a_fast, &sp.b_fast, &q, &r).map_err(DesignError::FastNotStabilizable)?;
+        if let Some(&eigenvalue) = design
+            .closed_loop_eigenvalues
+            .iter()
+            .find(|l| l.re.is_nan() || l.re >= 0.0)
+        {
+            return Err(DesignError::FastNotHurwitz { eigenvalue });
+        }
+        Ok(CompositeDesign {
+            params: *params,
+            n,
+            m11: sp.m11,
+            zeta_bar_gain: sp.zeta_bar_gain,
+            spring_constants: sp.spring_constants,
+            epsilon: sp.epsilon,
+            mu: sp.mu,
+            k_pf: (0..n).map(|i| design.gain[(0, i)]).collect(),
+            k_vf: (0..n).map(|i| design.gain[(0, n + i)]).collect(),
+            fast_eigenvalues: design.closed_loop_eigenvalues,
+        })
+    }
+
+    /// Computed torque (2), which is also the slow control (18): with f1 = 0 and delta_s = 0 it
+    /// makes the rigid model (13) follow the reference with error dynamics s^2 + k_v s + k_p.
+    pub fn computed_torque(&self, reference: Reference, state: &ArmMeasurement) -> f64 {
+        let p = &self.params;
+        self.m11
+            * (reference.theta_ddot
+                + p.k_v * (reference.theta_dot - state.theta_dot)
+                + p.k_p * (reference.theta - state.theta))
+    }
+
+    /// The composite law (17): T = T_bar + T_f, with T_f of (20) acting on the deviation of the
+    /// elastic forces from their quasi-steady value (15). Panics if `delta` or `delta_dot` does
+    /// not have `n` entries.
+    pub fn composite(&self, reference: Reference, state: &ArmMeasurement) -> f64 {
+        let t_bar = self.computed_torque(reference, state);
+        t_bar + self.fast_torque(t_bar, state)
+    }
+
+    /// T_f = -(k_pf . eta1 + k_vf . eta2) with zeta = diag(k_i) delta (6),
+    /// eta1 = zeta - zeta_bar(T_bar) and eta2 = epsilon d(zeta)/dt (12), (15). Exposed apart from
+    /// `composite` so a controller can report the slow and fast parts. Panics on a `delta` or
+    /// `delta_dot` of the wrong length: that is a wiring error, not a runtime condition.
+    pub fn fast_torque(&self, t_bar: f64, state: &ArmMeasurement) -> f64 {
+        assert_eq!(
+            state.delta.len(),
+            self.n,
+            "delta must have one entry per mode"
+        );
+        assert_eq!(
+            state.delta_dot.len(),
+            self.n,
+            "delta_dot must have one entry per mode"
+        );
+        let mut acc = 0.0;
+        for i in 0..self.n {
+            let k_i = self.spring_constants[i];
+            let eta1 = k_i * state.delta[i] - self.zeta_bar_gain[i] * t_bar;
+            let eta2 = self.epsilon * k_i * state.delta_dot[i];
+            acc += self.k_pf[i] * eta1 + self.k_vf[i] * eta2;
+        }
+        -acc
+    }
+
+    /// The quasi-steady deflection delta_bar = diag(k_i)^-1 zeta_bar (9) that the slow torque
+    /// `t_bar` holds the beam at; written into `out` (length n) so the caller can report it.
+    pub fn quasi_steady_deflection(&self, t_bar: f64, out: &mut [f64]) {
+        for ((o, g), k) in out
+            .iter_mut()
+            .zip(&self.zeta_bar_gain)
+            .zip(&self.spring_constants)
+        {
+            *o = g * t_bar / k;
+        }
+    }
+}
+
+#[cfg(test)]
+#[path = "composite_tests.rs"]
+mod tests;

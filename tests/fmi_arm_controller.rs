@@ -1,0 +1,183 @@
+//! The ArmController FMU called in-process: design figures, direct feedthrough, bad designs.
+
+mod common;
+
+use common::*;
+use flexarm_fmu::fmi2::exports::*;
+use flexarm_fmu::interface::arm_controller::{vr, INTERFACE};
+use flexarm_fmu::interface::{flexible_arm, Causality, Start};
+
+fn controller(setup: impl Fn(&Fmu)) -> Fmu {
+    let fmu = Fmu::instantiate(INTERFACE.guid).expect("the controller instantiates");
+    setup(&fmu);
+    fmu
+}
+
+const GAINS: [u32; 4] = [vr::K_PF_1, vr::K_PF_2, vr::K_VF_1, vr::K_VF_2];
+
+#[test]
+fn fast_gains_reproduce_the_paper_within_one_percent() {
+    for (j_h, printed) in [
+        (2.0, [-0.1772, -2.8513, -2.9389, -2.4436]),
+        (0.0, [-0.4380, -17.6052, -2.9425, -2.0143]),
+    ] {
+        let fmu = controller(|f| assert_eq!(f.set_real(vr::J_H, j_h), OK));
+        fmu.initialize();
+        for (got, want) in fmu.reals(&GAINS).iter().zip(printed) {
+            assert!(
+                (got / want - 1.0).abs() < 0.01,
+                "J_h = {j_h}: {got} vs {want}"
+            );
+        }
+        let [w1, w2] = fmu.reals(&[vr::OMEGA_CLAMPED_1, vr::OMEGA_CLAMPED_2])[..] else {
+            unreachable!()
+        };
+        assert!(
+            (w1 - 26.43).abs() < 0.01 && (w2 - 206.66).abs() < 0.01,
+            "{w1} {w2}"
+        );
+        assert!((fmu.get_real(vr::EPSILON) - (1.0f64 / 267.553_685).sqrt()).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn calculated_parameters_are_readable_in_initialization_mode() {
+    let fmu = controller(|_| {});
+    assert_eq!(fmu.setup(None, 0.0, None), OK);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    assert!((fmu.get_real(vr::K_PF_2) + 2.8513).abs() < 1e-3);
+    // Parameters may still change there, and the design follows.
+    assert_eq!(fmu.set_real(vr::J_H, 0.0), OK);
+    assert!((fmu.get_real(vr::K_PF_2) + 17.6052).abs() < 0.02);
+}
+
+/// Direct feedthrough: the torque read right after setting the inputs is the law applied to them.
+#[test]
+fn torque_follows_the_inputs_at_the_same_communication_point() {
+    for law in [1, 2] {
+        let fmu = controller(|f| assert_eq!(f.set_integer(vr::LAW, law), OK));
+        fmu.initialize();
+        let m11 = 2.0 + 0.001 + 0.2 * 1.44 / 3.0 + 0.1 * 1.44;
+        let inputs = [
+            (vr::THETA_REF, 1.0),
+            (vr::THETA_REF_DOT, 0.5),
+            (vr::THETA_REF_DDOT, 0.25),
+            (vr::THETA, 0.2),
+            (vr::THETA_DOT, 0.1),
+        ];
+        for (r, v) in inputs {
+            assert_eq!(fmu.set_real(r, v), OK);
+        }
+        let computed = m11 * (0.25 + 8.0 * (0.5 - 0.1) + 16.0 * (1.0 - 0.2));
+        let slow = fmu.get_real(vr::TORQUE_SLOW);
+        assert!(
+            (slow - computed).abs() < 1e-12 * computed,
+            "{slow} vs {computed}"
+        );
+        // With no deflection the fast part acts on -zeta_bar alone; under computed torque it is 0.
+        let fast = fmu.get_real(vr::TORQUE_FAST);
+        assert_eq!(fast == 0.0, law == 1);
+        assert_eq!(fmu.get_real(vr::TORQUE), slow + fast);
+        // A new deflection changes the composite torque at once, not after a step.
+        assert_eq!(fmu.set_real(vr::DELTA_1, -0.01), OK);
+        let moved = fmu.get_real(vr::TORQUE);
+        assert_eq!(moved != slow + fast, law == 2);
+        assert_eq!(fmu.step(0.0, 1e-3), OK);
+        assert_eq!(fmu.get_real(vr::TORQUE), moved, "the block has no state");
+    }
+}
+
+#[test]
+fn bad_designs_fail_at_exit_initialization_with_the_reason() {
+    let cases: [(u32, f64, &str); 5] = [
+        (vr::Q, 0.0, "LQR weight q = 0"),
+        (vr::R, -5.0, "LQR weight r = -5"),
+        (vr::K_V, 0.0, "not asymptotically stable"),
+        (vr::K_P, -16.0, "not asymptotically stable"),
+        (vr::M_BEAM, 0.0, "parameter m_beam = 0"),
+    ];
+    for (r, v, why) in cases {
+        let fmu = controller(|f| assert_eq!(f.set_real(r, v), OK));
+        assert_eq!(fmu.setup(None, 0.0, None), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+        assert_eq!(fmi2ExitInitializationMode(fmu.c), ERROR);
+        assert!(
+            fmu.last_message().contains(why),
+            "{why}: {}",
+            fmu.last_message()
+        );
+    }
+    let fmu = controller(|_| {});
+    assert_eq!(fmu.set_real(vr::Q, f64::NAN), ERROR);
+    assert!(fmu.last_message().contains("parameter q = NaN"));
+    let fmu = controller(|_| {});
+    assert_eq!(fmu.set_integer(vr::LAW, 0), ERROR);
+}
+
+#[test]
+fn a_non_finite_input_is_discarded() {
+    let fmu = controller(|_| {});
+    fmu.initialize();
+    let before = fmu.get_real(vr::TORQUE);
+    assert_eq!(fmu.set_real(vr::THETA, f64::NAN), DISCARD);
+    assert_eq!(fmu.get_real(vr::TORQUE), before);
+}
+
+/// The controller carries the plant's parameters with the same names and defaults, and reads
+/// the plant's outputs under their own names.
+#[test]
+fn the_interfaces_connect_by_name() {
+    for v in INTERFACE
+        .variables
+        .iter()
+        .filter(|v| v.name.starts_with(['J', 'm', 'L', 'E', 'a']))
+    {
+        if v.causality != Causality::Parameter {
+            continue;
+        }
+        let p = flexible_arm::INTERFACE
+            .by_name(v.name)
+            .unwrap_or_else(|| panic!("the plant has no {}", v.name));
+        assert_eq!(p.start, v.start, "{}", v.name);
+    }
+    for name in [
+        "theta",
+        "theta_dot",
+        "delta[1]",
+        "delta[2]",
+        "delta_dot[1]",
+        "delta_dot[2]",
+    ] {
+        assert_eq!(INTERFACE.by_name(name).unwrap().causality, Causality::Input);
+        assert_eq!(
+            flexible_arm::INTERFACE.by_name(name).unwrap().causality,
+            Causality::Output
+        );
+    }
+    assert_eq!(
+        INTERFACE.by_name("torque").unwrap().causality,
+        Causality::Output
+    );
+    assert_eq!(
+        flexible_arm::INTERFACE.by_name("torque").unwrap().causality,
+        Causality::Input
+    );
+    assert_eq!(
+        INTERFACE.by_name("theta_ref").unwrap().start,
+        Some(Start::Number(std::f64::consts::FRAC_PI_2))
+    );
+    assert_ne!(INTERFACE.guid, flexible_arm::INTERFACE.guid);
+}
+
+#[test]
+fn every_variable_is_reachable() {
+    let fmu = controller(|_| {});
+    fmu.initialize();
+    for v in INTERFACE.variables {
+        let status = match v.ty.base() {
+            flexarm_fmu::interface::BaseType::Real => fmi2GetReal(fmu.c, &v.vr, 1, &mut 0.0),
+            _ => fmi2GetInteger(fmu.c, &v.vr, 1, &mut 0),
+        };
+        assert_eq!(status, OK, "{}: {:?}", v.name, fmu.messages());
+    }
+}
