@@ -1,10 +1,13 @@
 """Shared fixtures: the packaged FMUs (built by scripts/build-fmus.sh before pytest runs)."""
 import pathlib
+import sys
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMUS = ROOT / "fmus"
+# The study's modules (the independent SciPy model of the arm, the container loop) serve the tests too.
+sys.path.insert(0, str(ROOT / "study"))
 
 
 def fmu_path(name):
@@ -17,3 +20,8 @@ def fmu_path(name):
 @pytest.fixture(scope="session")
 def plant():
     return fmu_path("FlexibleArm")
+
+
+@pytest.fixture(scope="session")
+def controller():
+    return fmu_path("ArmController")
