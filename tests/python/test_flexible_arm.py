@@ -147,7 +147,7 @@ def test_get_set_fmu_state_round_trip_is_bit_identical(plant):
 
 RESTORE = """
 import pickle, sys
-sys.path.insert(0, {here!r})
+sys.path[:0] = [{here!r}, {here!r} + '/../../study']
 from test_flexible_arm import run_slave
 from fmpy.fmi2 import FMU2Slave
 import fmpy
