@@ -132,3 +132,26 @@ fn stiff_beam_follows_the_rigid_body_parabola() {
         );
     }
 }
+
+/// The core is written for any number of modes: one, two and four, each conserving energy in
+/// the full model and converging to the clamped frequencies of its own matrices.
+#[test]
+fn any_number_of_modes() {
+    for a in [vec![1.42], vec![1.42, 4.11], vec![1.42, 4.11, 7.2, 10.3]] {
+        let params = ArmParams {
+            a: a.clone(),
+            ..ArmParams::paper()
+        };
+        let (mut dynamics, mut y) = excited(ModelVariant::Full, &params);
+        let e0 = dynamics.energy(&y);
+        run(&mut dynamics, &mut y, 0.0, 1e-3, 1000, 1e-11);
+        assert!(
+            (dynamics.energy(&y) - e0).abs() < 1e-8 * e0,
+            "{} modes",
+            a.len()
+        );
+        let w = ArmMatrices::new(&params).clamped_frequencies(true);
+        assert_eq!(w.len(), a.len());
+        assert!((w[0] - 26.43).abs() < 0.5, "{w:?}");
+    }
+}

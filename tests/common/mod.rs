@@ -12,14 +12,14 @@ pub const DISCARD: c_int = 2;
 pub const ERROR: c_int = 3;
 pub const FATAL: c_int = 4;
 
-/// What the logger received: (status, category, message).
-pub type Log = Mutex<Vec<(c_int, String, String)>>;
+/// What the logger received: (status, category, message, instance name).
+pub type Log = Mutex<Vec<(c_int, String, String, String)>>;
 
 /// The FMU formats every message as ("%s", message), so a non-variadic function taking the one
 /// string argument receives it (x86-64 System V passes it in the same register either way).
 extern "C" fn record(
     env: *mut c_void,
-    _name: *const c_char,
+    name: *const c_char,
     status: c_int,
     category: *const c_char,
     _fmt: *const c_char,
@@ -29,7 +29,7 @@ extern "C" fn record(
     let text = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
     log.lock()
         .unwrap()
-        .push((status, text(category), text(message)));
+        .push((status, text(category), text(message), text(name)));
 }
 
 pub struct Fmu {
@@ -84,7 +84,7 @@ impl Fmu {
             .lock()
             .unwrap()
             .iter()
-            .map(|(_, _, m)| m.clone())
+            .map(|(_, _, m, _)| m.clone())
             .collect()
     }
 
