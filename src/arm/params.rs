@@ -78,6 +78,23 @@ impl ArmParams {
         self.a.len()
     }
 
+    /// The parameter of this FMI name (`J_h`, `m_beam`, `m_payload`, `J_payload`, `L`, `EI`,
+    /// `a[j]`): the one mapping of names to fields, shared by every FMU that carries the plant.
+    pub fn named_mut(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "J_h" => &mut self.j_h,
+            "m_beam" => &mut self.m_beam,
+            "m_payload" => &mut self.m_payload,
+            "J_payload" => &mut self.j_payload,
+            "L" => &mut self.l,
+            "EI" => &mut self.ei,
+            _ => {
+                let j: usize = name.strip_prefix("a[")?.strip_suffix(']')?.parse().ok()?;
+                self.a.get_mut(j.checked_sub(1)?)?
+            }
+        })
+    }
+
     pub fn validate(&self) -> Result<(), ParamError> {
         let positive = [("m_beam", self.m_beam), ("L", self.l), ("EI", self.ei)];
         for (name, v) in positive {

@@ -376,17 +376,31 @@ impl Instance {
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
-        // Check all first: a call that fails sets nothing.
+        self.set_values(Func::SetReal, BaseType::Real, vrs, values, |m, vr, x| {
+            m.set_real(vr, x)
+        })
+    }
+
+    /// fmi2SetReal/Integer: every reference is checked before any value is set, so a call that
+    /// breaks a rule sets nothing; a value the model discards leaves the others set.
+    fn set_values<T: Copy>(
+        &mut self,
+        f: Func,
+        base: BaseType,
+        vrs: &[u32],
+        values: &[T],
+        set: fn(&mut dyn Model, u32, T) -> Result<(), Rejection>,
+    ) -> Status {
         for &vr in vrs {
-            if let Err(s) = self.check_set(Func::SetReal, BaseType::Real, vr) {
+            if let Err(s) = self.check_set(f, base, vr) {
                 return s;
             }
         }
         let mut worst = Status::Ok;
         for (&vr, &x) in vrs.iter().zip(values) {
-            if let Err(r) = self.model.set_real(vr, x) {
-                let v = self.interface.find(BaseType::Real, vr).unwrap();
-                let s = self.rejected(Func::SetReal, v, r);
+            if let Err(r) = set(self.model.as_mut(), vr, x) {
+                let v = self.interface.find(base, vr).expect("checked above");
+                let s = self.rejected(f, v, r);
                 if s >= Status::Error {
                     return s;
                 }
@@ -413,23 +427,13 @@ impl Instance {
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status {
-        for &vr in vrs {
-            if let Err(s) = self.check_set(Func::SetInteger, BaseType::Integer, vr) {
-                return s;
-            }
-        }
-        let mut worst = Status::Ok;
-        for (&vr, &x) in vrs.iter().zip(values) {
-            if let Err(r) = self.model.set_integer(vr, x) {
-                let v = self.interface.find(BaseType::Integer, vr).unwrap();
-                let s = self.rejected(Func::SetInteger, v, r);
-                if s >= Status::Error {
-                    return s;
-                }
-                worst = worst.max(s);
-            }
-        }
-        worst
+        self.set_values(
+            Func::SetInteger,
+            BaseType::Integer,
+            vrs,
+            values,
+            |m, vr, x| m.set_integer(vr, x),
+        )
     }
 
     /// Boolean and String variables: the models have none, but references are still checked.

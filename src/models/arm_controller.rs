@@ -124,23 +124,16 @@ impl ArmController {
     }
 
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
-        let p = &mut self.plant;
         let g = &mut self.gains;
-        Some(match vr {
-            vr::K_P => &mut g.k_p,
-            vr::K_V => &mut g.k_v,
-            vr::Q => &mut g.q,
-            vr::R => &mut g.r,
-            vr::J_H => &mut p.j_h,
-            vr::M_BEAM => &mut p.m_beam,
-            vr::M_PAYLOAD => &mut p.m_payload,
-            vr::J_PAYLOAD => &mut p.j_payload,
-            vr::L => &mut p.l,
-            vr::EI => &mut p.ei,
-            vr::A_1 => &mut p.a[0],
-            vr::A_2 => &mut p.a[1],
-            _ => return None,
-        })
+        match vr {
+            vr::K_P => Some(&mut g.k_p),
+            vr::K_V => Some(&mut g.k_v),
+            vr::Q => Some(&mut g.q),
+            vr::R => Some(&mut g.r),
+            _ => self
+                .plant
+                .named_mut(INTERFACE.find(BaseType::Real, vr)?.name),
+        }
     }
 
     fn calculated(&mut self, vr: u32) -> Option<f64> {

@@ -4,7 +4,7 @@
 use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
 use crate::integrator::{Dopri5, Tolerance};
 use crate::interface::flexible_arm::{vr, INTERFACE};
-use crate::interface::Interface;
+use crate::interface::{BaseType, Interface};
 use crate::model::{Model, Rejection, StepStopped};
 use crate::snapshot::{ReadError, Reader, Writer};
 
@@ -89,20 +89,13 @@ impl FlexibleArm {
     }
 
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
-        let p = &mut self.params;
-        Some(match vr {
-            vr::J_H => &mut p.j_h,
-            vr::M_BEAM => &mut p.m_beam,
-            vr::M_PAYLOAD => &mut p.m_payload,
-            vr::J_PAYLOAD => &mut p.j_payload,
-            vr::L => &mut p.l,
-            vr::EI => &mut p.ei,
-            vr::A_1 => &mut p.a[0],
-            vr::A_2 => &mut p.a[1],
-            vr::THETA_START => &mut self.theta_start,
-            vr::THETA_DOT_START => &mut self.theta_dot_start,
-            _ => return None,
-        })
+        match vr {
+            vr::THETA_START => Some(&mut self.theta_start),
+            vr::THETA_DOT_START => Some(&mut self.theta_dot_start),
+            _ => self
+                .params
+                .named_mut(INTERFACE.find(BaseType::Real, vr)?.name),
+        }
     }
 }
 
