@@ -110,9 +110,9 @@
     <!-- 24 --><ScalarVariable name="EI" valueReference="115" causality="parameter" variability="fixed" description="Plant model: Flexural rigidity, > 0">
       <Real unit="N.m2" start="60" min="0"/></ScalarVariable>
     <!-- 25 --><ScalarVariable name="a[1]" valueReference="116" causality="parameter" variability="fixed" description="Plant model: Eigenvalue of the first mode shape (A.1)">
-      <Real start="1.42" min="0"/></ScalarVariable>
+      <Real start="1.42" min="0" max="30"/></ScalarVariable>
     <!-- 26 --><ScalarVariable name="a[2]" valueReference="117" causality="parameter" variability="fixed" description="Plant model: Eigenvalue of the second mode shape (A.1)">
-      <Real start="4.11" min="0"/></ScalarVariable>
+      <Real start="4.11" min="0" max="30"/></ScalarVariable>
     <!-- 27 --><ScalarVariable name="k_pf[1]" valueReference="200" causality="calculatedParameter" variability="fixed" initial="calculated" description="Fast gain on eta1 of mode 1 (T_f = -(k_pf . eta1 + k_vf . eta2))">
       <Real/></ScalarVariable>
     <!-- 28 --><ScalarVariable name="k_pf[2]" valueReference="201" causality="calculatedParameter" variability="fixed" initial="calculated" description="Fast gain on eta1 of mode 2">

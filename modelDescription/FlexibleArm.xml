@@ -96,9 +96,9 @@
     <!-- 19 --><ScalarVariable name="EI" valueReference="105" causality="parameter" variability="fixed" description="Flexural rigidity, > 0">
       <Real unit="N.m2" start="60" min="0"/></ScalarVariable>
     <!-- 20 --><ScalarVariable name="a[1]" valueReference="106" causality="parameter" variability="fixed" description="Eigenvalue of the first mode shape (A.1)">
-      <Real start="1.42" min="0"/></ScalarVariable>
+      <Real start="1.42" min="0" max="30"/></ScalarVariable>
     <!-- 21 --><ScalarVariable name="a[2]" valueReference="107" causality="parameter" variability="fixed" description="Eigenvalue of the second mode shape (A.1)">
-      <Real start="4.11" min="0"/></ScalarVariable>
+      <Real start="4.11" min="0" max="30"/></ScalarVariable>
     <!-- 22 --><ScalarVariable name="theta_start" valueReference="108" causality="parameter" variability="fixed" description="Initial joint angle">
       <Real unit="rad" displayUnit="deg" start="0"/></ScalarVariable>
     <!-- 23 --><ScalarVariable name="theta_dot_start" valueReference="109" causality="parameter" variability="fixed" description="Initial joint angular velocity">

@@ -186,7 +186,11 @@ impl Dopri5 {
                 let proposal = h * grow;
                 if last {
                     // A landing step shortened to t1 says little about the step the error allows.
-                    self.h_next = proposal.max(planned);
+                    self.h_next = if grow >= 1.0 {
+                        proposal.max(planned)
+                    } else {
+                        proposal
+                    };
                     return Ok(());
                 }
                 t += h;

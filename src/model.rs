@@ -27,9 +27,15 @@ pub trait Model: Send {
     /// The value of a Real variable, `None` if the model does not know the reference.
     fn get_real(&mut self, vr: u32) -> Option<f64>;
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection>;
+    /// The range check of `set_real` alone, so that a call with a bad value sets none.
+    fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection>;
     /// Integer and Enumeration variables.
     fn get_integer(&mut self, vr: u32) -> Option<i32>;
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection>;
+    fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection>;
+
+    /// Whether exit_initialization has run (a restored FMU state must agree with its phase).
+    fn is_initialized(&self) -> bool;
 
     /// fmi2ExitInitializationMode: the parameters are final; check them together and build
     /// whatever depends on them.

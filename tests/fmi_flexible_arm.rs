@@ -355,3 +355,96 @@ fn many_instances_in_threads_match_serial_runs() {
         assert_eq!(t.join().unwrap(), serial[k]);
     }
 }
+
+fn serialize(fmu: &Fmu) -> Vec<libc::c_char> {
+    let mut state = null_mut();
+    assert_eq!(fmi2GetFMUstate(fmu.c, &mut state), OK);
+    let mut size = 0;
+    assert_eq!(fmi2SerializedFMUstateSize(fmu.c, state, &mut size), OK);
+    let mut bytes = vec![0 as libc::c_char; size];
+    assert_eq!(
+        fmi2SerializeFMUstate(fmu.c, state, bytes.as_mut_ptr(), size),
+        OK
+    );
+    bytes
+}
+
+/// Regression: a state whose machine state was edited (checksum recomputed) claimed
+/// StepComplete for an arm never initialized, and fmi2DoStep then panicked (fmi2Fatal).
+#[test]
+fn a_crafted_state_that_contradicts_itself_is_refused() {
+    let fmu = plant();
+    let mut bytes: Vec<u8> = serialize(&fmu).iter().map(|&b| b as u8).collect();
+    let tag = 4 + 4 + 4 + INTERFACE.guid.len();
+    assert_eq!(bytes[tag], 0, "Instantiated");
+    bytes[tag] = 2; // StepComplete
+    let body = bytes.len() - 8;
+    let sum = bytes[..body]
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+        });
+    bytes[body..].copy_from_slice(&sum.to_le_bytes());
+    let other = plant();
+    let mut s = null_mut();
+    let raw: Vec<libc::c_char> = bytes.iter().map(|&b| b as libc::c_char).collect();
+    assert_eq!(
+        fmi2DeSerializeFMUstate(other.c, raw.as_ptr(), raw.len(), &mut s),
+        ERROR
+    );
+    assert!(
+        other.last_message().contains("does not fit"),
+        "{}",
+        other.last_message()
+    );
+}
+
+/// Regression: handles were small per-instance counters, so instance B accepted A's handle
+/// and silently restored a state of its own.
+#[test]
+fn an_fmu_state_of_another_instance_is_refused() {
+    let (a, b) = (plant(), plant());
+    let (mut sa, mut sb) = (null_mut(), null_mut());
+    assert_eq!(fmi2GetFMUstate(a.c, &mut sa), OK);
+    assert_eq!(fmi2GetFMUstate(b.c, &mut sb), OK);
+    assert_ne!(sa, sb);
+    assert_eq!(fmi2SetFMUstate(b.c, sa), ERROR);
+    assert!(b.last_message().contains("not made by this instance"));
+}
+
+/// Regression: fmi2DeSerializeFMUstate with a non-NULL state made a new one and leaked the old.
+#[test]
+fn deserializing_into_an_existing_state_reuses_it() {
+    let fmu = plant();
+    fmu.initialize();
+    let bytes = serialize(&fmu);
+    let mut state = null_mut();
+    assert_eq!(fmi2GetFMUstate(fmu.c, &mut state), OK);
+    let before = state;
+    assert_eq!(
+        fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr(), bytes.len(), &mut state),
+        OK
+    );
+    assert_eq!(state, before);
+}
+
+/// Regression: [J_h = 5, m_beam = -1] in one call set J_h before refusing m_beam.
+#[test]
+fn a_call_with_one_bad_value_sets_none() {
+    let fmu = plant();
+    let refs = [vr::J_H, vr::M_BEAM];
+    let values = [5.0, -1.0];
+    assert_eq!(fmi2SetReal(fmu.c, refs.as_ptr(), 2, values.as_ptr()), ERROR);
+    // Values read in the Error state are for debugging, and show nothing was set.
+    assert_eq!(fmu.get_real(vr::J_H), 2.0);
+}
+
+/// fmpy sets the start values of inputs in Instantiated (4.2.4 lists only exact/approx
+/// variables there): accepted, so simulate_fmu(start_values={"torque": ...}) works.
+#[test]
+fn inputs_can_be_set_before_initialization() {
+    let fmu = plant();
+    assert_eq!(fmu.set_real(vr::TORQUE, 0.5), OK);
+    fmu.initialize();
+    assert_eq!(fmu.get_real(vr::TORQUE), 0.5);
+}

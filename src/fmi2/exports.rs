@@ -532,7 +532,8 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
                 "argument FMUstate must not be NULL",
             );
         };
-        match inst.deserialize_fmu_state(bytes) {
+        let existing = (!slot.is_null()).then_some(*slot as usize);
+        match inst.deserialize_fmu_state(bytes, existing) {
             Ok(handle) => {
                 *slot = handle as *mut c_void;
                 Status::Ok

@@ -68,8 +68,9 @@ pub struct Instance {
     pub state: State,
     logger: Logger,
     categories: Vec<bool>,
-    snapshots: HashMap<usize, Snapshot>,
-    next_snapshot: usize,
+    /// FMU states by handle; a handle is the address of its boxed snapshot, so no two live
+    /// states of any instances in the process share one.
+    snapshots: HashMap<usize, Box<Snapshot>>,
     /// Strings returned by fmi2GetString stay valid until the next call.
     pub strings: Vec<std::ffi::CString>,
 }
@@ -92,7 +93,6 @@ impl Instance {
             logger,
             categories: vec![logging_on; interface.log_categories.len()],
             snapshots: HashMap::new(),
-            next_snapshot: 1,
             strings: Vec::new(),
         }
     }
@@ -260,8 +260,11 @@ impl Instance {
     fn may_set(&self, v: &Variable) -> bool {
         let not_constant = v.variability != Variability::Constant;
         match self.state {
+            // 4.2.4 excludes inputs here; fmpy sets their start values here all the same, and
+            // accepting them breaks no rule an importer relies on.
             State::Instantiated => {
-                not_constant && matches!(v.initial, Initial::Exact | Initial::Approx)
+                v.causality == Causality::Input
+                    || (not_constant && matches!(v.initial, Initial::Exact | Initial::Approx))
             }
             State::InitializationMode => {
                 (not_constant && v.initial == Initial::Exact) || v.causality == Causality::Input
@@ -376,24 +379,35 @@ impl Instance {
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
-        self.set_values(Func::SetReal, BaseType::Real, vrs, values, |m, vr, x| {
-            m.set_real(vr, x)
-        })
+        self.set_values(
+            Func::SetReal,
+            BaseType::Real,
+            vrs,
+            values,
+            |m, vr, x| m.check_real(vr, x),
+            |m, vr, x| m.set_real(vr, x),
+        )
     }
 
-    /// fmi2SetReal/Integer: every reference is checked before any value is set, so a call that
-    /// breaks a rule sets nothing; a value the model discards leaves the others set.
+    /// fmi2SetReal/Integer: every reference and value is checked before any is set, so a call
+    /// that breaks a rule sets nothing; a value the model discards leaves the others set.
     fn set_values<T: Copy>(
         &mut self,
         f: Func,
         base: BaseType,
         vrs: &[u32],
         values: &[T],
+        check: fn(&dyn Model, u32, T) -> Result<(), Rejection>,
         set: fn(&mut dyn Model, u32, T) -> Result<(), Rejection>,
     ) -> Status {
         for &vr in vrs {
             if let Err(s) = self.check_set(f, base, vr) {
                 return s;
+            }
+        }
+        for (&vr, &x) in vrs.iter().zip(values) {
+            if let Err(Rejection::Error(msg)) = check(self.model.as_ref(), vr, x) {
+                return self.fail(f, &msg);
             }
         }
         let mut worst = Status::Ok;
@@ -432,6 +446,7 @@ impl Instance {
             BaseType::Integer,
             vrs,
             values,
+            |m, vr, x| m.check_integer(vr, x),
             |m, vr, x| m.set_integer(vr, x),
         )
     }
@@ -518,25 +533,33 @@ impl Instance {
         }
     }
 
+    /// Stores a snapshot: in the slot of `existing` (fmi2GetFMUstate and fmi2DeSerializeFMUstate
+    /// with a non-NULL state reuse it, 2.1.8), else under a new handle.
+    fn store(&mut self, f: Func, existing: Option<usize>, snap: Snapshot) -> Result<usize, Status> {
+        match existing {
+            Some(h) => match self.snapshots.get_mut(&h) {
+                Some(slot) => {
+                    **slot = snap;
+                    Ok(h)
+                }
+                None => Err(self.fail(
+                    f,
+                    &format!("FMUstate {h:#x} was not made by this instance or was freed"),
+                )),
+            },
+            None => {
+                let boxed = Box::new(snap);
+                let h = &*boxed as *const Snapshot as usize;
+                self.snapshots.insert(h, boxed);
+                Ok(h)
+            }
+        }
+    }
+
     /// fmi2GetFMUstate: a new handle, or `existing` overwritten.
     pub fn get_fmu_state(&mut self, existing: Option<usize>) -> Result<usize, Status> {
         let snap = self.snapshot();
-        let handle = match existing {
-            Some(h) if self.snapshots.contains_key(&h) => h,
-            Some(h) => {
-                return Err(self.fail(
-                    Func::GetFMUstate,
-                    &format!("FMUstate {h:#x} was not made by this instance or was freed"),
-                ))
-            }
-            None => {
-                let h = self.next_snapshot;
-                self.next_snapshot += 1;
-                h
-            }
-        };
-        self.snapshots.insert(handle, snap);
-        Ok(handle)
+        self.store(Func::GetFMUstate, existing, snap)
     }
 
     pub fn set_fmu_state(&mut self, handle: usize) -> Status {
@@ -641,6 +664,24 @@ impl Instance {
                 r.remaining()
             )));
         }
+        // The checksum only catches accidents: the contents must also make sense together.
+        let stepping = matches!(
+            state,
+            State::StepComplete | State::StepFailed | State::Terminated
+        );
+        if state == State::Fatal || stepping != model.is_initialized() {
+            return Err(ReadError(format!(
+                "machine state {} does not fit the model's state",
+                state.name()
+            )));
+        }
+        let times = [clock.time, clock.start_time, clock.last_successful_time];
+        let tolerance_ok = clock.tolerance > 0.0 && clock.tolerance < 1.0;
+        if !(times.iter().all(|t| t.is_finite()) && tolerance_ok) {
+            return Err(ReadError(
+                "the state's time or tolerance is not valid".into(),
+            ));
+        }
         Ok(Snapshot {
             model,
             clock,
@@ -648,14 +689,13 @@ impl Instance {
         })
     }
 
-    pub fn deserialize_fmu_state(&mut self, bytes: &[u8]) -> Result<usize, Status> {
+    pub fn deserialize_fmu_state(
+        &mut self,
+        bytes: &[u8],
+        existing: Option<usize>,
+    ) -> Result<usize, Status> {
         match self.deserialize(bytes) {
-            Ok(snap) => {
-                let h = self.next_snapshot;
-                self.next_snapshot += 1;
-                self.snapshots.insert(h, snap);
-                Ok(h)
-            }
+            Ok(snap) => self.store(Func::DeSerializeFMUstate, existing, snap),
             Err(e) => Err(self.fail(Func::DeSerializeFMUstate, &e.0)),
         }
     }

@@ -49,6 +49,7 @@ pub struct ArmController {
     /// theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..2], delta_dot[1..2].
     inputs: [f64; 9],
     designed: Option<Designed>,
+    initialized: bool,
 }
 
 const INPUTS: [u32; 9] = [
@@ -71,6 +72,7 @@ impl ArmController {
             plant: ArmParams::paper(),
             inputs: [0.0; 9],
             designed: None,
+            initialized: false,
         }
     }
 
@@ -172,22 +174,25 @@ impl Model for ArmController {
         }
     }
 
-    fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
+    fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection> {
         let name = INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name);
+        match (value.is_finite(), INPUTS.iter().position(|&r| r == vr)) {
+            (true, _) => Ok(()),
+            (false, Some(i)) => Err(Rejection::Discard(format!(
+                "input {name} = {value} must be finite; kept {}",
+                self.inputs[i]
+            ))),
+            (false, None) => Err(Rejection::Error(format!(
+                "parameter {name} = {value} must be finite"
+            ))),
+        }
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
+        self.check_real(vr, value)?;
         if let Some(i) = INPUTS.iter().position(|&r| r == vr) {
-            if !value.is_finite() {
-                return Err(Rejection::Discard(format!(
-                    "input {name} = {value} must be finite; kept {}",
-                    self.inputs[i]
-                )));
-            }
             self.inputs[i] = value;
             return Ok(());
-        }
-        if !value.is_finite() {
-            return Err(Rejection::Error(format!(
-                "parameter {name} = {value} must be finite"
-            )));
         }
         let slot = self
             .parameter(vr)
@@ -201,20 +206,34 @@ impl Model for ArmController {
         (vr == vr::LAW).then(|| self.law.to_fmi())
     }
 
-    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
+    fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
         if vr != vr::LAW {
             return Err(Rejection::Error(format!(
                 "value reference {vr} is not settable"
             )));
         }
-        self.law = Law::from_fmi(value).ok_or_else(|| {
-            Rejection::Error(format!("parameter law = {value} is not an item of ControlLaw (1 = computed_torque, 2 = composite)"))
-        })?;
+        match Law::from_fmi(value) {
+            Some(_) => Ok(()),
+            None => Err(Rejection::Error(format!(
+                "parameter law = {value} is not an item of ControlLaw (1 = computed_torque, 2 = composite)"
+            ))),
+        }
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
+        self.check_integer(vr, value)?;
+        self.law = Law::from_fmi(value).expect("checked");
         Ok(())
     }
 
+    fn is_initialized(&self) -> bool {
+        self.initialized
+    }
+
     fn exit_initialization(&mut self) -> Result<(), String> {
-        self.design().map(|_| ())
+        self.design()?;
+        self.initialized = true;
+        Ok(())
     }
 
     fn do_step(&mut self, _t: f64, _h: f64, _tolerance: Tolerance) -> Result<(), StepStopped> {
@@ -246,6 +265,7 @@ impl Model for ArmController {
         }
         w.f64s(&p.a);
         w.f64s(&self.inputs);
+        w.u8(self.initialized as u8);
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), ReadError> {
@@ -273,6 +293,11 @@ impl Model for ArmController {
         fresh.inputs.copy_from_slice(&inputs);
         if !fresh.inputs.iter().all(|v| v.is_finite()) {
             return Err(ReadError("the state holds non-finite inputs".into()));
+        }
+        if r.u8()? == 1 {
+            fresh
+                .exit_initialization()
+                .map_err(|e| ReadError(format!("parameters of the state: {e}")))?;
         }
         *self = fresh;
         Ok(())

@@ -128,21 +128,26 @@ impl Model for FlexibleArm {
         }
     }
 
-    fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
+    fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection> {
         if vr == vr::TORQUE {
-            if !value.is_finite() {
-                return Err(Rejection::Discard(format!(
+            return match value.is_finite() {
+                true => Ok(()),
+                false => Err(Rejection::Discard(format!(
                     "input torque = {value} must be finite; kept {}",
                     self.torque
-                )));
-            }
+                ))),
+            };
+        }
+        let name = INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name);
+        check_parameter(vr, name, value)
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
+        self.check_real(vr, value)?;
+        if vr == vr::TORQUE {
             self.torque = value;
             return Ok(());
         }
-        let name = INTERFACE
-            .find(crate::interface::BaseType::Real, vr)
-            .map_or("?", |v| v.name);
-        check_parameter(vr, name, value)?;
         match self.parameter(vr) {
             Some(p) => {
                 *p = value;
@@ -158,18 +163,28 @@ impl Model for FlexibleArm {
         (vr == vr::MODEL).then(|| self.variant.to_fmi())
     }
 
-    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
+    fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
         if vr != vr::MODEL {
             return Err(Rejection::Error(format!(
                 "value reference {vr} is not settable"
             )));
         }
-        self.variant = ModelVariant::from_fmi(value).ok_or_else(|| {
-            Rejection::Error(format!(
+        match ModelVariant::from_fmi(value) {
+            Some(_) => Ok(()),
+            None => Err(Rejection::Error(format!(
                 "parameter model = {value} is not an item of ModelVariant (1 = paper, 2 = full)"
-            ))
-        })?;
+            ))),
+        }
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
+        self.check_integer(vr, value)?;
+        self.variant = ModelVariant::from_fmi(value).expect("checked");
         Ok(())
+    }
+
+    fn is_initialized(&self) -> bool {
+        self.running.is_some()
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
@@ -185,10 +200,12 @@ impl Model for FlexibleArm {
     }
 
     fn do_step(&mut self, t: f64, h: f64, tolerance: Tolerance) -> Result<(), StepStopped> {
-        let running = self
-            .running
-            .as_mut()
-            .expect("the FMI layer steps only after initialization");
+        let Some(running) = self.running.as_mut() else {
+            return Err(StepStopped {
+                reached: t,
+                why: "the arm was never initialized".into(),
+            });
+        };
         running.dynamics.torque = self.torque;
         running
             .solver
