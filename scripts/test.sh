@@ -5,7 +5,8 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 bash scripts/env.sh
 cargo fmt --check
-cargo clippy --quiet --all-targets -- -D warnings
-cargo test --release
+cargo clippy --quiet --all-targets --all-features -- -D warnings
+# test-hooks: a test-only entry point that forces a panic inside the FMU (never packaged).
+cargo test --release --features test-hooks
 bash scripts/build-fmus.sh
 "$root/.venv/bin/python" -m pytest -q tests/python "$@"

@@ -110,7 +110,13 @@ fn call(c: Fmi2Component, f: Func, body: impl FnOnce(&mut Instance) -> Status) -
         if let Err(s) = inst.enter(f) {
             return s;
         }
-        body(inst)
+        #[cfg(feature = "test-hooks")]
+        if std::mem::take(&mut inst.panic_on_next_call) {
+            panic!("test hook: a panic forced inside {}", f.name());
+        }
+        let status = body(inst);
+        inst.trace(f, status);
+        status
     }));
     match result {
         Ok(s) => s as Fmi2Status,
@@ -134,6 +140,16 @@ fn null_argument(inst: &mut Instance, f: Func, name: &str) -> Status {
         f,
         &format!("argument {name} must not be NULL when its length is > 0"),
     )
+}
+
+/// Test builds only (feature `test-hooks`): the next FMI call on this instance panics inside the
+/// FMU, to prove the panic comes back as fmi2Fatal and the process lives on.
+#[cfg(feature = "test-hooks")]
+#[no_mangle]
+pub extern "C" fn flexarm_test_panic_on_next_call(c: Fmi2Component) {
+    if let Some(inst) = instance(c) {
+        inst.panic_on_next_call = true;
+    }
 }
 
 #[no_mangle]
@@ -254,12 +270,6 @@ pub extern "C" fn fmi2SetupExperiment(
     stop_time: f64,
 ) -> Fmi2Status {
     call(c, Func::SetupExperiment, |inst| {
-        inst.trace(
-            Func::SetupExperiment,
-            format_args!(
-                "{tolerance_defined}, {tolerance}, {start_time}, {stop_time_defined}, {stop_time}"
-            ),
-        );
         inst.setup_experiment(
             (tolerance_defined != 0).then_some(tolerance),
             start_time,

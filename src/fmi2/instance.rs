@@ -71,8 +71,9 @@ pub struct Instance {
     /// FMU states by handle; a handle is the address of its boxed snapshot, so no two live
     /// states of any instances in the process share one.
     snapshots: HashMap<usize, Box<Snapshot>>,
-    /// Strings returned by fmi2GetString stay valid until the next call.
-    pub strings: Vec<std::ffi::CString>,
+    /// Test builds only: make the next call panic (see `exports::flexarm_test_panic_on_next_call`).
+    #[cfg(feature = "test-hooks")]
+    pub panic_on_next_call: bool,
 }
 
 impl Instance {
@@ -93,7 +94,8 @@ impl Instance {
             logger,
             categories: vec![logging_on; interface.log_categories.len()],
             snapshots: HashMap::new(),
-            strings: Vec::new(),
+            #[cfg(feature = "test-hooks")]
+            panic_on_next_call: false,
         }
     }
 
@@ -125,9 +127,14 @@ impl Instance {
         }
     }
 
-    pub fn trace(&self, f: Func, args: std::fmt::Arguments) {
+    /// The logCalls category: every call that reached the instance, with its status.
+    pub fn trace(&self, f: Func, status: Status) {
         if self.category_on("logCalls") {
-            (self.logger)(Status::Ok, "logCalls", &format!("{}({args})", f.name()));
+            (self.logger)(
+                Status::Ok,
+                "logCalls",
+                &format!("{} -> fmi2{status:?}", f.name()),
+            );
         }
     }
 
