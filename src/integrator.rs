@@ -220,6 +220,9 @@ impl Dopri5 {
 
     /// One trial step of size h from y (k[0] = f(y) already); fills y_new and k[6] = f(y_new)
     /// and returns the scaled error (infinite when anything is not finite).
+    ///
+    /// The stage sums are written out stage by stage (as in Hairer's DOPRI5), each a zip over
+    /// equal-length slices so that the loops carry no bounds checks.
     fn try_step<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &S,
@@ -228,43 +231,83 @@ impl Dopri5 {
         tol: Tolerance,
     ) -> f64 {
         let n = y.len();
-        let stages: [&[f64]; 6] = [
-            &[A21],
-            &[A31, A32],
-            &[A41, A42, A43],
-            &[A51, A52, A53, A54],
-            &[A61, A62, A63, A64, A65],
-            &[A71, 0.0, A73, A74, A75, A76],
-        ];
-        for (s, coeffs) in stages.iter().enumerate() {
-            for i in 0..n {
-                let mut acc = 0.0;
-                for (j, &a) in coeffs.iter().enumerate() {
-                    acc += a * self.k[j][i];
-                }
-                self.y_stage[i] = y[i] + h * acc;
-            }
-            if s == 5 {
-                self.y_new.copy_from_slice(&self.y_stage);
-            }
-            let (_, rest) = self.k.split_at_mut(s + 1);
-            sys.rhs(&self.y_stage, &mut rest[0]);
-            self.evaluations += 1;
+        let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
+        let ys = &mut self.y_stage[..n];
+        let (k1, k2, k3, k4, k5, k6) = (
+            &k1[..n],
+            &mut k2[..n],
+            &mut k3[..n],
+            &mut k4[..n],
+            &mut k5[..n],
+            &mut k6[..n],
+        );
+        let k7 = &mut k7[..n];
+        for ((s, &yi), &a) in ys.iter_mut().zip(y).zip(k1.iter()) {
+            *s = yi + h * (A21 * a);
         }
+        sys.rhs(ys, k2);
+        for (((s, &yi), &a), &b) in ys.iter_mut().zip(y).zip(k1.iter()).zip(k2.iter()) {
+            *s = yi + h * (A31 * a + A32 * b);
+        }
+        sys.rhs(ys, k3);
+        for ((((s, &yi), &a), &b), &c) in ys
+            .iter_mut()
+            .zip(y)
+            .zip(k1.iter())
+            .zip(k2.iter())
+            .zip(k3.iter())
+        {
+            *s = yi + h * (A41 * a + A42 * b + A43 * c);
+        }
+        sys.rhs(ys, k4);
+        for (((((s, &yi), &a), &b), &c), &d) in ys
+            .iter_mut()
+            .zip(y)
+            .zip(k1.iter())
+            .zip(k2.iter())
+            .zip(k3.iter())
+            .zip(k4.iter())
+        {
+            *s = yi + h * (A51 * a + A52 * b + A53 * c + A54 * d);
+        }
+        sys.rhs(ys, k5);
+        for ((((((s, &yi), &a), &b), &c), &d), &e) in ys
+            .iter_mut()
+            .zip(y)
+            .zip(k1.iter())
+            .zip(k2.iter())
+            .zip(k3.iter())
+            .zip(k4.iter())
+            .zip(k5.iter())
+        {
+            *s = yi + h * (A61 * a + A62 * b + A63 * c + A64 * d + A65 * e);
+        }
+        sys.rhs(ys, k6);
+        let y_new = &mut self.y_new[..n];
+        for ((((((s, &yi), &a), &c), &d), &e), &f) in y_new
+            .iter_mut()
+            .zip(y)
+            .zip(k1.iter())
+            .zip(k3.iter())
+            .zip(k4.iter())
+            .zip(k5.iter())
+            .zip(k6.iter())
+        {
+            *s = yi + h * (A71 * a + A73 * c + A74 * d + A75 * e + A76 * f);
+        }
+        sys.rhs(y_new, k7);
+        self.evaluations += 6;
         let mut sum = 0.0;
+        let mut finite = true;
         for i in 0..n {
-            let e = h
-                * (E1 * self.k[0][i]
-                    + E3 * self.k[2][i]
-                    + E4 * self.k[3][i]
-                    + E5 * self.k[4][i]
-                    + E6 * self.k[5][i]
-                    + E7 * self.k[6][i]);
-            let scale = tol.atol + tol.rtol * y[i].abs().max(self.y_new[i].abs());
+            let e =
+                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let scale = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
             sum += (e / scale) * (e / scale);
+            finite &= y_new[i].is_finite() & k7[i].is_finite();
         }
         let err = (sum / n as f64).sqrt();
-        if err.is_finite() && all_finite(&self.y_new) && all_finite(&self.k[6]) {
+        if err.is_finite() && finite {
             err
         } else {
             f64::INFINITY

@@ -24,10 +24,10 @@ impl VarType {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BaseType {
-    Real,
-    Integer,
-    Boolean,
-    String,
+    Real = 0,
+    Integer = 1,
+    Boolean = 2,
+    String = 3,
 }
 
 impl BaseType {

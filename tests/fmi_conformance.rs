@@ -369,6 +369,20 @@ fn communication_steps_are_checked() {
             fmu.messages()
         );
     }
+    // Regression (found by the fuzzer): a step whose end overflows, or is lost to round-off.
+    for (start, h) in [(1e308, 1e308), (0.5, 1e-300)] {
+        let fmu = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
+        assert_eq!(fmu.setup(None, start, None), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+        assert_eq!(fmi2ExitInitializationMode(fmu.c), OK);
+        assert_eq!(fmu.step(start, h), ERROR);
+        assert!(
+            fmu.last_message()
+                .contains("does not end at a finite later time"),
+            "{:?}",
+            fmu.messages()
+        );
+    }
     // Round-off in a master's summed time is tolerated; the FMU's time is then the master's.
     let (fmu, _) = in_state(flexible_arm::INTERFACE.guid, S::StepComplete).unwrap();
     assert_eq!(fmu.step(0.0, 0.1), OK);

@@ -146,8 +146,32 @@ impl OdeSystem for ArmDynamics {
     }
 
     fn rhs(&self, y: &[f64], dy: &mut [f64]) {
-        let n = self.n;
+        // The FMU's two modes get their own copy with the sizes known at compile time: the same
+        // operations in the same order (so the same bits), unrolled and without bounds checks.
+        match self.n {
+            2 => self.rhs_n(2, y, dy),
+            n => self.rhs_n(n, y, dy),
+        }
+    }
+}
+
+impl ArmDynamics {
+    /// delta^T A x for an n x n row-major A, n given (a constant in `rhs_n`'s fast copy).
+    #[inline(always)]
+    fn quad_n(n: usize, a: &[f64], delta: &[f64], x: &[f64]) -> f64 {
+        let mut acc = 0.0;
+        for j in 0..n {
+            let row = &a[j * n..(j + 1) * n];
+            acc += delta[j] * row.iter().zip(&x[..n]).map(|(r, v)| r * v).sum::<f64>();
+        }
+        acc
+    }
+
+    #[inline(always)]
+    fn rhs_n(&self, n: usize, y: &[f64], dy: &mut [f64]) {
         let d = n + 1;
+        let y = &y[..2 * d];
+        let dy = &mut dy[..2 * d];
         let (q, qd) = y.split_at(d);
         let delta = &q[1..];
         let theta_dot = qd[0];
@@ -155,17 +179,22 @@ impl OdeSystem for ArmDynamics {
 
         // Generalized forces r, written into the acceleration half of dy before solving in place.
         let (_, acc) = dy.split_at_mut(d);
-        let g1 = match self.variant {
-            ModelVariant::Paper => 0.0,
-            ModelVariant::Full => 2.0 * theta_dot * self.quad(&self.mw, delta, &qd[1..]),
+        let mw = &self.mw[..n * n];
+        let k = &self.k[..n * n];
+        let m0_inv = &self.m0_inv[..d * d];
+        let full = self.variant == ModelVariant::Full;
+        let g1 = if full {
+            2.0 * theta_dot * Self::quad_n(n, mw, delta, &qd[1..])
+        } else {
+            0.0
         };
         let mut scratch = [0.0f64; MAX_MODES + 1];
         let r = &mut scratch[..d];
         r[0] = self.torque - g1;
         let w2 = theta_dot * theta_dot;
         for j in 0..n {
-            let mw_row = &self.mw[j * n..(j + 1) * n];
-            let k_row = &self.k[j * n..(j + 1) * n];
+            let mw_row = &mw[j * n..(j + 1) * n];
+            let k_row = &k[j * n..(j + 1) * n];
             let mut acc_j = 0.0;
             for (kk, &dk) in delta.iter().enumerate() {
                 acc_j += (w2 * mw_row[kk] - k_row[kk]) * dk;
@@ -173,16 +202,20 @@ impl OdeSystem for ArmDynamics {
             r[j + 1] = acc_j;
         }
         for i in 0..d {
-            let row = &self.m0_inv[i * d..(i + 1) * d];
+            let row = &m0_inv[i * d..(i + 1) * d];
             acc[i] = row.iter().zip(r.iter()).map(|(m, v)| m * v).sum();
         }
-        let s = self.rotary_increment(delta);
+        let s = if full {
+            Self::quad_n(n, mw, delta, delta)
+        } else {
+            0.0
+        };
         if s != 0.0 {
             // (M0 + s e0 e0^T)^-1 r = u - s u_0 / (1 + s c_0) c, with u = M0^-1 r, c = M0^-1 e0.
-            let c0 = self.m0_inv[0];
+            let c0 = m0_inv[0];
             let factor = s * acc[0] / (1.0 + s * c0);
             for i in 0..d {
-                acc[i] -= factor * self.m0_inv[i * d];
+                acc[i] -= factor * m0_inv[i * d];
             }
         }
     }

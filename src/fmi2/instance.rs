@@ -56,6 +56,21 @@ impl Clock {
     }
 }
 
+/// The lookup table behind `Instance::variable`; value references are small (under 256 here).
+fn index_by_reference(interface: &'static Interface) -> Vec<[Option<&'static Variable>; 4]> {
+    let top = interface
+        .variables
+        .iter()
+        .map(|v| v.vr as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut table = vec![[None; 4]; top];
+    for v in interface.variables {
+        table[v.vr as usize][v.ty.base() as usize] = Some(v);
+    }
+    table
+}
+
 const STATE_MAGIC: &[u8; 4] = b"FXAS";
 const STATE_FORMAT: u32 = 1;
 
@@ -68,6 +83,10 @@ pub struct Instance {
     pub state: State,
     logger: Logger,
     categories: Vec<bool>,
+    /// Whether logCalls is on, kept beside `categories` so the per-call check is one load.
+    calls_on: bool,
+    /// The variables by value reference and base type: fmi2Get/SetXXX look each one up.
+    by_vr: Vec<[Option<&'static Variable>; 4]>,
     /// FMU states by handle; a handle is the address of its boxed snapshot, so no two live
     /// states of any instances in the process share one.
     snapshots: HashMap<usize, Box<Snapshot>>,
@@ -93,6 +112,8 @@ impl Instance {
             state: State::Instantiated,
             logger,
             categories: vec![logging_on; interface.log_categories.len()],
+            calls_on: logging_on && interface.log_categories.contains(&"logCalls"),
+            by_vr: index_by_reference(interface),
             snapshots: HashMap::new(),
             #[cfg(feature = "test-hooks")]
             panic_on_next_call: false,
@@ -129,7 +150,7 @@ impl Instance {
 
     /// The logCalls category: every call that reached the instance, with its status.
     pub fn trace(&self, f: Func, status: Status) {
-        if self.category_on("logCalls") {
+        if self.calls_on {
             (self.logger)(
                 Status::Ok,
                 "logCalls",
@@ -194,6 +215,7 @@ impl Instance {
             }
         }
         self.categories = flags;
+        self.calls_on = self.category_on("logCalls");
         Status::Ok
     }
 
@@ -295,7 +317,11 @@ impl Instance {
     }
 
     fn variable(&mut self, f: Func, base: BaseType, vr: u32) -> Result<&'static Variable, Status> {
-        match self.interface.find(base, vr) {
+        let found = self
+            .by_vr
+            .get(vr as usize)
+            .and_then(|slots| slots[base as usize]);
+        match found {
             Some(v) => Ok(v),
             None => {
                 let kind = self
@@ -492,6 +518,13 @@ impl Instance {
             );
         }
         let end = tc + h;
+        // Found by the fuzzer: tc = h = f64::MAX made the end time infinite.
+        if !(end.is_finite() && end > tc) {
+            return self.fail(
+                f,
+                &format!("the step from tc = {tc} by h = {h} does not end at a finite later time"),
+            );
+        }
         if let Some(stop) = self.clock.stop_time {
             if end > stop + TIME_MATCH_TOLERANCE * stop.abs().max(1.0) {
                 return self.fail(

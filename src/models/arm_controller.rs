@@ -64,6 +64,13 @@ const INPUTS: [u32; 9] = [
     vr::DELTA_DOT_2,
 ];
 
+/// The slot of an input in `inputs`: the references are 1..=9 in INPUTS' order (checked by a test).
+#[inline]
+fn input_index(vr: u32) -> Option<usize> {
+    let i = vr.wrapping_sub(INPUTS[0]) as usize;
+    (i < INPUTS.len() && INPUTS[i] == vr).then_some(i)
+}
+
 impl ArmController {
     pub fn blank() -> Self {
         ArmController {
@@ -160,7 +167,7 @@ impl Model for ArmController {
     }
 
     fn get_real(&mut self, vr: u32) -> Option<f64> {
-        if let Some(i) = INPUTS.iter().position(|&r| r == vr) {
+        if let Some(i) = input_index(vr) {
             return Some(self.inputs[i]);
         }
         match vr {
@@ -175,14 +182,17 @@ impl Model for ArmController {
     }
 
     fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection> {
+        // The hot path (every input, every step) is the finite value: no look-up for it.
+        if value.is_finite() {
+            return Ok(());
+        }
         let name = INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name);
-        match (value.is_finite(), INPUTS.iter().position(|&r| r == vr)) {
-            (true, _) => Ok(()),
-            (false, Some(i)) => Err(Rejection::Discard(format!(
+        match input_index(vr) {
+            Some(i) => Err(Rejection::Discard(format!(
                 "input {name} = {value} must be finite; kept {}",
                 self.inputs[i]
             ))),
-            (false, None) => Err(Rejection::Error(format!(
+            None => Err(Rejection::Error(format!(
                 "parameter {name} = {value} must be finite"
             ))),
         }
@@ -190,7 +200,7 @@ impl Model for ArmController {
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
         self.check_real(vr, value)?;
-        if let Some(i) = INPUTS.iter().position(|&r| r == vr) {
+        if let Some(i) = input_index(vr) {
             self.inputs[i] = value;
             return Ok(());
         }
@@ -301,5 +311,22 @@ impl Model for ArmController {
         }
         *self = fresh;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn input_index_finds_every_input_and_nothing_else() {
+        for (i, &vr) in INPUTS.iter().enumerate() {
+            assert_eq!(input_index(vr), Some(i));
+        }
+        for v in INTERFACE.variables {
+            assert_eq!(input_index(v.vr), INPUTS.iter().position(|&r| r == v.vr));
+        }
+        assert_eq!(input_index(u32::MAX), None);
+        assert_eq!(input_index(0), None);
     }
 }

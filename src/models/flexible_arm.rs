@@ -1,12 +1,16 @@
 //! The FlexibleArm FMU's model: maps value references onto the arm's parameters, state and
 //! outputs, and integrates over a communication step with the torque held.
 
+use crate::arm::dynamics::MAX_MODES;
 use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
 use crate::integrator::{Dopri5, Tolerance};
 use crate::interface::flexible_arm::{vr, INTERFACE};
 use crate::interface::{BaseType, Interface};
 use crate::model::{Model, Rejection, StepStopped};
 use crate::snapshot::{ReadError, Reader, Writer};
+
+/// Room for the state of the largest supported number of modes.
+const STATE_BUF: usize = 2 * (MAX_MODES + 1);
 
 /// The arm after fmi2ExitInitializationMode: equations, state and integrator.
 #[derive(Debug, Clone)]
@@ -46,13 +50,15 @@ impl FlexibleArm {
         crate::model::with_start_values(Box::new(Self::blank()))
     }
 
-    /// The state (theta, delta, theta_dot, delta_dot): integrated once running, else the start.
-    fn state(&self) -> Vec<f64> {
+    /// The state (theta, delta, theta_dot, delta_dot): integrated once running, else the start,
+    /// written into `buf`. Never allocates: fmi2GetReal reads outputs through it.
+    fn state<'a>(&'a self, buf: &'a mut [f64; STATE_BUF]) -> &'a [f64] {
         match &self.running {
-            Some(r) => r.y.clone(),
+            Some(r) => &r.y,
             None => {
                 let n = self.params.modes();
-                let mut y = vec![0.0; 2 * (n + 1)];
+                let y = &mut buf[..2 * (n + 1)];
+                y.fill(0.0);
                 y[0] = self.theta_start;
                 y[n + 1] = self.theta_dot_start;
                 y
@@ -61,7 +67,16 @@ impl FlexibleArm {
     }
 
     fn output(&self, vr: u32) -> Option<f64> {
-        let y = self.state();
+        match &self.running {
+            Some(r) => self.output_of(vr, &r.y),
+            None => {
+                let mut buf = [0.0; STATE_BUF];
+                self.output_of(vr, self.state(&mut buf))
+            }
+        }
+    }
+
+    fn output_of(&self, vr: u32, y: &[f64]) -> Option<f64> {
         let n = self.params.modes();
         let tip = |y: &[f64]| -> (f64, f64, f64) {
             match &self.running {
@@ -79,11 +94,11 @@ impl FlexibleArm {
             vr::DELTA_2 => y[2],
             vr::DELTA_DOT_1 => y[n + 2],
             vr::DELTA_DOT_2 => y[n + 3],
-            vr::TIP_X => tip(&y).0,
-            vr::TIP_Y => tip(&y).1,
-            vr::TIP_DEFLECTION => tip(&y).2,
-            vr::ENERGY => self.running.as_ref()?.dynamics.energy(&y),
-            vr::ANGULAR_MOMENTUM => self.running.as_ref()?.dynamics.angular_momentum(&y),
+            vr::TIP_X => tip(y).0,
+            vr::TIP_Y => tip(y).1,
+            vr::TIP_DEFLECTION => tip(y).2,
+            vr::ENERGY => self.running.as_ref()?.dynamics.energy(y),
+            vr::ANGULAR_MOMENTUM => self.running.as_ref()?.dynamics.angular_momentum(y),
             _ => return None,
         })
     }
@@ -189,7 +204,8 @@ impl Model for FlexibleArm {
 
     fn exit_initialization(&mut self) -> Result<(), String> {
         let dynamics = ArmDynamics::new(&self.params, self.variant).map_err(|e| e.0)?;
-        let y = self.state();
+        let mut buf = [0.0; STATE_BUF];
+        let y = self.state(&mut buf).to_vec();
         let solver = Dopri5::new(y.len());
         self.running = Some(Running {
             dynamics,

@@ -1,0 +1,178 @@
+//! No heap allocation inside fmi2DoStep, fmi2SetReal and fmi2GetReal after initialization: a
+//! counting global allocator (this test binary's own) counts what the calling thread allocates
+//! while a closed loop of both FMUs runs through the exported functions.
+
+mod common;
+
+use common::{Fmu, OK};
+use flexarm_fmu::fmi2::exports::{fmi2DoStep, fmi2GetReal, fmi2SetReal};
+use flexarm_fmu::interface::{arm_controller, flexible_arm};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    /// Allocations (alloc, alloc_zeroed, realloc) made by this thread while counting is on.
+    static COUNT: Cell<Option<u64>> = const { Cell::new(None) };
+}
+
+fn note() {
+    // try_with: the allocator also runs while thread-locals are torn down.
+    let _ = COUNT.try_with(|c| {
+        if let Some(n) = c.get() {
+            c.set(Some(n + 1));
+        }
+    });
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        System.alloc(layout)
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        System.alloc_zeroed(layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        System.realloc(ptr, layout, new_size)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// Allocations `f` makes on this thread.
+fn allocations(f: impl FnOnce()) -> u64 {
+    COUNT.with(|c| c.set(Some(0)));
+    f();
+    COUNT.with(|c| c.replace(None)).unwrap()
+}
+
+#[test]
+fn the_counter_sees_an_allocation() {
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
+}
+
+const PLANT_OUT: [u32; 6] = [
+    flexible_arm::vr::THETA,
+    flexible_arm::vr::THETA_DOT,
+    flexible_arm::vr::DELTA_1,
+    flexible_arm::vr::DELTA_2,
+    flexible_arm::vr::DELTA_DOT_1,
+    flexible_arm::vr::DELTA_DOT_2,
+];
+const CONTROLLER_IN: [u32; 6] = [
+    arm_controller::vr::THETA,
+    arm_controller::vr::THETA_DOT,
+    arm_controller::vr::DELTA_1,
+    arm_controller::vr::DELTA_2,
+    arm_controller::vr::DELTA_DOT_1,
+    arm_controller::vr::DELTA_DOT_2,
+];
+/// Every other Real the plant computes, read one at a time as well.
+const PLANT_OTHER: [u32; 6] = [
+    flexible_arm::vr::TIP_X,
+    flexible_arm::vr::TIP_Y,
+    flexible_arm::vr::TIP_DEFLECTION,
+    flexible_arm::vr::ENERGY,
+    flexible_arm::vr::ANGULAR_MOMENTUM,
+    flexible_arm::vr::TORQUE,
+];
+const CONTROLLER_OUT: [u32; 3] = [
+    arm_controller::vr::TORQUE,
+    arm_controller::vr::TORQUE_SLOW,
+    arm_controller::vr::TORQUE_FAST,
+];
+
+fn closed_loop_allocations(j_h: f64, law: i32, h: f64, steps: usize) -> u64 {
+    let plant = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
+    let controller = Fmu::instantiate(arm_controller::INTERFACE.guid).unwrap();
+    assert_eq!(plant.set_real(flexible_arm::vr::J_H, j_h), OK);
+    assert_eq!(controller.set_real(arm_controller::vr::J_H, j_h), OK);
+    assert_eq!(controller.set_integer(arm_controller::vr::LAW, law), OK);
+    plant.initialize();
+    controller.initialize();
+    let mut y = [0.0; 6];
+    let mut torque = [0.0; 3];
+    let mut other = [0.0; 6];
+    let mut t = 0.0;
+    let mut step = |t: &mut f64| {
+        assert_eq!(
+            fmi2GetReal(plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+            OK
+        );
+        assert_eq!(
+            fmi2SetReal(controller.c, CONTROLLER_IN.as_ptr(), 6, y.as_ptr()),
+            OK
+        );
+        assert_eq!(
+            fmi2GetReal(
+                controller.c,
+                CONTROLLER_OUT.as_ptr(),
+                3,
+                torque.as_mut_ptr()
+            ),
+            OK
+        );
+        let vr = flexible_arm::vr::TORQUE;
+        assert_eq!(fmi2SetReal(plant.c, &vr, 1, &torque[0]), OK);
+        assert_eq!(fmi2DoStep(plant.c, *t, h, 1), OK);
+        assert_eq!(fmi2DoStep(controller.c, *t, h, 1), OK);
+        for (vr, slot) in PLANT_OTHER.iter().zip(other.iter_mut()) {
+            assert_eq!(fmi2GetReal(plant.c, vr, 1, slot), OK);
+        }
+        *t += h;
+    };
+    // A few steps first: initialization (and the first step's solver warm-up) may allocate.
+    for _ in 0..10 {
+        step(&mut t);
+    }
+    let n = allocations(|| {
+        for _ in 0..steps {
+            step(&mut t);
+        }
+    });
+    assert!(y.iter().chain(&other).all(|v| v.is_finite()));
+    n
+}
+
+#[test]
+fn closed_loop_steps_allocate_nothing() {
+    for (j_h, law, h) in [
+        (2.0, 1, 1e-3),
+        (2.0, 2, 1e-3),
+        (0.0, 1, 2e-4),
+        (0.0, 2, 2e-6),
+    ] {
+        assert_eq!(
+            closed_loop_allocations(j_h, law, h, 5_000),
+            0,
+            "J_h = {j_h}, law = {law}, h = {h}"
+        );
+    }
+}
+
+/// Reading outputs in initialization mode (state from the start values) allocates nothing either.
+#[test]
+fn reading_outputs_in_initialization_mode_allocates_nothing() {
+    let plant = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
+    assert_eq!(plant.setup(None, 0.0, None), OK);
+    assert_eq!(
+        flexarm_fmu::fmi2::exports::fmi2EnterInitializationMode(plant.c),
+        OK
+    );
+    let mut y = [0.0; 6];
+    let n = allocations(|| {
+        assert_eq!(
+            fmi2GetReal(plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+            OK
+        );
+    });
+    assert_eq!(n, 0);
+}
