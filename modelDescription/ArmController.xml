@@ -89,13 +89,13 @@
       <Real unit="N.m"/></ScalarVariable>
     <!-- 14 --><ScalarVariable name="law" valueReference="100" causality="parameter" variability="fixed" description="Control law: computed_torque (2) or composite (17)">
       <Enumeration declaredType="ControlLaw" start="2"/></ScalarVariable>
-    <!-- 15 --><ScalarVariable name="k_p" valueReference="101" causality="parameter" variability="fixed" description="Position gain k_p (23), > 0">
+    <!-- 15 --><ScalarVariable name="k_p" valueReference="101" causality="parameter" variability="tunable" description="Position gain k_p (23), > 0; tunable: the design follows">
       <Real unit="1/s2" start="16"/></ScalarVariable>
-    <!-- 16 --><ScalarVariable name="k_v" valueReference="102" causality="parameter" variability="fixed" description="Velocity gain k_v (23), > 0">
+    <!-- 16 --><ScalarVariable name="k_v" valueReference="102" causality="parameter" variability="tunable" description="Velocity gain k_v (23), > 0">
       <Real unit="1/s" start="8"/></ScalarVariable>
-    <!-- 17 --><ScalarVariable name="q" valueReference="103" causality="parameter" variability="fixed" description="LQR state weight, Q = q I, > 0">
+    <!-- 17 --><ScalarVariable name="q" valueReference="103" causality="parameter" variability="tunable" description="LQR state weight, Q = q I, > 0">
       <Real start="30"/></ScalarVariable>
-    <!-- 18 --><ScalarVariable name="r" valueReference="104" causality="parameter" variability="fixed" description="LQR input weight, R = r, > 0">
+    <!-- 18 --><ScalarVariable name="r" valueReference="104" causality="parameter" variability="tunable" description="LQR input weight, R = r, > 0">
       <Real start="5"/></ScalarVariable>
     <!-- 19 --><ScalarVariable name="J_h" valueReference="110" causality="parameter" variability="fixed" description="Plant model: Joint (hub) inertia, >= 0">
       <Real unit="kg.m2" start="2" min="0"/></ScalarVariable>
@@ -113,13 +113,13 @@
       <Real start="1.42" min="0" max="30"/></ScalarVariable>
     <!-- 26 --><ScalarVariable name="a[2]" valueReference="117" causality="parameter" variability="fixed" description="Plant model: Eigenvalue of the second mode shape (A.1)">
       <Real start="4.11" min="0" max="30"/></ScalarVariable>
-    <!-- 27 --><ScalarVariable name="k_pf[1]" valueReference="200" causality="calculatedParameter" variability="fixed" initial="calculated" description="Fast gain on eta1 of mode 1 (T_f = -(k_pf . eta1 + k_vf . eta2))">
+    <!-- 27 --><ScalarVariable name="k_pf[1]" valueReference="200" causality="calculatedParameter" variability="tunable" initial="calculated" description="Fast gain on eta1 of mode 1 (T_f = -(k_pf . eta1 + k_vf . eta2))">
       <Real/></ScalarVariable>
-    <!-- 28 --><ScalarVariable name="k_pf[2]" valueReference="201" causality="calculatedParameter" variability="fixed" initial="calculated" description="Fast gain on eta1 of mode 2">
+    <!-- 28 --><ScalarVariable name="k_pf[2]" valueReference="201" causality="calculatedParameter" variability="tunable" initial="calculated" description="Fast gain on eta1 of mode 2">
       <Real/></ScalarVariable>
-    <!-- 29 --><ScalarVariable name="k_vf[1]" valueReference="202" causality="calculatedParameter" variability="fixed" initial="calculated" description="Fast gain on eta2 of mode 1">
+    <!-- 29 --><ScalarVariable name="k_vf[1]" valueReference="202" causality="calculatedParameter" variability="tunable" initial="calculated" description="Fast gain on eta2 of mode 1">
       <Real/></ScalarVariable>
-    <!-- 30 --><ScalarVariable name="k_vf[2]" valueReference="203" causality="calculatedParameter" variability="fixed" initial="calculated" description="Fast gain on eta2 of mode 2">
+    <!-- 30 --><ScalarVariable name="k_vf[2]" valueReference="203" causality="calculatedParameter" variability="tunable" initial="calculated" description="Fast gain on eta2 of mode 2">
       <Real/></ScalarVariable>
     <!-- 31 --><ScalarVariable name="epsilon" valueReference="204" causality="calculatedParameter" variability="fixed" initial="calculated" description="Singular perturbation parameter sqrt(1/k), k the smallest spring constant">
       <Real/></ScalarVariable>
@@ -127,7 +127,7 @@
       <Real unit="rad/s"/></ScalarVariable>
     <!-- 33 --><ScalarVariable name="omega_clamped[2]" valueReference="206" causality="calculatedParameter" variability="fixed" initial="calculated" description="Second clamped frequency of the plant">
       <Real unit="rad/s"/></ScalarVariable>
-    <!-- 34 --><ScalarVariable name="fast_pole_max" valueReference="207" causality="calculatedParameter" variability="fixed" initial="calculated" description="Magnitude of the fastest closed-loop pole of the boundary layer, in real time">
+    <!-- 34 --><ScalarVariable name="fast_pole_max" valueReference="207" causality="calculatedParameter" variability="tunable" initial="calculated" description="Magnitude of the fastest closed-loop pole of the boundary layer, in real time">
       <Real unit="rad/s"/></ScalarVariable>
   </ModelVariables>
 

@@ -181,3 +181,29 @@ fn every_variable_is_reachable() {
         assert_eq!(status, OK, "{}: {:?}", v.name, fmu.messages());
     }
 }
+
+/// k_p, k_v, q and r are tunable: set while stepping, the design follows at once; a value that
+/// makes the design fail is refused and the old design stays. The plant's parameters are fixed.
+#[test]
+fn tunable_gains_redesign_while_running() {
+    let fmu = controller(|_| {});
+    fmu.initialize();
+    assert_eq!(fmu.step(0.0, 1e-3), OK);
+    assert_eq!(fmu.set_real(vr::Q, 60.0), OK);
+    let reference = controller(|f| assert_eq!(f.set_real(vr::Q, 60.0), OK));
+    reference.initialize();
+    assert_eq!(fmu.reals(&GAINS), reference.reals(&GAINS));
+    assert_ne!(fmu.get_real(vr::K_PF_2), -2.8513);
+    assert_eq!(fmu.step(1e-3, 1e-3), OK);
+
+    let before = fmu.reals(&GAINS);
+    assert_eq!(fmu.set_real(vr::K_V, 0.0), ERROR);
+    assert!(fmu.last_message().contains("not asymptotically stable"), "{}", fmu.last_message());
+    assert_eq!(fmu.get_real(vr::K_V), 8.0, "the refused value is not kept");
+    assert_eq!(fmu.reals(&GAINS), before);
+
+    let fmu = controller(|_| {});
+    fmu.initialize();
+    assert_eq!(fmu.set_real(vr::J_H, 0.0), ERROR);
+    assert!(fmu.last_message().contains("J_h is a fixed parameter"));
+}

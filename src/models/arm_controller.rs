@@ -207,8 +207,17 @@ impl Model for ArmController {
         let slot = self
             .parameter(vr)
             .ok_or_else(|| Rejection::Error(format!("value reference {vr} is not settable")))?;
-        *slot = value;
+        let previous = std::mem::replace(slot, value);
         self.designed = None;
+        // A tunable gain changed while running: the new design must hold, or nothing changes.
+        if self.initialized {
+            if let Err(why) = self.design() {
+                *self.parameter(vr).expect("found above") = previous;
+                self.designed = None;
+                self.design().expect("the previous design held");
+                return Err(Rejection::Error(why));
+            }
+        }
         Ok(())
     }
 
