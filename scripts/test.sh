@@ -8,5 +8,8 @@ cargo fmt --check
 cargo clippy --quiet --all-targets --all-features -- -D warnings
 # test-hooks: a test-only entry point that forces a panic inside the FMU (never packaged).
 cargo test --release --features test-hooks
+# No leak and no memory error over 500 full lifecycles of both FMUs (10,000 for the record:
+# scripts/leakcheck.sh with no argument).
+bash scripts/leakcheck.sh 500
 bash scripts/build-fmus.sh
 "$root/.venv/bin/python" -m pytest -q tests/python "$@"

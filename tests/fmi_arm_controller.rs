@@ -198,7 +198,11 @@ fn tunable_gains_redesign_while_running() {
 
     let before = fmu.reals(&GAINS);
     assert_eq!(fmu.set_real(vr::K_V, 0.0), ERROR);
-    assert!(fmu.last_message().contains("not asymptotically stable"), "{}", fmu.last_message());
+    assert!(
+        fmu.last_message().contains("not asymptotically stable"),
+        "{}",
+        fmu.last_message()
+    );
     assert_eq!(fmu.get_real(vr::K_V), 8.0, "the refused value is not kept");
     assert_eq!(fmu.reals(&GAINS), before);
 

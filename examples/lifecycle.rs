@@ -1,0 +1,156 @@
+//! The memory check of issue 4: many full lifecycles of both FMUs through the exported C
+//! functions, for valgrind (scripts/leakcheck.sh) or any leak checker.
+//!
+//! Each cycle, for FlexibleArm and ArmController: fmi2Instantiate, fmi2SetupExperiment,
+//! fmi2Enter/ExitInitializationMode, set every input (the plant's torque, the controller's
+//! references and measurements), 3 x fmi2DoStep, read every output, fmi2GetFMUstate,
+//! fmi2SerializedFMUstateSize + fmi2SerializeFMUstate, fmi2DeSerializeFMUstate,
+//! fmi2SetFMUstate, fmi2FreeFMUstate of both states, one more fmi2GetFMUstate left for
+//! fmi2FreeInstance to release, a few logged errors (logging on in every other cycle), and
+//! fmi2FreeInstance.
+//!
+//! Usage: cargo run --release --example lifecycle -- [CYCLES]     (default 10000)
+
+use flexarm_fmu::fmi2::exports::*;
+use flexarm_fmu::interface::{arm_controller, flexible_arm, BaseType, Causality, Interface};
+use libc::{c_char, c_int, c_void};
+use std::ptr::null_mut;
+use std::time::Instant;
+
+const OK: c_int = 0;
+
+/// Counts messages; componentEnvironment points at the counter. The FMU always formats as
+/// ("%s", message), so a non-variadic function with that one argument receives it (x86-64 SysV).
+extern "C" fn count(
+    env: *mut c_void,
+    _name: *const c_char,
+    _status: c_int,
+    _category: *const c_char,
+    _fmt: *const c_char,
+    _message: *const c_char,
+) {
+    unsafe { *(env as *mut u64) += 1 };
+}
+
+fn check(what: &str, s: c_int) {
+    assert_eq!(s, OK, "{what} returned {s}");
+}
+
+fn cycle(interface: &Interface, k: usize, messages: &mut u64) {
+    let logger: LoggerFn = unsafe { std::mem::transmute(count as extern "C" fn(_, _, _, _, _, _)) };
+    let callbacks = CallbackFunctions {
+        logger: Some(logger),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: messages as *mut u64 as *mut c_void,
+    };
+    let name = std::ffi::CString::new(format!("lifecycle{k}")).unwrap();
+    let guid = std::ffi::CString::new(interface.guid).unwrap();
+    let c = fmi2Instantiate(
+        name.as_ptr(),
+        1,
+        guid.as_ptr(),
+        c"file:///tmp".as_ptr(),
+        &callbacks,
+        0,
+        (k % 2) as c_int,
+    );
+    assert!(
+        !c.is_null(),
+        "fmi2Instantiate of {} failed",
+        interface.model_identifier
+    );
+    drop(name); // the FMU copies the name
+
+    check(
+        "fmi2SetupExperiment",
+        fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
+    );
+    check(
+        "fmi2EnterInitializationMode",
+        fmi2EnterInitializationMode(c),
+    );
+    check("fmi2ExitInitializationMode", fmi2ExitInitializationMode(c));
+
+    let real = |causality| -> Vec<u32> {
+        interface
+            .variables
+            .iter()
+            .filter(|v| v.causality == causality && v.ty.base() == BaseType::Real)
+            .map(|v| v.vr)
+            .collect()
+    };
+    let inputs = real(Causality::Input);
+    let outputs = real(Causality::Output);
+    let values: Vec<f64> = inputs.iter().map(|_| 0.1 + (k % 7) as f64 * 0.1).collect();
+    check(
+        "fmi2SetReal",
+        fmi2SetReal(c, inputs.as_ptr(), inputs.len(), values.as_ptr()),
+    );
+    let h = 1e-3;
+    for i in 0..3 {
+        check("fmi2DoStep", fmi2DoStep(c, i as f64 * h, h, 1));
+    }
+    let mut out = vec![0.0; outputs.len()];
+    check(
+        "fmi2GetReal",
+        fmi2GetReal(c, outputs.as_ptr(), outputs.len(), out.as_mut_ptr()),
+    );
+    assert!(out.iter().all(|x| x.is_finite()));
+
+    // FMU state: get, serialize, deserialize, set, free.
+    let mut state: *mut c_void = null_mut();
+    check("fmi2GetFMUstate", fmi2GetFMUstate(c, &mut state));
+    let mut size = 0;
+    check(
+        "fmi2SerializedFMUstateSize",
+        fmi2SerializedFMUstateSize(c, state, &mut size),
+    );
+    let mut bytes = vec![0u8; size];
+    check(
+        "fmi2SerializeFMUstate",
+        fmi2SerializeFMUstate(c, state, bytes.as_mut_ptr() as *mut c_char, size),
+    );
+    let mut restored: *mut c_void = null_mut();
+    check(
+        "fmi2DeSerializeFMUstate",
+        fmi2DeSerializeFMUstate(c, bytes.as_ptr() as *const c_char, size, &mut restored),
+    );
+    check("fmi2SetFMUstate", fmi2SetFMUstate(c, restored));
+    check("fmi2DoStep", fmi2DoStep(c, 3.0 * h, h, 0));
+    check("fmi2FreeFMUstate", fmi2FreeFMUstate(c, &mut state));
+    check("fmi2FreeFMUstate", fmi2FreeFMUstate(c, &mut restored));
+
+    // A state left for fmi2FreeInstance to release.
+    let mut leftover: *mut c_void = null_mut();
+    check("fmi2GetFMUstate", fmi2GetFMUstate(c, &mut leftover));
+
+    // Errors allocate their messages; they must be released too.
+    let mut bad = 0.0;
+    assert_ne!(fmi2GetReal(c, &u32::MAX, 1, &mut bad), OK);
+    assert_ne!(
+        fmi2DeSerializeFMUstate(c, bytes.as_ptr() as *const c_char, size / 2, &mut restored),
+        OK
+    );
+
+    fmi2FreeInstance(c);
+}
+
+fn main() {
+    let cycles: usize = std::env::args()
+        .nth(1)
+        .map(|a| a.parse().expect("CYCLES must be a number"))
+        .unwrap_or(10_000);
+    let started = Instant::now();
+    let mut messages = 0u64;
+    for k in 0..cycles {
+        for interface in [&flexible_arm::INTERFACE, &arm_controller::INTERFACE] {
+            cycle(interface, k, &mut messages);
+        }
+    }
+    println!(
+        "lifecycle: {cycles} cycles x 2 FMUs in {:.2?} ({messages} log messages)",
+        started.elapsed()
+    );
+}
