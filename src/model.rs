@@ -67,3 +67,25 @@ pub fn with_start_values(mut model: Box<dyn Model>) -> Box<dyn Model> {
     }
     model
 }
+
+/// The item of a model's one Enumeration parameter (reference `own`) that `value` names, or the
+/// error that lists the items (`items`, e.g. "1 = paper, 2 = full").
+pub fn enumeration_item<T>(
+    vr: u32,
+    own: u32,
+    value: i32,
+    parse: fn(i32) -> Option<T>,
+    name: &str,
+    items: &str,
+) -> Result<T, Rejection> {
+    if vr != own {
+        return Err(Rejection::Error(format!(
+            "value reference {vr} is not settable"
+        )));
+    }
+    parse(value).ok_or_else(|| {
+        Rejection::Error(format!(
+            "parameter {name} = {value} is not an item of {items}"
+        ))
+    })
+}

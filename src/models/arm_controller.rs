@@ -7,7 +7,7 @@ use crate::control::composite::{ArmMeasurement, CompositeDesign, ControlParams, 
 use crate::integrator::Tolerance;
 use crate::interface::arm_controller::{vr, INTERFACE};
 use crate::interface::{BaseType, Interface};
-use crate::model::{Model, Rejection, StepStopped};
+use crate::model::{enumeration_item, Model, Rejection, StepStopped};
 use crate::snapshot::{ReadError, Reader, Writer};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -63,6 +63,11 @@ const INPUTS: [u32; 9] = [
     vr::DELTA_DOT_1,
     vr::DELTA_DOT_2,
 ];
+
+fn law_item(vr: u32, value: i32) -> Result<Law, Rejection> {
+    let items = "ControlLaw (1 = computed_torque, 2 = composite)";
+    enumeration_item(vr, vr::LAW, value, Law::from_fmi, "law", items)
+}
 
 /// The slot of an input in `inputs`: the references are 1..=9 in INPUTS' order (checked by a test).
 #[inline]
@@ -226,22 +231,11 @@ impl Model for ArmController {
     }
 
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
-        if vr != vr::LAW {
-            return Err(Rejection::Error(format!(
-                "value reference {vr} is not settable"
-            )));
-        }
-        match Law::from_fmi(value) {
-            Some(_) => Ok(()),
-            None => Err(Rejection::Error(format!(
-                "parameter law = {value} is not an item of ControlLaw (1 = computed_torque, 2 = composite)"
-            ))),
-        }
+        law_item(vr, value).map(|_| ())
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
-        self.check_integer(vr, value)?;
-        self.law = Law::from_fmi(value).expect("checked");
+        self.law = law_item(vr, value)?;
         Ok(())
     }
 

@@ -6,7 +6,7 @@ use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
 use crate::integrator::{Dopri5, Tolerance};
 use crate::interface::flexible_arm::{vr, INTERFACE};
 use crate::interface::{BaseType, Interface};
-use crate::model::{Model, Rejection, StepStopped};
+use crate::model::{enumeration_item, Model, Rejection, StepStopped};
 use crate::snapshot::{ReadError, Reader, Writer};
 
 /// Room for the state of the largest supported number of modes.
@@ -114,6 +114,11 @@ impl FlexibleArm {
     }
 }
 
+fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
+    let items = "ModelVariant (1 = paper, 2 = full)";
+    enumeration_item(vr, vr::MODEL, value, ModelVariant::from_fmi, "model", items)
+}
+
 /// The physical range of each parameter on its own; combinations are checked at initialization.
 fn check_parameter(vr: u32, name: &str, v: f64) -> Result<(), Rejection> {
     let rule = match vr {
@@ -179,22 +184,11 @@ impl Model for FlexibleArm {
     }
 
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
-        if vr != vr::MODEL {
-            return Err(Rejection::Error(format!(
-                "value reference {vr} is not settable"
-            )));
-        }
-        match ModelVariant::from_fmi(value) {
-            Some(_) => Ok(()),
-            None => Err(Rejection::Error(format!(
-                "parameter model = {value} is not an item of ModelVariant (1 = paper, 2 = full)"
-            ))),
-        }
+        variant_item(vr, value).map(|_| ())
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
-        self.check_integer(vr, value)?;
-        self.variant = ModelVariant::from_fmi(value).expect("checked");
+        self.variant = variant_item(vr, value)?;
         Ok(())
     }
 
