@@ -90,15 +90,6 @@ impl<'a> Reader<'a> {
         }
         (0..n).map(|_| self.f64()).collect()
     }
-    pub fn f64s(&mut self, max: usize) -> Result<Vec<f64>, ReadError> {
-        let n = self.u32()? as usize;
-        if n > max {
-            return Err(ReadError(format!(
-                "a vector has {n} entries, at most {max} are possible"
-            )));
-        }
-        (0..n).map(|_| self.f64()).collect()
-    }
     pub fn remaining(&self) -> usize {
         self.bytes.len() - self.pos
     }
@@ -138,6 +129,6 @@ mod tests {
         let mut w = Writer::default();
         w.u32(u32::MAX);
         assert!(Reader::new(&w.bytes).str().is_err());
-        assert!(Reader::new(&w.bytes).f64s(16).is_err());
+        assert!(Reader::new(&w.bytes).f64s_exact(16).is_err());
     }
 }

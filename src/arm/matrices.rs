@@ -245,6 +245,26 @@ mod tests {
     }
 
     #[test]
+    fn free_frequencies_lie_above_the_clamped_ones_and_meet_them_for_a_heavy_hub() {
+        let paper = ArmMatrices::new(&ArmParams::paper());
+        let free = paper.free_frequencies(true);
+        assert!(free[0].abs() < 1e-6, "the rigid-body mode: {free:?}");
+        assert!(
+            (free[1] - 27.949).abs() < 5e-3 && (free[2] - 206.871).abs() < 5e-3,
+            "{free:?}"
+        );
+        let heavy = ArmMatrices::new(&ArmParams {
+            j_h: 1e9,
+            ..ArmParams::paper()
+        });
+        let (free, clamped) = (
+            heavy.free_frequencies(true),
+            heavy.clamped_frequencies(true),
+        );
+        assert!((free[1] - clamped[0]).abs() < 1e-6 && (free[2] - clamped[1]).abs() < 1e-5);
+    }
+
+    #[test]
     fn stiffness_integral_equals_a4_mass_integral_at_a_true_clamped_free_eigenvalue() {
         // At the roots of 1 + cos a cosh a the shapes are eigenfunctions: int phi''^2 = a^4 int phi^2,
         // and distinct eigenfunctions are orthogonal. An independent check of the quadrature.

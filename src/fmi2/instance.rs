@@ -561,10 +561,6 @@ impl Instance {
         self.clock.last_successful_time
     }
 
-    pub fn time(&self) -> f64 {
-        self.clock.time
-    }
-
     fn snapshot(&self) -> Snapshot {
         Snapshot {
             model: self.model.clone_box(),
