@@ -389,24 +389,44 @@ impl Instance {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
+        let time = self.clock.time;
+        self.get_values(
+            Func::GetReal,
+            BaseType::Real,
+            vrs,
+            out,
+            Some(time),
+            |m, vr| m.get_real(vr),
+        )
+    }
+
+    /// fmi2GetReal/Integer: each reference checked, then read from the model (the independent
+    /// variable, time, from the layer's own clock).
+    fn get_values<T: Copy>(
+        &mut self,
+        f: Func,
+        base: BaseType,
+        vrs: &[u32],
+        out: &mut [T],
+        independent: Option<T>,
+        get: fn(&mut dyn Model, u32) -> Option<T>,
+    ) -> Status {
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let v = match self.check_get(Func::GetReal, BaseType::Real, vr) {
+            let v = match self.check_get(f, base, vr) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
-            *slot = if v.causality == Causality::Independent {
-                self.clock.time
-            } else {
-                match self.model.get_real(vr) {
-                    Some(x) => x,
-                    None => {
-                        return self.fail(
-                            Func::GetReal,
-                            &format!("{} is not available in state {}", v.name, self.state.name()),
-                        )
-                    }
-                }
+            let value = match (v.causality, independent) {
+                (Causality::Independent, Some(t)) => Some(t),
+                _ => get(self.model.as_mut(), vr),
             };
+            match value {
+                Some(x) => *slot = x,
+                None => {
+                    let state = self.state.name();
+                    return self.fail(f, &format!("{} is not available in state {state}", v.name));
+                }
+            }
         }
         Status::Ok
     }
@@ -458,19 +478,14 @@ impl Instance {
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
-        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let v = match self.check_get(Func::GetInteger, BaseType::Integer, vr) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
-            match self.model.get_integer(vr) {
-                Some(x) => *slot = x,
-                None => {
-                    return self.fail(Func::GetInteger, &format!("{} is not available", v.name))
-                }
-            }
-        }
-        Status::Ok
+        self.get_values(
+            Func::GetInteger,
+            BaseType::Integer,
+            vrs,
+            out,
+            None,
+            |m, vr| m.get_integer(vr),
+        )
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status {
