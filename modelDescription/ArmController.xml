@@ -41,14 +41,6 @@
     <Unit name="1/s2"><BaseUnit s="-2"/></Unit>
   </UnitDefinitions>
 
-  <TypeDefinitions>
-    <SimpleType name="ControlLaw" description="Which control law produces the torque">
-      <Enumeration>
-        <Item name="computed_torque" value="1" description="Computed torque (2) on the rigid model"/>
-        <Item name="composite" value="2" description="Composite control (17): slow computed torque (18) plus fast LQR (20) on the boundary layer (16)"/>
-      </Enumeration>
-    </SimpleType>
-  </TypeDefinitions>
 
   <LogCategories>
     <Category name="logStatusWarning" description="Warnings"/>
@@ -87,8 +79,8 @@
       <Real unit="N.m"/></ScalarVariable>
     <!-- 13 --><ScalarVariable name="torque_fast" valueReference="22" causality="local" variability="continuous" initial="calculated" description="Fast part T_f (20) of the composite law (0 under computed torque)">
       <Real unit="N.m"/></ScalarVariable>
-    <!-- 14 --><ScalarVariable name="law" valueReference="100" causality="parameter" variability="fixed" description="Control law: computed_torque (2) or composite (17)">
-      <Enumeration declaredType="ControlLaw" start="2"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="law" valueReference="100" causality="parameter" variability="fixed" description="Control law: 1 = computed_torque (the paper's eq. 2 on the rigid model); 2 = composite (eq. 17: slow computed torque plus fast LQR on the boundary layer). An Integer, not an Enumeration, so that every co-simulation engine can set it">
+      <Integer start="2" min="1" max="2"/></ScalarVariable>
     <!-- 15 --><ScalarVariable name="k_p" valueReference="101" causality="parameter" variability="tunable" description="Position gain k_p (23), > 0; tunable: the design follows">
       <Real unit="1/s2" start="16"/></ScalarVariable>
     <!-- 16 --><ScalarVariable name="k_v" valueReference="102" causality="parameter" variability="tunable" description="Velocity gain k_v (23), > 0">

@@ -37,14 +37,6 @@
     <Unit name="kg.m2/s"><BaseUnit kg="1" m="2" s="-1"/></Unit>
   </UnitDefinitions>
 
-  <TypeDefinitions>
-    <SimpleType name="ModelVariant" description="Which equations of motion are integrated">
-      <Enumeration>
-        <Item name="paper" value="1" description="The paper's equations: M independent of delta, g1 = 0, diagonal K, g2 of (A.14)-(A.15)"/>
-        <Item name="full" value="2" description="The whole assumed-modes Lagrangian: M11 with delta' Mw delta, its Coriolis term g1, full K; conserves energy"/>
-      </Enumeration>
-    </SimpleType>
-  </TypeDefinitions>
 
   <LogCategories>
     <Category name="logStatusWarning" description="Warnings"/>
@@ -103,8 +95,8 @@
       <Real unit="rad" displayUnit="deg" start="0"/></ScalarVariable>
     <!-- 23 --><ScalarVariable name="theta_dot_start" valueReference="109" causality="parameter" variability="fixed" description="Initial joint angular velocity">
       <Real unit="rad/s" start="0"/></ScalarVariable>
-    <!-- 24 --><ScalarVariable name="model" valueReference="110" causality="parameter" variability="fixed" description="Equations of motion: paper (default) or full">
-      <Enumeration declaredType="ModelVariant" start="1"/></ScalarVariable>
+    <!-- 24 --><ScalarVariable name="model" valueReference="110" causality="parameter" variability="fixed" description="Equations of motion: 1 = paper (the paper's equations: M independent of delta, g1 = 0, diagonal K, g2 of (A.14)-(A.15)); 2 = full (the whole assumed-modes Lagrangian, conserves energy). An Integer, not an Enumeration, so that every co-simulation engine can set it">
+      <Integer start="1" min="1" max="2"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

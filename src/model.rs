@@ -68,9 +68,9 @@ pub fn with_start_values(mut model: Box<dyn Model>) -> Box<dyn Model> {
     model
 }
 
-/// The item of a model's one Enumeration parameter (reference `own`) that `value` names, or the
+/// The option of a model's Integer option parameter (reference `own`) that `value` names, or the
 /// error that lists the items (`items`, e.g. "1 = paper, 2 = full").
-pub fn enumeration_item<T>(
+pub fn option_item<T>(
     vr: u32,
     own: u32,
     value: i32,
@@ -85,7 +85,7 @@ pub fn enumeration_item<T>(
     }
     parse(value).ok_or_else(|| {
         Rejection::Error(format!(
-            "parameter {name} = {value} is not an item of {items}"
+            "parameter {name} = {value} is not one of its values ({items})"
         ))
     })
 }

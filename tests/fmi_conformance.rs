@@ -339,12 +339,15 @@ fn value_references_are_checked_by_existence_type_and_causality() {
     assert!(fmu
         .last_message()
         .contains("k_pf[1] is calculated by the FMU"));
-    // In initialization mode only outputs and InitialUnknowns can be read.
+    // In initialization mode every variable can be read, time and parameters included
+    // (libcosim's observers do it): the values are the ones set.
     let (fmu, _) = in_state(flexible_arm::INTERFACE.guid, S::InitializationMode).unwrap();
-    assert_eq!(fmi2GetReal(fmu.c, &vr::J_H, 1, &mut 0.0), ERROR);
-    assert!(fmu
-        .last_message()
-        .contains("J_h may not be read in state InitializationMode"));
+    let mut x = [f64::NAN; 2];
+    assert_eq!(
+        fmi2GetReal(fmu.c, [vr::J_H, vr::TIME].as_ptr(), 2, x.as_mut_ptr()),
+        OK
+    );
+    assert_eq!(x, [2.0, 0.0]);
 }
 
 #[test]

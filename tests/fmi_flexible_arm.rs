@@ -162,10 +162,12 @@ fn bad_parameters_are_errors_that_name_the_parameter() {
 }
 
 #[test]
-fn the_model_parameter_is_an_enumeration() {
+fn the_model_parameter_is_an_integer_option() {
     let fmu = plant();
     assert_eq!(fmu.set_integer(vr::MODEL, 3), ERROR);
-    assert!(fmu.last_message().contains("not an item of ModelVariant"));
+    assert!(fmu
+        .last_message()
+        .contains("model = 3 is not one of its values (1 = paper, 2 = full)"));
     let fmu = plant();
     assert_eq!(fmu.set_integer(vr::MODEL, 2), OK);
     fmu.initialize();

@@ -307,15 +307,6 @@ impl Instance {
         }
     }
 
-    fn may_get(&self, v: &Variable) -> bool {
-        match self.state {
-            State::InitializationMode => {
-                v.causality == Causality::Output || self.interface.initial_unknowns.contains(&v.vr)
-            }
-            _ => true,
-        }
-    }
-
     fn variable(&mut self, f: Func, base: BaseType, vr: u32) -> Result<&'static Variable, Status> {
         let found = self
             .by_vr
@@ -344,19 +335,11 @@ impl Instance {
         }
     }
 
+    /// Every variable may be read wherever fmi2GetXXX is allowed, Initialization Mode included:
+    /// 4.2.4 promises only outputs there, but engines (libcosim's default observers) read all
+    /// variables at that point and abort on an error, and every value is defined by then.
     fn check_get(&mut self, f: Func, base: BaseType, vr: u32) -> Result<&'static Variable, Status> {
-        let v = self.variable(f, base, vr)?;
-        if !self.may_get(v) {
-            let state = self.state.name();
-            return Err(self.fail(
-                f,
-                &format!(
-                    "illegal call sequence: {} may not be read in state {state} (only outputs and InitialUnknowns)",
-                    v.name
-                ),
-            ));
-        }
-        Ok(v)
+        self.variable(f, base, vr)
     }
 
     fn check_set(&mut self, f: Func, base: BaseType, vr: u32) -> Result<&'static Variable, Status> {

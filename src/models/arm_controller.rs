@@ -7,7 +7,7 @@ use crate::control::composite::{ArmMeasurement, CompositeDesign, ControlParams, 
 use crate::integrator::Tolerance;
 use crate::interface::arm_controller::{vr, INTERFACE};
 use crate::interface::{BaseType, Interface};
-use crate::model::{enumeration_item, Model, Rejection, StepStopped};
+use crate::model::{option_item, Model, Rejection, StepStopped};
 use crate::snapshot::{ReadError, Reader, Writer};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -65,8 +65,8 @@ const INPUTS: [u32; 9] = [
 ];
 
 fn law_item(vr: u32, value: i32) -> Result<Law, Rejection> {
-    let items = "ControlLaw (1 = computed_torque, 2 = composite)";
-    enumeration_item(vr, vr::LAW, value, Law::from_fmi, "law", items)
+    let items = "1 = computed_torque, 2 = composite";
+    option_item(vr, vr::LAW, value, Law::from_fmi, "law", items)
 }
 
 /// The slot of an input in `inputs`: the references are 1..=9 in INPUTS' order (checked by a test).

@@ -6,7 +6,7 @@ use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
 use crate::integrator::{Dopri5, Tolerance};
 use crate::interface::flexible_arm::{vr, INTERFACE};
 use crate::interface::{BaseType, Interface};
-use crate::model::{enumeration_item, Model, Rejection, StepStopped};
+use crate::model::{option_item, Model, Rejection, StepStopped};
 use crate::snapshot::{ReadError, Reader, Writer};
 
 /// Room for the state of the largest supported number of modes.
@@ -115,8 +115,8 @@ impl FlexibleArm {
 }
 
 fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
-    let items = "ModelVariant (1 = paper, 2 = full)";
-    enumeration_item(vr, vr::MODEL, value, ModelVariant::from_fmi, "model", items)
+    let items = "1 = paper, 2 = full";
+    option_item(vr, vr::MODEL, value, ModelVariant::from_fmi, "model", items)
 }
 
 /// The physical range of each parameter on its own; combinations are checked at initialization.
