@@ -19,11 +19,11 @@ pub struct ArmDynamics {
     pub variant: ModelVariant,
     pub n: usize,
     /// M0^-1, row-major, (n+1)^2.
-    m0_inv: Vec<f64>,
+    pub(crate) m0_inv: Vec<f64>,
     /// Mw, row-major, n^2.
-    mw: Vec<f64>,
+    pub(crate) mw: Vec<f64>,
     /// K as integrated (full) or its diagonal (paper), row-major, n^2.
-    k: Vec<f64>,
+    pub(crate) k: Vec<f64>,
     /// M0 and phi_j(1), for energies and outputs.
     pub m0: Vec<f64>,
     pub phi_tip: Vec<f64>,

@@ -4,6 +4,7 @@
 pub mod care;
 pub mod composite;
 pub mod eig;
+pub mod jacobian;
 
 pub use care::{care, lqr, CareError, Lqr};
 pub use composite::{
