@@ -58,7 +58,8 @@ impl ArmDynamics {
     /// out = (d rhs / d y) dy_seed + (d rhs / d T) dtorque at the state y and the current torque:
     /// the exact directional derivative of `OdeSystem::rhs`, for any number of modes and both
     /// variants. Allocation-free (stack arrays of MAX_MODES + 1), O(n^2). `y`, `dy_seed` and
-    /// `out` must hold at least `state_len()` entries; only that many are read or written.
+    /// `out` must hold at least `state_len()` entries (it panics on a shorter slice); only that
+    /// many are read or written.
     pub fn rhs_directional(&self, y: &[f64], dy_seed: &[f64], dtorque: f64, out: &mut [f64]) {
         // As in `rhs`: the FMU's two-mode case gets a copy with the size known at compile time.
         match self.n {
@@ -167,7 +168,8 @@ impl ArmDynamics {
     }
 
     /// The exact directional derivative (d output / d y) dy_seed of one output at the state y.
-    /// Allocation-free; the outputs do not depend on the torque.
+    /// Allocation-free; the outputs do not depend on the torque. `y` and `dy_seed` must hold at
+    /// least `state_len()` entries (it panics on shorter ones).
     pub fn output_directional(&self, which: ArmOutput, y: &[f64], dy_seed: &[f64]) -> f64 {
         let n = self.n;
         let d = n + 1;
