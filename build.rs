@@ -1,7 +1,8 @@
 //! Pre-compile generation: each `modelDescription/<Model>.xml` is the one source of that FMU's
 //! interface. This script
 //!   - computes the GUID from the file's text (any change to the interface changes it),
-//!   - checks ModelStructure against ModelVariables (every output listed, indices right),
+//!   - checks ModelStructure against ModelVariables (every output listed, the continuous states
+//!     and their derivatives, dependencies only on inputs and states, InitialUnknowns complete),
 //!   - writes `$OUT_DIR/<Model>.xml` (the packaged modelDescription, GUID filled in) and
 //!     `$OUT_DIR/interfaces.rs` (value references, the variable table, the GUID) for the crate.
 //!
@@ -24,15 +25,20 @@ struct Var {
     initial: String,
     ty: String,
     start: Option<String>,
+    /// Index (1-based) of the state this variable is the derivative of.
+    derivative: Option<usize>,
+    nominal: Option<String>,
 }
 
 #[derive(Debug, Default)]
 struct Description {
     model_identifier: String,
+    me_identifier: String,
     tolerance: Option<String>,
     log_categories: Vec<String>,
     vars: Vec<Var>,
     outputs: Vec<(usize, Option<String>)>,
+    derivatives: Vec<(usize, Option<String>)>,
     initial_unknowns: Vec<usize>,
 }
 
@@ -60,6 +66,7 @@ fn parse(text: &str) -> Description {
                 let a = attrs(&e);
                 match tag.as_str() {
                     "CoSimulation" => d.model_identifier = a["modelIdentifier"].clone(),
+                    "ModelExchange" => d.me_identifier = a["modelIdentifier"].clone(),
                     "DefaultExperiment" => d.tolerance = a.get("tolerance").cloned(),
                     "Category" => d.log_categories.push(a["name"].clone()),
                     "Outputs" | "InitialUnknowns" | "Derivatives" => section = tag.clone(),
@@ -89,12 +96,19 @@ fn parse(text: &str) -> Description {
                         if v.ty.is_empty() {
                             v.ty = tag.clone();
                             v.start = a.get("start").cloned();
+                            v.nominal = a.get("nominal").cloned();
+                            v.derivative = a
+                                .get("derivative")
+                                .map(|i| i.parse().expect("derivative is an index"));
                         }
                     }
                     "Unknown" => {
                         let index: usize = a["index"].parse().expect("index is an integer");
                         match section.as_str() {
                             "Outputs" => d.outputs.push((index, a.get("dependencies").cloned())),
+                            "Derivatives" => {
+                                d.derivatives.push((index, a.get("dependencies").cloned()))
+                            }
                             "InitialUnknowns" => d.initial_unknowns.push(index),
                             _ => panic!("Unknown in unsupported section {section}"),
                         }
@@ -120,7 +134,7 @@ fn default_initial(causality: &str, variability: &str) -> String {
 }
 
 fn check(model: &str, d: &Description) {
-    let fail = |msg: String| panic!("modelDescription/{model}.xml: {msg}");
+    let fail = |msg: String| -> ! { panic!("modelDescription/{model}.xml: {msg}") };
     let mut names = BTreeSet::new();
     let mut refs = BTreeSet::new();
     for v in &d.vars {
@@ -159,12 +173,61 @@ fn check(model: &str, d: &Description) {
             "ModelStructure/Outputs lists {listed:?}, the outputs are {outputs:?}"
         ));
     }
-    for (index, deps) in &d.outputs {
-        for dep in deps.iter().flat_map(|s| s.split_whitespace()) {
+    // The continuous states: the variables the Derivatives' `derivative` attributes name.
+    let mut states = BTreeSet::new();
+    for (index, _) in &d.derivatives {
+        let v = d
+            .vars
+            .get(index - 1)
+            .unwrap_or_else(|| fail(format!("Derivatives lists {index}, no such variable")));
+        let Some(state) = v.derivative else {
+            fail(format!(
+                "Derivatives lists {} ({index}), which has no derivative attribute",
+                v.name
+            ));
+        };
+        let s = d.vars.get(state - 1).unwrap_or_else(|| {
+            fail(format!(
+                "{} is the derivative of {state}, no such variable",
+                v.name
+            ))
+        });
+        if v.ty != "Real"
+            || s.ty != "Real"
+            || s.variability != "continuous"
+            || v.variability != "continuous"
+        {
+            fail(format!(
+                "{} and its state {} must be continuous Reals",
+                v.name, s.name
+            ));
+        }
+        if !states.insert(state) {
+            fail(format!("state {} has two derivatives", s.name));
+        }
+    }
+    let declared: BTreeSet<usize> = d
+        .vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.derivative.is_some())
+        .map(|(i, _)| i + 1)
+        .collect();
+    let listed: BTreeSet<usize> = d.derivatives.iter().map(|(i, _)| *i).collect();
+    if declared != listed {
+        fail(format!("ModelStructure/Derivatives lists {listed:?}, the variables with a derivative attribute are {declared:?}"));
+    }
+    // Knowns of Outputs and Derivatives (2.2.8): inputs and continuous states.
+    for (index, deps) in d.outputs.iter().chain(&d.derivatives) {
+        let Some(deps) = deps else {
+            fail(format!("unknown {index} needs its exact dependencies"));
+        };
+        for dep in deps.split_whitespace() {
             let i: usize = dep.parse().expect("dependency index");
-            if d.vars.get(i - 1).map(|v| v.causality.as_str()) != Some("input") {
+            let input = d.vars.get(i - 1).map(|v| v.causality.as_str()) == Some("input");
+            if !(input || states.contains(&i)) {
                 fail(format!(
-                    "output {index} depends on {i}, which is not an input"
+                    "unknown {index} depends on {i}, which is neither an input nor a state"
                 ));
             }
         }
@@ -173,8 +236,9 @@ fn check(model: &str, d: &Description) {
         .vars
         .iter()
         .enumerate()
-        .filter(|(_, v)| {
-            (v.causality == "output" && v.initial != "exact")
+        .filter(|(i, v)| {
+            let state_or_derivative = states.contains(&(i + 1)) || v.derivative.is_some();
+            ((v.causality == "output" || state_or_derivative) && v.initial != "exact")
                 || v.causality == "calculatedParameter"
         })
         .map(|(i, _)| i + 1)
@@ -206,8 +270,8 @@ fn guid_of(text: &str) -> String {
 }
 
 fn ident(name: &str) -> String {
-    name.replace(['[', '.'], "_")
-        .replace(']', "")
+    name.replace(['[', '.', '('], "_")
+        .replace([']', ')'], "")
         .to_uppercase()
 }
 
@@ -256,6 +320,10 @@ fn main() {
         assert_eq!(
             d.model_identifier, model,
             "{model}.xml: modelIdentifier must match the file name"
+        );
+        assert_eq!(
+            d.me_identifier, model,
+            "{model}.xml: the ModelExchange modelIdentifier must be the CoSimulation one (one binary)"
         );
         check(&model, &d);
         let guid = guid_of(&text);
@@ -333,6 +401,94 @@ fn main() {
             unknowns.join(", ")
         )
         .unwrap();
+        let vr_of = |i: &usize| d.vars[i - 1].vr;
+        let list = |xs: &[u32]| {
+            xs.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let derivatives: Vec<u32> = d.derivatives.iter().map(|(i, _)| vr_of(i)).collect();
+        let states: Vec<u32> = d
+            .derivatives
+            .iter()
+            .map(|(i, _)| d.vars[d.vars[i - 1].derivative.unwrap() - 1].vr)
+            .collect();
+        let nominals: Vec<String> = d
+            .derivatives
+            .iter()
+            .map(|(i, _)| {
+                let s = &d.vars[d.vars[i - 1].derivative.unwrap() - 1];
+                format!(
+                    "{:?}",
+                    s.nominal
+                        .as_deref()
+                        .unwrap_or("1")
+                        .parse::<f64>()
+                        .expect("nominal")
+                )
+            })
+            .collect();
+        let inputs: Vec<u32> = d
+            .vars
+            .iter()
+            .filter(|v| v.causality == "input" && v.ty == "Real")
+            .map(|v| v.vr)
+            .collect();
+        let modes = d.vars.iter().filter(|v| v.name.starts_with("a[")).count();
+        writeln!(rust, "    /// Number of assumed modes (the `a[j]` parameters).\n    pub const MODES: usize = {modes};").unwrap();
+        writeln!(
+            rust,
+            "    pub static STATES: [u32; {}] = [{}];",
+            states.len(),
+            list(&states)
+        )
+        .unwrap();
+        writeln!(
+            rust,
+            "    pub static DERIVATIVES: [u32; {}] = [{}];",
+            derivatives.len(),
+            list(&derivatives)
+        )
+        .unwrap();
+        writeln!(
+            rust,
+            "    pub static NOMINALS: [f64; {}] = [{}];",
+            nominals.len(),
+            nominals.join(", ")
+        )
+        .unwrap();
+        writeln!(
+            rust,
+            "    pub static INPUTS: [u32; {}] = [{}];",
+            inputs.len(),
+            list(&inputs)
+        )
+        .unwrap();
+        for (name, unknowns) in [
+            ("OUTPUT_DEPENDENCIES", &d.outputs),
+            ("DERIVATIVE_DEPENDENCIES", &d.derivatives),
+        ] {
+            let rows: Vec<String> = unknowns
+                .iter()
+                .map(|(i, deps)| {
+                    let known: Vec<u32> = deps
+                        .as_deref()
+                        .unwrap_or("")
+                        .split_whitespace()
+                        .map(|k| vr_of(&k.parse().unwrap()))
+                        .collect();
+                    format!("({}, &[{}])", vr_of(i), list(&known))
+                })
+                .collect();
+            writeln!(
+                rust,
+                "    pub static {name}: [(u32, &[u32]); {}] = [{}];",
+                rows.len(),
+                rows.join(", ")
+            )
+            .unwrap();
+        }
         let cats: Vec<String> = d.log_categories.iter().map(|c| format!("{c:?}")).collect();
         writeln!(
             rust,
@@ -349,7 +505,7 @@ fn main() {
             .unwrap();
         writeln!(
             rust,
-            "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n    }};"
+            "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n        states: &STATES,\n        derivatives: &DERIVATIVES,\n        nominals: &NOMINALS,\n        inputs: &INPUTS,\n        output_dependencies: &OUTPUT_DEPENDENCIES,\n        derivative_dependencies: &DERIVATIVE_DEPENDENCIES,\n        modes: MODES,\n    }};"
         )
         .unwrap();
         writeln!(rust, "}}").unwrap();

@@ -9,10 +9,9 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use common::{Fmu, OK};
+use common::{fmi2DoStep, fmi2GetReal, fmi2SetReal, Fmu, OK};
 use flexarm_fmu::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant};
 use flexarm_fmu::control::composite::{ArmMeasurement, CompositeDesign, ControlParams, Reference};
-use flexarm_fmu::fmi2::exports::{fmi2DoStep, fmi2GetReal, fmi2SetReal};
 use flexarm_fmu::integrator::{Dopri5, OdeSystem, Tolerance};
 use flexarm_fmu::interface::{arm_controller as ac, flexible_arm as fa};
 use std::cell::RefCell;
@@ -86,14 +85,8 @@ impl Loop {
         assert_eq!(controller.set_integer(ac::vr::LAW, law), OK);
         for f in [&plant, &controller] {
             assert_eq!(f.setup(rtol, 0.0, None), OK);
-            assert_eq!(
-                flexarm_fmu::fmi2::exports::fmi2EnterInitializationMode(f.c),
-                OK
-            );
-            assert_eq!(
-                flexarm_fmu::fmi2::exports::fmi2ExitInitializationMode(f.c),
-                OK
-            );
+            assert_eq!(common::fmi2EnterInitializationMode(f.c), OK);
+            assert_eq!(common::fmi2ExitInitializationMode(f.c), OK);
         }
         Loop { plant, controller }
     }
@@ -703,14 +696,8 @@ fn main() {
 fn open_loop(rtol: f64) -> (f64, [f64; 6]) {
     let plant = Fmu::instantiate(fa::INTERFACE.guid).unwrap();
     assert_eq!(plant.setup(Some(rtol), 0.0, None), OK);
-    assert_eq!(
-        flexarm_fmu::fmi2::exports::fmi2EnterInitializationMode(plant.c),
-        OK
-    );
-    assert_eq!(
-        flexarm_fmu::fmi2::exports::fmi2ExitInitializationMode(plant.c),
-        OK
-    );
+    assert_eq!(common::fmi2EnterInitializationMode(plant.c), OK);
+    assert_eq!(common::fmi2ExitInitializationMode(plant.c), OK);
     let vr = fa::vr::TORQUE;
     let start = Instant::now();
     for i in 0..50 {

@@ -7,49 +7,66 @@
 //! fmi2SerializedFMUstateSize + fmi2SerializeFMUstate, fmi2DeSerializeFMUstate,
 //! fmi2SetFMUstate, fmi2FreeFMUstate of both states, one more fmi2GetFMUstate left for
 //! fmi2FreeInstance to release, a few logged errors (logging on in every other cycle), and
-//! fmi2FreeInstance.
+//! fmi2FreeInstance; every other cycle as Model Exchange (fmi2SetTime, fmi2SetContinuousStates,
+//! fmi2GetDerivatives, fmi2GetDirectionalDerivative, fmi2CompletedIntegratorStep instead of
+//! fmi2DoStep).
 //!
 //! Usage: cargo run --release --example lifecycle -- [CYCLES]     (default 10000)
 
-use flexarm_fmu::fmi2::exports::*;
+#[path = "../tests/common/fmi.rs"]
+mod fmi;
+
 use flexarm_fmu::interface::{arm_controller, flexible_arm, BaseType, Causality, Interface};
+use fmi::*;
 use libc::{c_char, c_int, c_void};
 use std::ptr::null_mut;
 use std::time::Instant;
 
 const OK: c_int = 0;
 
-/// Counts messages; componentEnvironment points at the counter. The FMU always formats as
-/// ("%s", message), so a non-variadic function with that one argument receives it (x86-64 SysV).
-extern "C" fn count(
-    env: *mut c_void,
-    _name: *const c_char,
-    _status: c_int,
-    _category: *const c_char,
-    _fmt: *const c_char,
-    _message: *const c_char,
-) {
-    unsafe { *(env as *mut u64) += 1 };
-}
-
 fn check(what: &str, s: c_int) {
     assert_eq!(s, OK, "{what} returned {s}");
 }
 
-fn cycle(interface: &Interface, k: usize, messages: &mut u64) {
-    let logger: LoggerFn = unsafe { std::mem::transmute(count as extern "C" fn(_, _, _, _, _, _)) };
-    let callbacks = CallbackFunctions {
-        logger: Some(logger),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: messages as *mut u64 as *mut c_void,
-    };
+/// Advances the instance by h from t: fmi2DoStep, or one explicit Euler step over the Model
+/// Exchange calls.
+fn advance(c: Fmi2Component, me: bool, nx: usize, t: f64, h: f64) {
+    if !me {
+        return check("fmi2DoStep", fmi2DoStep(c, t, h, 0));
+    }
+    let (mut x, mut dx) = (vec![0.0; nx], vec![0.0; nx]);
+    check(
+        "fmi2GetContinuousStates",
+        fmi2GetContinuousStates(c, x.as_mut_ptr(), nx),
+    );
+    check(
+        "fmi2GetDerivatives",
+        fmi2GetDerivatives(c, dx.as_mut_ptr(), nx),
+    );
+    for (a, b) in x.iter_mut().zip(&dx) {
+        *a += h * b;
+    }
+    check("fmi2SetTime", fmi2SetTime(c, t + h));
+    check(
+        "fmi2SetContinuousStates",
+        fmi2SetContinuousStates(c, x.as_ptr(), nx),
+    );
+    let (mut enter, mut terminate) = (0, 0);
+    check(
+        "fmi2CompletedIntegratorStep",
+        fmi2CompletedIntegratorStep(c, 1, &mut enter, &mut terminate),
+    );
+}
+
+fn cycle(interface: &Interface, k: usize, recorder: &Recorder) {
+    let me = k % 2 == 1;
+    let nx = interface.states.len();
+    let callbacks = recorder.callbacks();
     let name = std::ffi::CString::new(format!("lifecycle{k}")).unwrap();
     let guid = std::ffi::CString::new(interface.guid).unwrap();
     let c = fmi2Instantiate(
         name.as_ptr(),
-        1,
+        if me { 0 } else { 1 },
         guid.as_ptr(),
         c"file:///tmp".as_ptr(),
         &callbacks,
@@ -72,6 +89,14 @@ fn cycle(interface: &Interface, k: usize, messages: &mut u64) {
         fmi2EnterInitializationMode(c),
     );
     check("fmi2ExitInitializationMode", fmi2ExitInitializationMode(c));
+    if me {
+        let mut info = Fmi2EventInfo::default();
+        check("fmi2NewDiscreteStates", fmi2NewDiscreteStates(c, &mut info));
+        check(
+            "fmi2EnterContinuousTimeMode",
+            fmi2EnterContinuousTimeMode(c),
+        );
+    }
 
     let real = |causality| -> Vec<u32> {
         interface
@@ -90,8 +115,23 @@ fn cycle(interface: &Interface, k: usize, messages: &mut u64) {
     );
     let h = 1e-3;
     for i in 0..3 {
-        check("fmi2DoStep", fmi2DoStep(c, i as f64 * h, h, 1));
+        advance(c, me, nx, i as f64 * h, h);
     }
+    // The exact derivatives of every output with respect to every input.
+    let mut partials = vec![0.0; outputs.len()];
+    let seed = vec![1.0; inputs.len()];
+    check(
+        "fmi2GetDirectionalDerivative",
+        fmi2GetDirectionalDerivative(
+            c,
+            outputs.as_ptr(),
+            outputs.len(),
+            inputs.as_ptr(),
+            inputs.len(),
+            seed.as_ptr(),
+            partials.as_mut_ptr(),
+        ),
+    );
     let mut out = vec![0.0; outputs.len()];
     check(
         "fmi2GetReal",
@@ -118,7 +158,7 @@ fn cycle(interface: &Interface, k: usize, messages: &mut u64) {
         fmi2DeSerializeFMUstate(c, bytes.as_ptr() as *const c_char, size, &mut restored),
     );
     check("fmi2SetFMUstate", fmi2SetFMUstate(c, restored));
-    check("fmi2DoStep", fmi2DoStep(c, 3.0 * h, h, 0));
+    advance(c, me, nx, 3.0 * h, h);
     check("fmi2FreeFMUstate", fmi2FreeFMUstate(c, &mut state));
     check("fmi2FreeFMUstate", fmi2FreeFMUstate(c, &mut restored));
 
@@ -143,10 +183,13 @@ fn main() {
         .map(|a| a.parse().expect("CYCLES must be a number"))
         .unwrap_or(10_000);
     let started = Instant::now();
-    let mut messages = 0u64;
+    let recorder = Recorder::default();
+    let mut messages = 0;
     for k in 0..cycles {
         for interface in [&flexible_arm::INTERFACE, &arm_controller::INTERFACE] {
-            cycle(interface, k, &mut messages);
+            cycle(interface, k, &recorder);
+            messages += recorder.len();
+            recorder.clear();
         }
     }
     println!(

@@ -8,8 +8,22 @@
   guid="@GUID@"
   description="Computed torque and composite (singular perturbation: slow computed torque + fast LQR) control of the one-link flexible arm"
   generationTool="flexarm-fmu"
+  author="flexarm-fmu contributors"
+  version="0.1.0"
+  copyright="Copyright (c) 2026 flexarm-fmu contributors"
+  license="MIT (see LICENSE in the source repository)"
   variableNamingConvention="structured"
   numberOfEventIndicators="0">
+
+  <ModelExchange
+    modelIdentifier="ArmController"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="true"/>
 
   <CoSimulation
     modelIdentifier="ArmController"
@@ -22,7 +36,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>
+    providesDirectionalDerivative="true"/>
 
   <UnitDefinitions>
     <Unit name="s"><BaseUnit s="1"/></Unit>

@@ -5,10 +5,24 @@
   fmiVersion="2.0"
   modelName="FlexibleArm"
   guid="@GUID@"
-  description="One-link flexible arm in the horizontal plane (Lagrange assumed modes, two modes), driven by a hub torque"
+  description="One-link flexible arm in the horizontal plane (Lagrange assumed modes, two modes), driven by a hub torque; Model Exchange and Co-Simulation, with exact directional derivatives"
   generationTool="flexarm-fmu"
+  author="flexarm-fmu contributors"
+  version="0.1.0"
+  copyright="Copyright (c) 2026 flexarm-fmu contributors"
+  license="MIT (see LICENSE in the source repository)"
   variableNamingConvention="structured"
   numberOfEventIndicators="0">
+
+  <ModelExchange
+    modelIdentifier="FlexibleArm"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="true"/>
 
   <CoSimulation
     modelIdentifier="FlexibleArm"
@@ -21,7 +35,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>
+    providesDirectionalDerivative="true"/>
 
   <UnitDefinitions>
     <Unit name="s"><BaseUnit s="1"/></Unit>
@@ -29,6 +43,8 @@
     <Unit name="rad/s"><BaseUnit s="-1" rad="1"/><DisplayUnit name="deg/s" factor="57.29577951308232"/></Unit>
     <Unit name="m"><BaseUnit m="1"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+    <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
+    <Unit name="rad/s2"><BaseUnit s="-2" rad="1"/></Unit>
     <Unit name="kg"><BaseUnit kg="1"/></Unit>
     <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
     <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
@@ -53,18 +69,18 @@
       <Real unit="s"/></ScalarVariable>
     <!-- 2 --><ScalarVariable name="torque" valueReference="1" causality="input" variability="continuous" description="Hub torque T, held over each communication step">
       <Real unit="N.m" start="0"/></ScalarVariable>
-    <!-- 3 --><ScalarVariable name="theta" valueReference="10" causality="output" variability="continuous" initial="calculated" description="Joint angle">
-      <Real unit="rad" displayUnit="deg"/></ScalarVariable>
-    <!-- 4 --><ScalarVariable name="theta_dot" valueReference="11" causality="output" variability="continuous" initial="calculated" description="Joint angular velocity">
-      <Real unit="rad/s"/></ScalarVariable>
-    <!-- 5 --><ScalarVariable name="delta[1]" valueReference="12" causality="output" variability="continuous" initial="calculated" description="First modal deflection delta_1">
-      <Real unit="m"/></ScalarVariable>
-    <!-- 6 --><ScalarVariable name="delta[2]" valueReference="13" causality="output" variability="continuous" initial="calculated" description="Second modal deflection delta_2">
-      <Real unit="m"/></ScalarVariable>
-    <!-- 7 --><ScalarVariable name="delta_dot[1]" valueReference="14" causality="output" variability="continuous" initial="calculated" description="Rate of the first modal deflection">
-      <Real unit="m/s"/></ScalarVariable>
-    <!-- 8 --><ScalarVariable name="delta_dot[2]" valueReference="15" causality="output" variability="continuous" initial="calculated" description="Rate of the second modal deflection">
-      <Real unit="m/s"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="theta" valueReference="10" causality="output" variability="continuous" initial="calculated" description="Joint angle (continuous state)">
+      <Real unit="rad" displayUnit="deg" nominal="1"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="theta_dot" valueReference="11" causality="output" variability="continuous" initial="calculated" description="Joint angular velocity (continuous state)">
+      <Real unit="rad/s" nominal="1"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="delta[1]" valueReference="12" causality="output" variability="continuous" initial="calculated" description="First modal deflection delta_1 (continuous state)">
+      <Real unit="m" nominal="1e-4"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="delta[2]" valueReference="13" causality="output" variability="continuous" initial="calculated" description="Second modal deflection delta_2 (continuous state)">
+      <Real unit="m" nominal="1e-4"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="delta_dot[1]" valueReference="14" causality="output" variability="continuous" initial="calculated" description="Rate of the first modal deflection (continuous state)">
+      <Real unit="m/s" nominal="1e-4"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="delta_dot[2]" valueReference="15" causality="output" variability="continuous" initial="calculated" description="Rate of the second modal deflection (continuous state)">
+      <Real unit="m/s" nominal="1e-4"/></ScalarVariable>
     <!-- 9 --><ScalarVariable name="tip_x" valueReference="16" causality="output" variability="continuous" initial="calculated" description="Tip position along X0 (base frame): L cos(theta) - w(L) sin(theta)">
       <Real unit="m"/></ScalarVariable>
     <!-- 10 --><ScalarVariable name="tip_y" valueReference="17" causality="output" variability="continuous" initial="calculated" description="Tip position along Y0 (base frame): L sin(theta) + w(L) cos(theta)">
@@ -97,20 +113,40 @@
       <Real unit="rad/s" start="0"/></ScalarVariable>
     <!-- 24 --><ScalarVariable name="model" valueReference="110" causality="parameter" variability="fixed" description="Equations of motion: 1 = paper (the paper's equations: M independent of delta, g1 = 0, diagonal K, g2 of (A.14)-(A.15)); 2 = full (the whole assumed-modes Lagrangian, conserves energy). An Integer, not an Enumeration, so that every co-simulation engine can set it">
       <Integer start="1" min="1" max="2"/></ScalarVariable>
+    <!-- 25 --><ScalarVariable name="der(theta)" valueReference="40" causality="local" variability="continuous" initial="calculated" description="Rate of theta (equals theta_dot)">
+      <Real unit="rad/s" derivative="3"/></ScalarVariable>
+    <!-- 26 --><ScalarVariable name="der(delta[1])" valueReference="41" causality="local" variability="continuous" initial="calculated" description="Rate of delta[1] (equals delta_dot[1])">
+      <Real unit="m/s" derivative="5"/></ScalarVariable>
+    <!-- 27 --><ScalarVariable name="der(delta[2])" valueReference="42" causality="local" variability="continuous" initial="calculated" description="Rate of delta[2] (equals delta_dot[2])">
+      <Real unit="m/s" derivative="6"/></ScalarVariable>
+    <!-- 28 --><ScalarVariable name="der(theta_dot)" valueReference="43" causality="local" variability="continuous" initial="calculated" description="Joint angular acceleration, from the equations of motion">
+      <Real unit="rad/s2" derivative="4"/></ScalarVariable>
+    <!-- 29 --><ScalarVariable name="der(delta_dot[1])" valueReference="44" causality="local" variability="continuous" initial="calculated" description="Acceleration of delta[1], from the equations of motion">
+      <Real unit="m/s2" derivative="7"/></ScalarVariable>
+    <!-- 30 --><ScalarVariable name="der(delta_dot[2])" valueReference="45" causality="local" variability="continuous" initial="calculated" description="Acceleration of delta[2], from the equations of motion">
+      <Real unit="m/s2" derivative="8"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
     <Outputs>
-      <Unknown index="3" dependencies=""/>
-      <Unknown index="4" dependencies=""/>
-      <Unknown index="5" dependencies=""/>
-      <Unknown index="6" dependencies=""/>
-      <Unknown index="7" dependencies=""/>
-      <Unknown index="8" dependencies=""/>
-      <Unknown index="9" dependencies=""/>
-      <Unknown index="10" dependencies=""/>
-      <Unknown index="11" dependencies=""/>
+      <Unknown index="3" dependencies="3"/>
+      <Unknown index="4" dependencies="4"/>
+      <Unknown index="5" dependencies="5"/>
+      <Unknown index="6" dependencies="6"/>
+      <Unknown index="7" dependencies="7"/>
+      <Unknown index="8" dependencies="8"/>
+      <Unknown index="9" dependencies="3 5 6"/>
+      <Unknown index="10" dependencies="3 5 6"/>
+      <Unknown index="11" dependencies="5 6"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="25" dependencies="4"/>
+      <Unknown index="26" dependencies="7"/>
+      <Unknown index="27" dependencies="8"/>
+      <Unknown index="28" dependencies="2 4 5 6 7 8"/>
+      <Unknown index="29" dependencies="2 4 5 6 7 8"/>
+      <Unknown index="30" dependencies="2 4 5 6 7 8"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="3"/>
       <Unknown index="4"/>
@@ -121,6 +157,12 @@
       <Unknown index="9"/>
       <Unknown index="10"/>
       <Unknown index="11"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

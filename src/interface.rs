@@ -97,6 +97,19 @@ pub struct Interface {
     pub log_categories: &'static [&'static str],
     /// DefaultExperiment/@tolerance: the integrator's relative tolerance unless the importer sets one.
     pub default_tolerance: f64,
+    /// The continuous states (Model Exchange's x), in the order of ModelStructure/Derivatives,
+    /// and the derivative variable of each.
+    pub states: &'static [u32],
+    pub derivatives: &'static [u32],
+    /// Each state's nominal value (its `nominal` attribute, else 1).
+    pub nominals: &'static [f64],
+    /// The Real inputs in the modelDescription's order: the layout of input seeds.
+    pub inputs: &'static [u32],
+    /// ModelStructure's exact dependencies: (unknown, the inputs and states it depends on).
+    pub output_dependencies: &'static [(u32, &'static [u32])],
+    pub derivative_dependencies: &'static [(u32, &'static [u32])],
+    /// Number of assumed modes of the arm this interface carries.
+    pub modes: usize,
 }
 
 impl Interface {

@@ -1,11 +1,14 @@
-//! flexarm-fmu: the one-link flexible arm of the paper and its controllers as FMI 2.0
-//! co-simulation FMUs.
+//! flexarm-fmu: the one-link flexible arm of the paper and its controllers as FMI 2.0 FMUs,
+//! Model Exchange and Co-Simulation from one continuous-model core (`model::Model`).
 //!
 //! The physics (`arm`, `control`, `integrator`) is safe Rust that knows nothing of FMI;
-//! `fmi2` is the one boundary with C.
+//! `fmi2` is the FMI layer, and `fmi2::exports` the one boundary with C.
 
 // Index loops read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
+// The physics and the safe FMI layer are safe Rust; only `fmi2::exports`, the C boundary, may
+// use `unsafe` (it says so with its own allow).
+#![deny(unsafe_code)]
 
 pub mod arm;
 pub mod control;

@@ -1,8 +1,9 @@
-//! What the FMI layer needs of a model: value access by reference, initialization, one step,
-//! and a copy of its state. Models are safe Rust and know nothing of C; time and the call
-//! state machine belong to the FMI layer.
+//! The one continuous-model trait both FMI interfaces export: parameters and inputs u,
+//! continuous states x, their derivatives dx/dt = f(x, u), outputs y = g(x, u), and the exact
+//! partial derivatives of f and g. Models are safe Rust and know nothing of C; the FMI layer owns
+//! time, the state vector x, the call state machines, and the Co-Simulation stepper that
+//! integrates f. A model without states (the controller) is the same trait with x empty.
 
-use crate::integrator::Tolerance;
 use crate::interface::Interface;
 use crate::snapshot::{ReadError, Reader, Writer};
 
@@ -14,35 +15,44 @@ pub enum Rejection {
     Error(String),
 }
 
-/// A step that stopped short: the model's state is the last good one, at `reached`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StepStopped {
-    pub reached: f64,
-    pub why: String,
-}
-
 pub trait Model: Send {
     fn interface(&self) -> &'static Interface;
 
-    /// The value of a Real variable, `None` if the model does not know the reference.
-    fn get_real(&mut self, vr: u32) -> Option<f64>;
+    /// A Real variable other than time, a state or a state derivative (the layer answers those):
+    /// inputs, parameters, outputs and locals, at the state `x`. `None` if unknown or not defined
+    /// for the present parameters.
+    fn get_real(&mut self, vr: u32, x: &[f64]) -> Option<f64>;
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection>;
     /// The range check of `set_real` alone, so that a call with a bad value sets none.
     fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection>;
-    /// Integer and Enumeration variables.
+    /// Integer variables.
     fn get_integer(&mut self, vr: u32) -> Option<i32>;
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection>;
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection>;
 
+    /// The continuous state the parameters start from (theta_start, ...).
+    fn start_states(&self, x: &mut [f64]);
+
+    /// Builds what the equations need from the present parameters (matrices, a design); cheap
+    /// once built. Every evaluation below requires it to have succeeded.
+    fn prepare(&mut self) -> Result<(), String>;
+
     /// Whether exit_initialization has run (a restored FMU state must agree with its phase).
     fn is_initialized(&self) -> bool;
 
-    /// fmi2ExitInitializationMode: the parameters are final; check them together and build
-    /// whatever depends on them.
+    /// fmi2ExitInitializationMode: the parameters are final; check them together.
     fn exit_initialization(&mut self) -> Result<(), String>;
 
-    /// Advances from `t` by `h` with the inputs held.
-    fn do_step(&mut self, t: f64, h: f64, tolerance: Tolerance) -> Result<(), StepStopped>;
+    /// dx = f(x, u), with the inputs as set.
+    fn derivatives(&self, x: &[f64], dx: &mut [f64]);
+
+    /// The directional derivative of f at (x, u) along (dx, du): `out` = df/dx dx + df/du du.
+    /// `du` is laid out as `Interface::inputs`.
+    fn derivatives_directional(&self, x: &[f64], dx: &[f64], du: &[f64], out: &mut [f64]);
+
+    /// The directional derivative of the output or local `vr` (not a state or derivative) at
+    /// (x, u) along (dx, du); `None` if `vr` has none.
+    fn output_directional(&self, vr: u32, x: &[f64], dx: &[f64], du: &[f64]) -> Option<f64>;
 
     fn clone_box(&self) -> Box<dyn Model>;
     fn save(&self, w: &mut Writer);
@@ -52,7 +62,7 @@ pub trait Model: Send {
 /// A fresh model with every start value of its modelDescription applied: the XML holds the
 /// defaults, the Rust code none of its own.
 pub fn with_start_values(mut model: Box<dyn Model>) -> Box<dyn Model> {
-    use crate::interface::{Start, VarType};
+    use crate::interface::{Causality, Start, VarType};
     for v in model.interface().variables {
         if let Some(Start::Number(x)) = v.start {
             let applied = match v.ty {
@@ -64,12 +74,13 @@ pub fn with_start_values(mut model: Box<dyn Model>) -> Box<dyn Model> {
                 panic!("start value of {} rejected by its own model: {e:?}", v.name);
             }
         }
+        debug_assert!(v.causality != Causality::Input || v.start.is_some());
     }
     model
 }
 
 /// The option of a model's Integer option parameter (reference `own`) that `value` names, or the
-/// error that lists the items (`items`, e.g. "1 = paper, 2 = full").
+/// error that lists the values (`items`, e.g. "1 = paper, 2 = full").
 pub fn option_item<T>(
     vr: u32,
     own: u32,

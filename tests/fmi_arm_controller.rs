@@ -3,7 +3,6 @@
 mod common;
 
 use common::*;
-use flexarm_fmu::fmi2::exports::*;
 use flexarm_fmu::interface::arm_controller::{vr, INTERFACE};
 use flexarm_fmu::interface::{flexible_arm, Causality, Start};
 
@@ -89,12 +88,11 @@ fn torque_follows_the_inputs_at_the_same_communication_point() {
 
 #[test]
 fn bad_designs_fail_at_exit_initialization_with_the_reason() {
-    let cases: [(u32, f64, &str); 5] = [
+    let cases: [(u32, f64, &str); 4] = [
         (vr::Q, 0.0, "LQR weight q = 0"),
         (vr::R, -5.0, "LQR weight r = -5"),
         (vr::K_V, 0.0, "not asymptotically stable"),
         (vr::K_P, -16.0, "not asymptotically stable"),
-        (vr::M_BEAM, 0.0, "parameter m_beam = 0"),
     ];
     for (r, v, why) in cases {
         let fmu = controller(|f| assert_eq!(f.set_real(r, v), OK));
@@ -112,6 +110,20 @@ fn bad_designs_fail_at_exit_initialization_with_the_reason() {
     assert!(fmu.last_message().contains("parameter q = NaN"));
     let fmu = controller(|_| {});
     assert_eq!(fmu.set_integer(vr::LAW, 0), ERROR);
+    // The plant's parameters are range-checked when set, exactly as the plant FMU checks them.
+    for (r, v, why) in [
+        (
+            vr::M_BEAM,
+            0.0,
+            "parameter m_beam = 0 must be finite and > 0",
+        ),
+        (vr::J_H, -1.0, "parameter J_h = -1 must be finite and >= 0"),
+        (vr::A_2, 31.0, "parameter a[2] = 31 must be in (0, 30]"),
+    ] {
+        let fmu = controller(|_| {});
+        assert_eq!(fmu.set_real(r, v), ERROR);
+        assert!(fmu.last_message().contains(why), "{}", fmu.last_message());
+    }
 }
 
 #[test]

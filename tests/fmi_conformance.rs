@@ -4,7 +4,6 @@
 mod common;
 
 use common::*;
-use flexarm_fmu::fmi2::exports::*;
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
 use libc::{c_char, c_int, c_void};
 use std::ptr::{null, null_mut};
@@ -412,12 +411,17 @@ fn instantiate_refuses_what_it_cannot_serve_and_says_why() {
             guid.as_ptr(),
             "instanceName must be a non-empty string",
         ),
-        (c"x".as_ptr(), 0, guid.as_ptr(), "co-simulation only"),
+        (
+            c"x".as_ptr(),
+            2,
+            guid.as_ptr(),
+            "fmuType = 2 is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)",
+        ),
         (c"x".as_ptr(), 1, null(), "fmuGUID must not be NULL"),
     ];
     for (name, kind, g, why) in cases {
         assert!(fmi2Instantiate(name, kind, g, null(), &*cb, 0, 0).is_null());
-        assert!(log.lock().unwrap().last().unwrap().2.contains(why), "{why}");
+        assert!(log.entries().last().unwrap().message.contains(why), "{why}");
     }
     // No callbacks, or no logger: NULL (there is nobody to tell).
     assert!(fmi2Instantiate(c"x".as_ptr(), 1, guid.as_ptr(), null(), null(), 0, 0).is_null());
@@ -479,7 +483,7 @@ fn log_categories_are_honoured() {
     let c = fmi2Instantiate(c"on".as_ptr(), 1, guid.as_ptr(), null(), &*cb, 0, 1);
     assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), OK);
     assert_eq!(
-        log.lock().unwrap().last().unwrap().2,
+        log.entries().last().unwrap().message,
         "fmi2SetupExperiment -> fmi2Ok"
     );
     fmi2FreeInstance(c);

@@ -3,7 +3,6 @@
 mod common;
 
 use common::*;
-use flexarm_fmu::fmi2::exports::*;
 use flexarm_fmu::interface::flexible_arm::{vr, INTERFACE};
 use flexarm_fmu::interface::{BaseType, Causality, VarType, Variability};
 use std::ptr::null_mut;
@@ -46,31 +45,41 @@ fn a_wrong_guid_is_refused_with_a_reason() {
         0,
     );
     assert!(c.is_null());
-    let messages = log.lock().unwrap();
+    let messages = log.entries();
     assert!(
-        messages[0].2.contains("fmuGUID {bad} matches no model"),
+        messages[0]
+            .message
+            .contains("fmuGUID {bad} matches no model"),
         "{messages:?}"
     );
 }
 
 #[test]
-fn model_exchange_and_empty_names_are_refused() {
-    assert!(Fmu::instantiate_with("test", 0, INTERFACE.guid).is_none());
+fn unknown_fmu_types_and_empty_names_are_refused() {
+    assert!(Fmu::instantiate_with("test", 0, INTERFACE.guid).is_some());
+    assert!(Fmu::instantiate_with("test", 2, INTERFACE.guid).is_none());
     assert!(Fmu::instantiate_with("", 1, INTERFACE.guid).is_none());
 }
 
 #[test]
 fn the_logger_gets_the_component_environment_and_a_copied_instance_name() {
-    let fmu = plant();
+    // instantiate_with drops its CString of the name right after fmi2Instantiate, so the name
+    // the logger gets can only be the FMU's own copy.
+    let fmu = Fmu::instantiate_with("arm #7 (100% test)", 1, INTERFACE.guid).unwrap();
     // An error message can only have reached our Log through componentEnvironment.
     assert_eq!(fmu.set_real(vr::THETA, 1.0), ERROR);
-    let log = fmu.log.lock().unwrap();
-    assert_eq!(log[0].0, ERROR);
-    assert_eq!(log[0].1, "logStatusError");
+    let log = fmu.log.entries();
+    assert_eq!(log[0].status, ERROR);
+    assert_eq!(log[0].category, "logStatusError");
+    assert_eq!(log[0].instance, "arm #7 (100% test)");
     assert!(
-        log[0].2.contains("theta is calculated by the FMU"),
+        log[0].message.contains("theta is calculated by the FMU"),
         "{log:?}"
     );
+    // Another instance says its own name.
+    let other = Fmu::instantiate_with("second", 1, INTERFACE.guid).unwrap();
+    assert_eq!(other.set_real(vr::THETA, 1.0), ERROR);
+    assert_eq!(other.log.entries()[0].instance, "second");
 }
 
 #[test]

@@ -4,8 +4,8 @@
 
 mod common;
 
+use common::{fmi2DoStep, fmi2EnterInitializationMode, fmi2GetReal, fmi2SetReal};
 use common::{Fmu, OK};
-use flexarm_fmu::fmi2::exports::{fmi2DoStep, fmi2GetReal, fmi2SetReal};
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -163,10 +163,7 @@ fn closed_loop_steps_allocate_nothing() {
 fn reading_outputs_in_initialization_mode_allocates_nothing() {
     let plant = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
     assert_eq!(plant.setup(None, 0.0, None), OK);
-    assert_eq!(
-        flexarm_fmu::fmi2::exports::fmi2EnterInitializationMode(plant.c),
-        OK
-    );
+    assert_eq!(fmi2EnterInitializationMode(plant.c), OK);
     let mut y = [0.0; 6];
     let n = allocations(|| {
         assert_eq!(

@@ -13,7 +13,7 @@ pub enum ModelVariant {
 }
 
 impl ModelVariant {
-    /// The FMI Enumeration value of `model` (1 = paper, 2 = full).
+    /// The FMI value of the Integer parameter `model` (1 = paper, 2 = full).
     pub fn from_fmi(value: i32) -> Option<Self> {
         match value {
             1 => Some(ModelVariant::Paper),
@@ -95,6 +95,57 @@ impl ArmParams {
         })
     }
 
+    /// The range of one parameter on its own, by its FMI name: the check every FMU that carries
+    /// the arm applies when the parameter is set (combinations are `validate`'s).
+    pub fn check_named(name: &str, v: f64) -> Result<(), ParamError> {
+        let (ok, rule) = match name {
+            "m_beam" | "L" | "EI" => (v > 0.0, "finite and > 0"),
+            "J_h" | "m_payload" | "J_payload" => (v >= 0.0, "finite and >= 0"),
+            // (A.1) loses its digits to cancellation beyond a ~ 30 (see `validate`).
+            _ if name.starts_with("a[") => (v > 0.0 && v <= 30.0, "in (0, 30]"),
+            _ => return Err(ParamError(format!("{name} is not an arm parameter"))),
+        };
+        if v.is_finite() && ok {
+            Ok(())
+        } else {
+            Err(ParamError(format!("parameter {name} = {v} must be {rule}")))
+        }
+    }
+
+    /// The FMU-state form of the parameters; `load` reads it back for `modes` modes.
+    pub fn save(&self, w: &mut crate::snapshot::Writer) {
+        for v in [
+            self.j_h,
+            self.m_beam,
+            self.m_payload,
+            self.j_payload,
+            self.l,
+            self.ei,
+        ] {
+            w.f64(v);
+        }
+        w.f64s(&self.a);
+    }
+
+    pub fn load(
+        r: &mut crate::snapshot::Reader,
+        modes: usize,
+    ) -> Result<Self, crate::snapshot::ReadError> {
+        let mut p = ArmParams::paper();
+        for slot in [
+            &mut p.j_h,
+            &mut p.m_beam,
+            &mut p.m_payload,
+            &mut p.j_payload,
+            &mut p.l,
+            &mut p.ei,
+        ] {
+            *slot = r.f64()?;
+        }
+        p.a = r.f64s_exact(modes)?;
+        Ok(p)
+    }
+
     pub fn validate(&self) -> Result<(), ParamError> {
         let positive = [("m_beam", self.m_beam), ("L", self.l), ("EI", self.ei)];
         for (name, v) in positive {
@@ -168,6 +219,24 @@ mod tests {
             let err = p.validate().unwrap_err().0;
             assert!(err.contains(name), "{name}: {err}");
         }
+    }
+
+    #[test]
+    fn single_values_are_checked_by_name() {
+        for (name, bad, good) in [
+            ("m_beam", 0.0, 0.2),
+            ("L", f64::NAN, 1.2),
+            ("EI", -1.0, 60.0),
+            ("J_h", -1e-9, 0.0),
+            ("m_payload", f64::INFINITY, 0.0),
+            ("J_payload", -1.0, 0.0),
+            ("a[2]", 31.0, 30.0),
+        ] {
+            let err = ArmParams::check_named(name, bad).unwrap_err().0;
+            assert!(err.contains(name), "{err}");
+            ArmParams::check_named(name, good).unwrap();
+        }
+        assert!(ArmParams::check_named("k_p", 1.0).is_err());
     }
 
     #[test]

@@ -1,11 +1,12 @@
-//! One FMU instance, safe: the clock, the state machine, argument and access checks, logging
-//! and FMU states. The C boundary (`fmi2::exports`) only turns pointers into slices and calls in.
+//! One FMU instance, safe: the clock, the continuous state x, the state machine, argument and
+//! access checks, logging. The Model Exchange functions are in `me.rs`, the Co-Simulation stepper
+//! in `cs.rs`, FMU states in `fmu_state.rs`. The C boundary (`fmi2::exports`) only turns pointers
+//! into slices and calls in.
 
-use super::state::{Func, State};
-use crate::integrator::Tolerance;
+use super::state::{Func, Kind, State};
+use crate::integrator::Dopri5;
 use crate::interface::{BaseType, Causality, Initial, Interface, Variability, Variable};
 use crate::model::{Model, Rejection};
-use crate::snapshot::{checksum, ReadError, Reader, Writer};
 use std::collections::HashMap;
 
 #[repr(C)]
@@ -26,25 +27,20 @@ pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
 /// max(1, |time|): room for a master that sums its steps while the FMU assigns tc + h.
 pub const TIME_MATCH_TOLERANCE: f64 = 1e-9;
 
-/// Everything an FMU state holds: the model and the layer's own part.
-struct Snapshot {
-    model: Box<dyn Model>,
-    clock: Clock,
-    state: State,
-}
-
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Clock {
-    time: f64,
-    start_time: f64,
-    stop_time: Option<f64>,
-    tolerance: f64,
-    experiment_set: bool,
-    last_successful_time: f64,
+pub(super) struct Clock {
+    pub time: f64,
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+    pub tolerance: f64,
+    pub experiment_set: bool,
+    /// Co-Simulation: where the last step ended, or stopped. Model Exchange: the time of the
+    /// last completed integrator step or event, before which fmi2SetTime may not go (3.2.3).
+    pub last_successful_time: f64,
 }
 
 impl Clock {
-    fn new(interface: &Interface) -> Self {
+    pub fn new(interface: &Interface) -> Self {
         Clock {
             time: 0.0,
             start_time: 0.0,
@@ -56,8 +52,24 @@ impl Clock {
     }
 }
 
+/// What a variable is to the layer: the independent variable and the continuous states and
+/// their derivatives are the layer's own; everything else is the model's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Role {
+    Independent,
+    State(usize),
+    Derivative(usize),
+    Model,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Slot {
+    pub var: &'static Variable,
+    pub role: Role,
+}
+
 /// The lookup table behind `Instance::variable`; value references are small (under 256 here).
-fn index_by_reference(interface: &'static Interface) -> Vec<[Option<&'static Variable>; 4]> {
+fn index_by_reference(interface: &'static Interface) -> Vec<[Option<Slot>; 4]> {
     let top = interface
         .variables
         .iter()
@@ -65,31 +77,63 @@ fn index_by_reference(interface: &'static Interface) -> Vec<[Option<&'static Var
         .max()
         .unwrap_or(0);
     let mut table = vec![[None; 4]; top];
-    for v in interface.variables {
-        table[v.vr as usize][v.ty.base() as usize] = Some(v);
+    for var in interface.variables {
+        let real = var.ty.base() == BaseType::Real;
+        let position = |list: &[u32]| list.iter().position(|&r| r == var.vr).filter(|_| real);
+        let role = match (position(interface.states), position(interface.derivatives)) {
+            _ if var.causality == Causality::Independent => Role::Independent,
+            (Some(i), _) => Role::State(i),
+            (_, Some(i)) => Role::Derivative(i),
+            _ => Role::Model,
+        };
+        table[var.vr as usize][var.ty.base() as usize] = Some(Slot { var, role });
     }
     table
 }
 
-const STATE_MAGIC: &[u8; 4] = b"FXAS";
-const STATE_FORMAT: u32 = 1;
+/// Scratch vectors, sized once at instantiation so that no evaluation allocates.
+#[derive(Debug, Clone)]
+pub(super) struct Scratch {
+    pub dx: Vec<f64>,
+    pub seed_x: Vec<f64>,
+    pub seed_u: Vec<f64>,
+    pub d_der: Vec<f64>,
+}
+
+impl Scratch {
+    fn new(interface: &Interface) -> Self {
+        let nx = interface.states.len();
+        Scratch {
+            dx: vec![0.0; nx],
+            seed_x: vec![0.0; nx],
+            seed_u: vec![0.0; interface.inputs.len()],
+            d_der: vec![0.0; nx],
+        }
+    }
+}
 
 pub struct Instance {
     pub name: String,
-    interface: &'static Interface,
-    create: fn() -> Box<dyn Model>,
-    model: Box<dyn Model>,
-    clock: Clock,
+    pub kind: Kind,
+    pub(super) interface: &'static Interface,
+    pub(super) create: fn() -> Box<dyn Model>,
+    pub(super) model: Box<dyn Model>,
+    pub(super) clock: Clock,
+    /// The continuous states, in the order of `Interface::states`.
+    pub(super) x: Vec<f64>,
+    /// The Co-Simulation stepper (unused in Model Exchange).
+    pub(super) solver: Dopri5,
+    pub(super) scratch: Scratch,
     pub state: State,
     logger: Logger,
     categories: Vec<bool>,
     /// Whether logCalls is on, kept beside `categories` so the per-call check is one load.
     calls_on: bool,
     /// The variables by value reference and base type: fmi2Get/SetXXX look each one up.
-    by_vr: Vec<[Option<&'static Variable>; 4]>,
+    by_vr: Vec<[Option<Slot>; 4]>,
     /// FMU states by handle; a handle is the address of its boxed snapshot, so no two live
     /// states of any instances in the process share one.
-    snapshots: HashMap<usize, Box<Snapshot>>,
+    pub(super) snapshots: HashMap<usize, Box<super::fmu_state::Snapshot>>,
     /// Test builds only: make the next call panic (see `exports::flexarm_test_panic_on_next_call`).
     #[cfg(feature = "test-hooks")]
     pub panic_on_next_call: bool,
@@ -98,17 +142,25 @@ pub struct Instance {
 impl Instance {
     pub fn new(
         name: &str,
+        kind: Kind,
         interface: &'static Interface,
         create: fn() -> Box<dyn Model>,
         logger: Logger,
         logging_on: bool,
     ) -> Self {
+        let model = create();
+        let mut x = vec![0.0; interface.states.len()];
+        model.start_states(&mut x);
         Instance {
             name: name.to_owned(),
+            kind,
             interface,
             create,
-            model: create(),
+            model,
             clock: Clock::new(interface),
+            x,
+            solver: Dopri5::new(interface.states.len()),
+            scratch: Scratch::new(interface),
             state: State::Instantiated,
             logger,
             categories: vec![logging_on; interface.log_categories.len()],
@@ -176,7 +228,7 @@ impl Instance {
 
     /// The call-order check every function starts with.
     pub fn enter(&mut self, f: Func) -> Result<(), Status> {
-        if f.allowed_in(self.state) {
+        if f.allowed_in(self.kind, self.state) {
             Ok(())
         } else if self.state == State::Fatal {
             // Nothing may be called after fmi2Fatal; stay fatal.
@@ -188,6 +240,12 @@ impl Instance {
                 ),
             );
             Err(Status::Fatal)
+        } else if let Some(kind) = f.only_for().filter(|&k| k != self.kind) {
+            let (theirs, ours) = (kind.name(), self.kind.name());
+            Err(self.fail(
+                f,
+                &format!("illegal call sequence: a {theirs} function, and this instance was instantiated for {ours}"),
+            ))
         } else {
             let state = self.state.name();
             Err(self.fail(
@@ -266,7 +324,13 @@ impl Instance {
     pub fn exit_initialization_mode(&mut self) -> Status {
         match self.model.exit_initialization() {
             Ok(()) => {
-                self.state = State::StepComplete;
+                self.model.start_states(&mut self.x);
+                self.clock.last_successful_time = self.clock.time;
+                // 3.2.3: Model Exchange goes on in Event Mode; 4.2.4: Co-Simulation steps next.
+                self.state = match self.kind {
+                    Kind::ModelExchange => State::EventMode,
+                    Kind::CoSimulation => State::StepComplete,
+                };
                 Status::Ok
             }
             Err(why) => self.fail(Func::ExitInitializationMode, &why),
@@ -281,11 +345,13 @@ impl Instance {
     pub fn reset(&mut self) -> Status {
         self.model = (self.create)();
         self.clock = Clock::new(self.interface);
+        self.model.start_states(&mut self.x);
+        self.solver.h_next = 0.0;
         self.state = State::Instantiated;
         Status::Ok
     }
 
-    /// The numbered cells of the table in 4.2.4, for one variable.
+    /// The numbered cells of the tables in 3.2.3 and 4.2.4, for one variable.
     fn may_set(&self, v: &Variable) -> bool {
         let not_constant = v.variability != Variability::Constant;
         match self.state {
@@ -298,16 +364,21 @@ impl Instance {
             State::InitializationMode => {
                 (not_constant && v.initial == Initial::Exact) || v.causality == Causality::Input
             }
-            State::StepComplete => {
+            State::StepComplete | State::EventMode => {
                 v.causality == Causality::Input
                     || (v.causality == Causality::Parameter
                         && v.variability == Variability::Tunable)
+            }
+            // 3.2.3 cell 5: continuous inputs only (the states are set with
+            // fmi2SetContinuousStates; here they are outputs).
+            State::ContinuousTimeMode => {
+                v.causality == Causality::Input && v.variability == Variability::Continuous
             }
             _ => false,
         }
     }
 
-    fn variable(&mut self, f: Func, base: BaseType, vr: u32) -> Result<&'static Variable, Status> {
+    pub(super) fn slot(&mut self, f: Func, base: BaseType, vr: u32) -> Result<Slot, Status> {
         let found = self
             .by_vr
             .get(vr as usize)
@@ -338,12 +409,18 @@ impl Instance {
     /// Every variable may be read wherever fmi2GetXXX is allowed, Initialization Mode included:
     /// 4.2.4 promises only outputs there, but engines (libcosim's default observers) read all
     /// variables at that point and abort on an error, and every value is defined by then.
-    fn check_get(&mut self, f: Func, base: BaseType, vr: u32) -> Result<&'static Variable, Status> {
-        self.variable(f, base, vr)
+    /// The role of a Real variable, without reporting anything.
+    pub(super) fn slot_quiet(&self, vr: u32) -> Option<Role> {
+        let slot = self.by_vr.get(vr as usize)?[BaseType::Real as usize]?;
+        Some(slot.role)
+    }
+
+    fn check_get(&mut self, f: Func, base: BaseType, vr: u32) -> Result<Slot, Status> {
+        self.slot(f, base, vr)
     }
 
     fn check_set(&mut self, f: Func, base: BaseType, vr: u32) -> Result<&'static Variable, Status> {
-        let v = self.variable(f, base, vr)?;
+        let v = self.slot(f, base, vr)?.var;
         if !self.may_set(v) {
             let state = self.state.name();
             let what = match (v.causality, v.variability) {
@@ -371,44 +448,61 @@ impl Instance {
         }
     }
 
+    /// fmi2GetReal: time from the clock, states from x, state derivatives evaluated at x, the
+    /// rest from the model at x.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
-        let time = self.clock.time;
-        self.get_values(
-            Func::GetReal,
-            BaseType::Real,
-            vrs,
-            out,
-            Some(time),
-            |m, vr| m.get_real(vr),
-        )
-    }
-
-    /// fmi2GetReal/Integer: each reference checked, then read from the model (the independent
-    /// variable, time, from the layer's own clock).
-    fn get_values<T: Copy>(
-        &mut self,
-        f: Func,
-        base: BaseType,
-        vrs: &[u32],
-        out: &mut [T],
-        independent: Option<T>,
-        get: fn(&mut dyn Model, u32) -> Option<T>,
-    ) -> Status {
+        let f = Func::GetReal;
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let v = match self.check_get(f, base, vr) {
-                Ok(v) => v,
+            let found = match self.check_get(f, BaseType::Real, vr) {
+                Ok(s) => s,
                 Err(s) => return s,
             };
-            let value = match (v.causality, independent) {
-                (Causality::Independent, Some(t)) => Some(t),
-                _ => get(self.model.as_mut(), vr),
+            let value = match found.role {
+                Role::Independent => Some(self.clock.time),
+                Role::State(i) => Some(self.x[i]),
+                Role::Derivative(i) => match self.evaluate_derivatives(f) {
+                    Ok(()) => Some(self.scratch.dx[i]),
+                    Err(s) => return s,
+                },
+                Role::Model => self.model.get_real(vr, &self.x),
             };
             match value {
-                Some(x) => *slot = x,
-                None => {
-                    let state = self.state.name();
-                    return self.fail(f, &format!("{} is not available in state {state}", v.name));
-                }
+                Some(v) => *slot = v,
+                None => return self.unavailable(f, found.var),
+            }
+        }
+        Status::Ok
+    }
+
+    /// A value the model cannot give: its parameters do not describe an arm (the reason), or
+    /// the variable has no value of this type.
+    fn unavailable(&mut self, f: Func, v: &Variable) -> Status {
+        let why = match self.model.prepare() {
+            Err(why) => why,
+            Ok(()) => format!("no value in state {}", self.state.name()),
+        };
+        self.fail(f, &format!("{} is not available: {why}", v.name))
+    }
+
+    /// dx = f(x, u) into the scratch vector, after the model is prepared.
+    pub(super) fn evaluate_derivatives(&mut self, f: Func) -> Result<(), Status> {
+        if let Err(why) = self.model.prepare() {
+            return Err(self.fail(f, &format!("the equations cannot be evaluated: {why}")));
+        }
+        self.model.derivatives(&self.x, &mut self.scratch.dx);
+        Ok(())
+    }
+
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
+        let f = Func::GetInteger;
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let found = match self.check_get(f, BaseType::Integer, vr) {
+                Ok(s) => s,
+                Err(s) => return s,
+            };
+            match self.model.get_integer(vr) {
+                Some(v) => *slot = v,
+                None => return self.unavailable(f, found.var),
             }
         }
         Status::Ok
@@ -457,18 +551,11 @@ impl Instance {
                 worst = worst.max(s);
             }
         }
+        if matches!(self.state, State::Instantiated | State::InitializationMode) {
+            // Until initialization ends, the states are the ones the parameters start from.
+            self.model.start_states(&mut self.x);
+        }
         worst
-    }
-
-    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
-        self.get_values(
-            Func::GetInteger,
-            BaseType::Integer,
-            vrs,
-            out,
-            None,
-            |m, vr| m.get_integer(vr),
-        )
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status {
@@ -486,7 +573,7 @@ impl Instance {
     pub fn check_untyped(&mut self, f: Func, base: BaseType, vrs: &[u32]) -> Status {
         for &vr in vrs {
             let checked = match f {
-                Func::GetBoolean | Func::GetString => self.check_get(f, base, vr),
+                Func::GetBoolean | Func::GetString => self.check_get(f, base, vr).map(|s| s.var),
                 _ => self.check_set(f, base, vr),
             };
             if let Err(s) = checked {
@@ -497,240 +584,6 @@ impl Instance {
             Status::Ok
         } else {
             self.fail(f, "no variable of this type exists")
-        }
-    }
-
-    pub fn do_step(&mut self, tc: f64, h: f64) -> Status {
-        let f = Func::DoStep;
-        let time = self.clock.time;
-        if !(h.is_finite() && h > 0.0) {
-            return self.fail(
-                f,
-                &format!("communicationStepSize = {h} must be finite and > 0"),
-            );
-        }
-        if !tc.is_finite() || (tc - time).abs() > TIME_MATCH_TOLERANCE * time.abs().max(1.0) {
-            return self.fail(
-                f,
-                &format!("currentCommunicationPoint = {tc} is not the FMU's time {time} (4.2.2: tc must match the state)"),
-            );
-        }
-        let end = tc + h;
-        // Found by the fuzzer: tc = h = f64::MAX made the end time infinite.
-        if !(end.is_finite() && end > tc) {
-            return self.fail(
-                f,
-                &format!("the step from tc = {tc} by h = {h} does not end at a finite later time"),
-            );
-        }
-        if let Some(stop) = self.clock.stop_time {
-            if end > stop + TIME_MATCH_TOLERANCE * stop.abs().max(1.0) {
-                return self.fail(
-                    f,
-                    &format!("the step to {end} passes stopTime = {stop} (2.1.6: an error)"),
-                );
-            }
-        }
-        let tolerance = Tolerance::from_rtol(self.clock.tolerance);
-        match self.model.do_step(tc, h, tolerance) {
-            Ok(()) => {
-                // Assigned, not accumulated: the master's tc is the time.
-                self.clock.time = end;
-                self.clock.last_successful_time = end;
-                Status::Ok
-            }
-            Err(stopped) => {
-                self.clock.time = stopped.reached;
-                self.clock.last_successful_time = stopped.reached;
-                self.state = State::StepFailed;
-                self.log(
-                    Status::Discard,
-                    &format!(
-                        "fmi2DoStep: stopped at t = {}: {}",
-                        stopped.reached, stopped.why
-                    ),
-                );
-                Status::Discard
-            }
-        }
-    }
-
-    pub fn last_successful_time(&self) -> f64 {
-        self.clock.last_successful_time
-    }
-
-    fn snapshot(&self) -> Snapshot {
-        Snapshot {
-            model: self.model.clone_box(),
-            clock: self.clock,
-            state: self.state,
-        }
-    }
-
-    /// Stores a snapshot: in the slot of `existing` (fmi2GetFMUstate and fmi2DeSerializeFMUstate
-    /// with a non-NULL state reuse it, 2.1.8), else under a new handle.
-    fn store(&mut self, f: Func, existing: Option<usize>, snap: Snapshot) -> Result<usize, Status> {
-        match existing {
-            Some(h) => match self.snapshots.get_mut(&h) {
-                Some(slot) => {
-                    **slot = snap;
-                    Ok(h)
-                }
-                None => Err(self.fail(
-                    f,
-                    &format!("FMUstate {h:#x} was not made by this instance or was freed"),
-                )),
-            },
-            None => {
-                let boxed = Box::new(snap);
-                let h = &*boxed as *const Snapshot as usize;
-                self.snapshots.insert(h, boxed);
-                Ok(h)
-            }
-        }
-    }
-
-    /// fmi2GetFMUstate: a new handle, or `existing` overwritten.
-    pub fn get_fmu_state(&mut self, existing: Option<usize>) -> Result<usize, Status> {
-        let snap = self.snapshot();
-        self.store(Func::GetFMUstate, existing, snap)
-    }
-
-    pub fn set_fmu_state(&mut self, handle: usize) -> Status {
-        match self.snapshots.get(&handle) {
-            Some(s) => {
-                self.model = s.model.clone_box();
-                self.clock = s.clock;
-                self.state = s.state;
-                Status::Ok
-            }
-            None => self.fail(
-                Func::SetFMUstate,
-                &format!("FMUstate {handle:#x} was not made by this instance or was freed"),
-            ),
-        }
-    }
-
-    pub fn free_fmu_state(&mut self, handle: usize) -> Status {
-        if self.snapshots.remove(&handle).is_some() {
-            Status::Ok
-        } else {
-            self.fail(
-                Func::FreeFMUstate,
-                &format!("FMUstate {handle:#x} was not made by this instance or was freed"),
-            )
-        }
-    }
-
-    fn serialize(&self, s: &Snapshot) -> Vec<u8> {
-        let mut w = Writer::default();
-        w.bytes.extend_from_slice(STATE_MAGIC);
-        w.u32(STATE_FORMAT);
-        w.str(self.interface.guid);
-        w.u8(s.state.to_tag());
-        let c = &s.clock;
-        for v in [
-            c.time,
-            c.start_time,
-            c.stop_time.unwrap_or(f64::NAN),
-            c.tolerance,
-            c.last_successful_time,
-        ] {
-            w.f64(v);
-        }
-        w.u8(c.stop_time.is_some() as u8);
-        w.u8(c.experiment_set as u8);
-        s.model.save(&mut w);
-        let sum = checksum(&w.bytes);
-        w.u64(sum);
-        w.bytes
-    }
-
-    pub fn serialized_bytes(&mut self, f: Func, handle: usize) -> Result<Vec<u8>, Status> {
-        match self.snapshots.get(&handle) {
-            Some(s) => Ok(self.serialize(s)),
-            None => Err(self.fail(
-                f,
-                &format!("FMUstate {handle:#x} was not made by this instance or was freed"),
-            )),
-        }
-    }
-
-    fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot, ReadError> {
-        if bytes.len() < STATE_MAGIC.len() + 8 || &bytes[..4] != STATE_MAGIC {
-            return Err(ReadError("not a flexarm-fmu state (bad magic)".into()));
-        }
-        let (body, sum) = bytes.split_at(bytes.len() - 8);
-        if checksum(body) != u64::from_le_bytes(sum.try_into().unwrap()) {
-            return Err(ReadError(
-                "checksum mismatch: the bytes are corrupted or truncated".into(),
-            ));
-        }
-        let mut r = Reader::new(&body[4..]);
-        let format = r.u32()?;
-        if format != STATE_FORMAT {
-            return Err(ReadError(format!(
-                "state format {format}, this FMU reads {STATE_FORMAT}"
-            )));
-        }
-        let guid = r.str()?;
-        if guid != self.interface.guid {
-            return Err(ReadError(format!(
-                "the state is of the FMU {guid}, this is {}",
-                self.interface.guid
-            )));
-        }
-        let state =
-            State::from_tag(r.u8()?).ok_or_else(|| ReadError("unknown machine state".into()))?;
-        let mut clock = Clock::new(self.interface);
-        clock.time = r.f64()?;
-        clock.start_time = r.f64()?;
-        let stop = r.f64()?;
-        clock.tolerance = r.f64()?;
-        clock.last_successful_time = r.f64()?;
-        clock.stop_time = (r.u8()? == 1).then_some(stop);
-        clock.experiment_set = r.u8()? == 1;
-        let mut model = (self.create)();
-        model.load(&mut r)?;
-        if r.remaining() != 0 {
-            return Err(ReadError(format!(
-                "{} bytes left over after the state",
-                r.remaining()
-            )));
-        }
-        // The checksum only catches accidents: the contents must also make sense together.
-        let stepping = matches!(
-            state,
-            State::StepComplete | State::StepFailed | State::Terminated
-        );
-        if state == State::Fatal || stepping != model.is_initialized() {
-            return Err(ReadError(format!(
-                "machine state {} does not fit the model's state",
-                state.name()
-            )));
-        }
-        let times = [clock.time, clock.start_time, clock.last_successful_time];
-        let tolerance_ok = clock.tolerance > 0.0 && clock.tolerance < 1.0;
-        if !(times.iter().all(|t| t.is_finite()) && tolerance_ok) {
-            return Err(ReadError(
-                "the state's time or tolerance is not valid".into(),
-            ));
-        }
-        Ok(Snapshot {
-            model,
-            clock,
-            state,
-        })
-    }
-
-    pub fn deserialize_fmu_state(
-        &mut self,
-        bytes: &[u8],
-        existing: Option<usize>,
-    ) -> Result<usize, Status> {
-        match self.deserialize(bytes) {
-            Ok(snap) => self.store(Func::DeSerializeFMUstate, existing, snap),
-            Err(e) => Err(self.fail(Func::DeSerializeFMUstate, &e.0)),
         }
     }
 

@@ -1,13 +1,42 @@
-//! The FMI 2.0 co-simulation state machine (section 4.2.4) as data: which function may be
-//! called in which state. Conditions on individual variables (the table's numbered cells) are
-//! checked by `access`.
+//! The FMI 2.0 state machines as data: which function may be called in which state, for
+//! Model Exchange (section 3.2.3) and Co-Simulation (section 4.2.4). Conditions on individual
+//! variables (the tables' numbered cells) are checked by the instance.
+
+/// Which of the two interfaces an instance was created for (fmi2Instantiate's fmuType).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    ModelExchange,
+    CoSimulation,
+}
+
+impl Kind {
+    pub fn from_fmi(fmu_type: i32) -> Option<Kind> {
+        match fmu_type {
+            0 => Some(Kind::ModelExchange),
+            1 => Some(Kind::CoSimulation),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::ModelExchange => "Model Exchange",
+            Kind::CoSimulation => "Co-Simulation",
+        }
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum State {
     Instantiated,
     InitializationMode,
+    /// Model Exchange: after fmi2ExitInitializationMode and fmi2EnterEventMode.
+    EventMode,
+    /// Model Exchange: integrating.
+    ContinuousTimeMode,
+    /// Co-Simulation: ready for fmi2DoStep.
     StepComplete,
-    /// fmi2DoStep returned fmi2Discard.
+    /// Co-Simulation: fmi2DoStep returned fmi2Discard.
     StepFailed,
     Terminated,
     /// A function returned fmi2Error: only the calls of the table's "error" column remain.
@@ -21,6 +50,8 @@ impl State {
         match self {
             State::Instantiated => "Instantiated",
             State::InitializationMode => "InitializationMode",
+            State::EventMode => "EventMode",
+            State::ContinuousTimeMode => "ContinuousTimeMode",
             State::StepComplete => "StepComplete",
             State::StepFailed => "StepFailed",
             State::Terminated => "Terminated",
@@ -36,9 +67,39 @@ impl State {
     pub fn from_tag(tag: u8) -> Option<State> {
         ALL_STATES.get(tag as usize).copied()
     }
+
+    /// The states an instance of `kind` can be in.
+    pub fn of(kind: Kind) -> &'static [State] {
+        match kind {
+            Kind::ModelExchange => &ME_STATES,
+            Kind::CoSimulation => &CS_STATES,
+        }
+    }
 }
 
-pub const ALL_STATES: [State; 7] = [
+pub const ALL_STATES: [State; 9] = [
+    State::Instantiated,
+    State::InitializationMode,
+    State::EventMode,
+    State::ContinuousTimeMode,
+    State::StepComplete,
+    State::StepFailed,
+    State::Terminated,
+    State::Error,
+    State::Fatal,
+];
+
+const ME_STATES: [State; 7] = [
+    State::Instantiated,
+    State::InitializationMode,
+    State::EventMode,
+    State::ContinuousTimeMode,
+    State::Terminated,
+    State::Error,
+    State::Fatal,
+];
+
+const CS_STATES: [State; 7] = [
     State::Instantiated,
     State::InitializationMode,
     State::StepComplete,
@@ -48,7 +109,7 @@ pub const ALL_STATES: [State; 7] = [
     State::Fatal,
 ];
 
-/// The functions of the FMI 2.0 common and co-simulation API that take an instance.
+/// The functions of the FMI 2.0 API that take an instance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Func {
     SetDebugLogging,
@@ -73,6 +134,18 @@ pub enum Func {
     SerializeFMUstate,
     DeSerializeFMUstate,
     GetDirectionalDerivative,
+    // Model Exchange only.
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetDerivatives,
+    GetNominalsOfContinuousStates,
+    // Co-Simulation only.
     SetRealInputDerivatives,
     GetRealOutputDerivatives,
     DoStep,
@@ -110,6 +183,16 @@ impl Func {
             SerializeFMUstate => "fmi2SerializeFMUstate",
             DeSerializeFMUstate => "fmi2DeSerializeFMUstate",
             GetDirectionalDerivative => "fmi2GetDirectionalDerivative",
+            EnterEventMode => "fmi2EnterEventMode",
+            NewDiscreteStates => "fmi2NewDiscreteStates",
+            EnterContinuousTimeMode => "fmi2EnterContinuousTimeMode",
+            CompletedIntegratorStep => "fmi2CompletedIntegratorStep",
+            SetTime => "fmi2SetTime",
+            SetContinuousStates => "fmi2SetContinuousStates",
+            GetEventIndicators => "fmi2GetEventIndicators",
+            GetContinuousStates => "fmi2GetContinuousStates",
+            GetDerivatives => "fmi2GetDerivatives",
+            GetNominalsOfContinuousStates => "fmi2GetNominalsOfContinuousStates",
             SetRealInputDerivatives => "fmi2SetRealInputDerivatives",
             GetRealOutputDerivatives => "fmi2GetRealOutputDerivatives",
             DoStep => "fmi2DoStep",
@@ -122,27 +205,63 @@ impl Func {
         }
     }
 
-    /// The table of section 4.2.4. The states stepInProgress and stepCanceled never occur
-    /// (fmi2DoStep is synchronous), so their columns are absent. fmi2FreeInstance is also
-    /// accepted in Fatal, so that an importer can release the memory.
-    pub fn allowed_in(self, s: State) -> bool {
+    /// The interface a function belongs to; `None` for the common ones.
+    pub fn only_for(self) -> Option<Kind> {
+        use Func::*;
+        match self {
+            EnterEventMode
+            | NewDiscreteStates
+            | EnterContinuousTimeMode
+            | CompletedIntegratorStep
+            | SetTime
+            | SetContinuousStates
+            | GetEventIndicators
+            | GetContinuousStates
+            | GetDerivatives
+            | GetNominalsOfContinuousStates => Some(Kind::ModelExchange),
+            SetRealInputDerivatives
+            | GetRealOutputDerivatives
+            | DoStep
+            | CancelStep
+            | GetStatus
+            | GetRealStatus
+            | GetIntegerStatus
+            | GetBooleanStatus
+            | GetStringStatus => Some(Kind::CoSimulation),
+            _ => None,
+        }
+    }
+
+    /// The tables of sections 3.2.3 (Model Exchange) and 4.2.4 (Co-Simulation). Co-Simulation's
+    /// stepInProgress and stepCanceled never occur (fmi2DoStep is synchronous), so their
+    /// columns are absent. fmi2FreeInstance is also accepted in Fatal, so that an importer can
+    /// release the memory. Variable-level conditions (the numbered cells) are the instance's.
+    pub fn allowed_in(self, kind: Kind, s: State) -> bool {
         use Func::*;
         use State::*;
+        if self.only_for().is_some_and(|k| k != kind) || !State::of(kind).contains(&s) {
+            return false;
+        }
         match self {
             SetDebugLogging => s != Fatal,
             FreeInstance => true,
             SetupExperiment | EnterInitializationMode => s == Instantiated,
             ExitInitializationMode => s == InitializationMode,
-            Terminate => matches!(s, StepComplete | StepFailed),
+            Terminate => matches!(
+                s,
+                EventMode | ContinuousTimeMode | StepComplete | StepFailed
+            ),
             Reset => s != Fatal,
             GetReal | GetInteger | GetBoolean | GetString | GetDirectionalDerivative => {
+                !matches!(s, Instantiated | Fatal)
+            }
+            // Which variables may be set in which state is checked per variable.
+            SetReal => !matches!(s, StepFailed | Terminated | Error | Fatal),
+            SetInteger | SetBoolean | SetString => {
                 matches!(
                     s,
-                    InitializationMode | StepComplete | StepFailed | Terminated | Error
+                    Instantiated | InitializationMode | EventMode | StepComplete
                 )
-            }
-            SetReal | SetInteger | SetBoolean | SetString | SetRealInputDerivatives => {
-                matches!(s, Instantiated | InitializationMode | StepComplete)
             }
             GetFMUstate
             | SetFMUstate
@@ -150,6 +269,18 @@ impl Func {
             | SerializedFMUstateSize
             | SerializeFMUstate
             | DeSerializeFMUstate => s != Fatal,
+            EnterEventMode => matches!(s, EventMode | ContinuousTimeMode),
+            NewDiscreteStates | EnterContinuousTimeMode => s == EventMode,
+            CompletedIntegratorStep | SetContinuousStates => s == ContinuousTimeMode,
+            // Cell 8 (fmi2SetTime in Event Mode) is for pure discrete-time FMUs: not these.
+            SetTime => s == ContinuousTimeMode,
+            GetEventIndicators | GetContinuousStates | GetDerivatives => {
+                !matches!(s, Instantiated | Fatal)
+            }
+            GetNominalsOfContinuousStates => s != Fatal,
+            SetRealInputDerivatives => {
+                matches!(s, Instantiated | InitializationMode | StepComplete)
+            }
             GetRealOutputDerivatives => matches!(s, StepComplete | StepFailed | Terminated | Error),
             DoStep => s == StepComplete,
             CancelStep => false,

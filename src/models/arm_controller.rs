@@ -1,13 +1,13 @@
-//! The ArmController FMU's model: the paper's two laws as a direct-feedthrough block. The
-//! torque is a pure function of the inputs, evaluated when it is read, so a master can set the
-//! plant's outputs and read the torque at the same communication point.
+//! The ArmController FMU's model: the paper's two laws as a direct-feedthrough block without
+//! states. The torque is a pure (linear) function of the inputs, evaluated when it is read, so a
+//! master can set the plant's outputs and read the torque at the same communication point; its
+//! gradient (`control::jacobian`) is the exact directional derivative.
 
 use crate::arm::{ArmMatrices, ArmParams};
 use crate::control::composite::{ArmMeasurement, CompositeDesign, ControlParams, Reference};
-use crate::integrator::Tolerance;
-use crate::interface::arm_controller::{vr, INTERFACE};
+use crate::interface::arm_controller::{vr, INTERFACE, MODES};
 use crate::interface::{BaseType, Interface};
-use crate::model::{option_item, Model, Rejection, StepStopped};
+use crate::model::{option_item, Model, Rejection};
 use crate::snapshot::{ReadError, Reader, Writer};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,30 +46,22 @@ pub struct ArmController {
     law: Law,
     gains: ControlParams,
     plant: ArmParams,
-    /// theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..2], delta_dot[1..2].
-    inputs: [f64; 9],
+    /// theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..], delta_dot[1..]:
+    /// `Interface::inputs` in order.
+    inputs: [f64; N_INPUTS],
     designed: Option<Designed>,
     initialized: bool,
 }
 
-const INPUTS: [u32; 9] = [
-    vr::THETA_REF,
-    vr::THETA_REF_DOT,
-    vr::THETA_REF_DDOT,
-    vr::THETA,
-    vr::THETA_DOT,
-    vr::DELTA_1,
-    vr::DELTA_2,
-    vr::DELTA_DOT_1,
-    vr::DELTA_DOT_2,
-];
+const N_INPUTS: usize = 5 + 2 * MODES;
+const INPUTS: &[u32; N_INPUTS] = &crate::interface::arm_controller::INPUTS;
 
 fn law_item(vr: u32, value: i32) -> Result<Law, Rejection> {
     let items = "1 = computed_torque, 2 = composite";
     option_item(vr, vr::LAW, value, Law::from_fmi, "law", items)
 }
 
-/// The slot of an input in `inputs`: the references are 1..=9 in INPUTS' order (checked by a test).
+/// The slot of an input in `inputs`: the references are consecutive in INPUTS' order (a test checks).
 #[inline]
 fn input_index(vr: u32) -> Option<usize> {
     let i = vr.wrapping_sub(INPUTS[0]) as usize;
@@ -82,7 +74,7 @@ impl ArmController {
             law: Law::Composite,
             gains: ControlParams::paper(),
             plant: ArmParams::paper(),
-            inputs: [0.0; 9],
+            inputs: [0.0; N_INPUTS],
             designed: None,
             initialized: false,
         }
@@ -114,20 +106,19 @@ impl ArmController {
 
     /// (torque, slow part, fast part) for the current inputs.
     fn torques(&mut self) -> Option<(f64, f64, f64)> {
-        let [theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, d1, d2, dd1, dd2] =
-            self.inputs;
         let law = self.law;
+        let inputs = self.inputs;
         let design = &self.design().ok()?.design;
         let reference = Reference {
-            theta: theta_ref,
-            theta_dot: theta_ref_dot,
-            theta_ddot: theta_ref_ddot,
+            theta: inputs[0],
+            theta_dot: inputs[1],
+            theta_ddot: inputs[2],
         };
         let measured = ArmMeasurement {
-            theta,
-            theta_dot,
-            delta: &[d1, d2],
-            delta_dot: &[dd1, dd2],
+            theta: inputs[3],
+            theta_dot: inputs[4],
+            delta: &inputs[5..5 + MODES],
+            delta_dot: &inputs[5 + MODES..],
         };
         let slow = design.computed_torque(reference, &measured);
         let fast = match law {
@@ -152,17 +143,19 @@ impl ArmController {
 
     fn calculated(&mut self, vr: u32) -> Option<f64> {
         let d = self.design().ok()?;
-        Some(match vr {
-            vr::K_PF_1 => d.design.k_pf[0],
-            vr::K_PF_2 => d.design.k_pf[1],
-            vr::K_VF_1 => d.design.k_vf[0],
-            vr::K_VF_2 => d.design.k_vf[1],
-            vr::EPSILON => d.design.epsilon,
-            vr::OMEGA_CLAMPED_1 => d.omega_clamped[0],
-            vr::OMEGA_CLAMPED_2 => d.omega_clamped[1],
-            vr::FAST_POLE_MAX => d.fast_pole_max,
-            _ => return None,
-        })
+        let name = INTERFACE.find(BaseType::Real, vr)?.name;
+        let (head, j) = match name.split_once('[') {
+            Some((head, rest)) => (head, rest.strip_suffix(']')?.parse::<usize>().ok()? - 1),
+            None => (name, 0),
+        };
+        match head {
+            "k_pf" => d.design.k_pf.get(j).copied(),
+            "k_vf" => d.design.k_vf.get(j).copied(),
+            "omega_clamped" => d.omega_clamped.get(j).copied(),
+            "epsilon" => Some(d.design.epsilon),
+            "fast_pole_max" => Some(d.fast_pole_max),
+            _ => None,
+        }
     }
 }
 
@@ -171,7 +164,7 @@ impl Model for ArmController {
         &INTERFACE
     }
 
-    fn get_real(&mut self, vr: u32) -> Option<f64> {
+    fn get_real(&mut self, vr: u32, _x: &[f64]) -> Option<f64> {
         if let Some(i) = input_index(vr) {
             return Some(self.inputs[i]);
         }
@@ -187,19 +180,26 @@ impl Model for ArmController {
     }
 
     fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection> {
-        // The hot path (every input, every step) is the finite value: no look-up for it.
-        if value.is_finite() {
-            return Ok(());
+        if let Some(i) = input_index(vr) {
+            // The hot path (every input, every step): one comparison.
+            return match value.is_finite() {
+                true => Ok(()),
+                false => Err(Rejection::Discard(format!(
+                    "input {} = {value} must be finite; kept {}",
+                    INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name),
+                    self.inputs[i]
+                ))),
+            };
         }
         let name = INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name);
-        match input_index(vr) {
-            Some(i) => Err(Rejection::Discard(format!(
-                "input {name} = {value} must be finite; kept {}",
-                self.inputs[i]
-            ))),
-            None => Err(Rejection::Error(format!(
+        match vr {
+            // The gains' signs and the weights are the design's to judge (it names the rule).
+            vr::K_P | vr::K_V | vr::Q | vr::R if value.is_finite() => Ok(()),
+            vr::K_P | vr::K_V | vr::Q | vr::R => Err(Rejection::Error(format!(
                 "parameter {name} = {value} must be finite"
             ))),
+            // The plant's parameters: the same ranges as the plant FMU's.
+            _ => ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0)),
         }
     }
 
@@ -239,6 +239,12 @@ impl Model for ArmController {
         Ok(())
     }
 
+    fn start_states(&self, _x: &mut [f64]) {}
+
+    fn prepare(&mut self) -> Result<(), String> {
+        self.design().map(|_| ())
+    }
+
     fn is_initialized(&self) -> bool {
         self.initialized
     }
@@ -249,9 +255,25 @@ impl Model for ArmController {
         Ok(())
     }
 
-    fn do_step(&mut self, _t: f64, _h: f64, _tolerance: Tolerance) -> Result<(), StepStopped> {
-        // No state: the torque follows the inputs at every communication point.
-        Ok(())
+    fn derivatives(&self, _x: &[f64], _dx: &mut [f64]) {}
+
+    fn derivatives_directional(&self, _x: &[f64], _dx: &[f64], _du: &[f64], _out: &mut [f64]) {}
+
+    fn output_directional(&self, vr: u32, _x: &[f64], _dx: &[f64], du: &[f64]) -> Option<f64> {
+        let design = &self.designed.as_ref()?.design;
+        let (mut slow, mut fast) = ([0.0; N_INPUTS], [0.0; N_INPUTS]);
+        design.torque_gradients(&mut slow, &mut fast);
+        let along = |g: &[f64]| g.iter().zip(du).map(|(g, d)| g * d).sum::<f64>();
+        let fast_part = match self.law {
+            Law::ComputedTorque => 0.0,
+            Law::Composite => along(&fast),
+        };
+        match vr {
+            vr::TORQUE => Some(along(&slow) + fast_part),
+            vr::TORQUE_SLOW => Some(along(&slow)),
+            vr::TORQUE_FAST => Some(fast_part),
+            _ => None,
+        }
     }
 
     fn clone_box(&self) -> Box<dyn Model> {
@@ -261,22 +283,10 @@ impl Model for ArmController {
     fn save(&self, w: &mut Writer) {
         w.i32(self.law.to_fmi());
         let g = &self.gains;
-        let p = &self.plant;
-        for v in [
-            g.k_p,
-            g.k_v,
-            g.q,
-            g.r,
-            p.j_h,
-            p.m_beam,
-            p.m_payload,
-            p.j_payload,
-            p.l,
-            p.ei,
-        ] {
+        for v in [g.k_p, g.k_v, g.q, g.r] {
             w.f64(v);
         }
-        w.f64s(&p.a);
+        self.plant.save(w);
         w.f64s(&self.inputs);
         w.u8(self.initialized as u8);
     }
@@ -286,23 +296,11 @@ impl Model for ArmController {
         fresh.law =
             Law::from_fmi(r.i32()?).ok_or_else(|| ReadError("unknown control law".into()))?;
         let g = &mut fresh.gains;
-        let p = &mut fresh.plant;
-        for slot in [
-            &mut g.k_p,
-            &mut g.k_v,
-            &mut g.q,
-            &mut g.r,
-            &mut p.j_h,
-            &mut p.m_beam,
-            &mut p.m_payload,
-            &mut p.j_payload,
-            &mut p.l,
-            &mut p.ei,
-        ] {
+        for slot in [&mut g.k_p, &mut g.k_v, &mut g.q, &mut g.r] {
             *slot = r.f64()?;
         }
-        p.a = r.f64s_exact(2)?;
-        let inputs = r.f64s_exact(9)?;
+        fresh.plant = ArmParams::load(r, MODES)?;
+        let inputs = r.f64s_exact(N_INPUTS)?;
         fresh.inputs.copy_from_slice(&inputs);
         if !fresh.inputs.iter().all(|v| v.is_finite()) {
             return Err(ReadError("the state holds non-finite inputs".into()));

@@ -1,57 +1,33 @@
 //! Calls the exported FMI functions in-process, the way an importer does, with a logger that
-//! records what the FMU says.
+//! records what the FMU says (instance name included).
 #![allow(dead_code)]
 
-use flexarm_fmu::fmi2::exports::*;
-use libc::{c_char, c_int, c_void};
-use std::ffi::{CStr, CString};
-use std::sync::Mutex;
+mod fmi;
+
+pub use fmi::*;
+use libc::c_int;
+use std::ffi::CString;
 
 pub const OK: c_int = 0;
 pub const DISCARD: c_int = 2;
 pub const ERROR: c_int = 3;
 pub const FATAL: c_int = 4;
 
-/// What the logger received: (status, category, message, instance name).
-pub type Log = Mutex<Vec<(c_int, String, String, String)>>;
+/// The recording logger: the library's own (`exports::recorder`), so it lives once.
+pub type Log = Recorder;
 
-/// The FMU formats every message as ("%s", message), so a non-variadic function taking the one
-/// string argument receives it (x86-64 System V passes it in the same register either way).
-extern "C" fn record(
-    env: *mut c_void,
-    name: *const c_char,
-    status: c_int,
-    category: *const c_char,
-    _fmt: *const c_char,
-    message: *const c_char,
-) {
-    let log = unsafe { &*(env as *const Log) };
-    let text = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
-    log.lock()
-        .unwrap()
-        .push((status, text(category), text(message), text(name)));
+pub fn callbacks(log: &Log) -> Box<CallbackFunctions> {
+    Box::new(log.callbacks())
 }
 
 pub struct Fmu {
-    pub c: *mut c_void,
+    pub c: Fmi2Component,
     pub log: Box<Log>,
     _callbacks: Box<CallbackFunctions>,
 }
 
 // The tests move instances to threads; each is used by one thread at a time.
 unsafe impl Send for Fmu {}
-
-pub fn callbacks(log: &Log) -> Box<CallbackFunctions> {
-    let logger: LoggerFn =
-        unsafe { std::mem::transmute(record as extern "C" fn(_, _, _, _, _, _)) };
-    Box::new(CallbackFunctions {
-        logger: Some(logger),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: log as *const Log as *mut c_void,
-    })
-}
 
 impl Fmu {
     pub fn instantiate(guid: &str) -> Option<Fmu> {
@@ -80,12 +56,7 @@ impl Fmu {
     }
 
     pub fn messages(&self) -> Vec<String> {
-        self.log
-            .lock()
-            .unwrap()
-            .iter()
-            .map(|(_, _, m, _)| m.clone())
-            .collect()
+        self.log.entries().into_iter().map(|e| e.message).collect()
     }
 
     pub fn last_message(&self) -> String {
@@ -146,6 +117,85 @@ impl Fmu {
 
     pub fn step(&self, t: f64, h: f64) -> c_int {
         fmi2DoStep(self.c, t, h, 1)
+    }
+
+    /// A Model Exchange instance.
+    pub fn instantiate_me(guid: &str) -> Option<Fmu> {
+        Self::instantiate_with("test", 0, guid)
+    }
+
+    /// Model Exchange: through initialization and the initial event iteration into
+    /// Continuous-Time Mode.
+    pub fn start_continuous_time(&self) {
+        self.initialize();
+        let mut info = Fmi2EventInfo::default();
+        assert_eq!(fmi2NewDiscreteStates(self.c, &mut info), OK);
+        assert_eq!(info.new_discrete_states_needed, 0);
+        assert_eq!(
+            fmi2EnterContinuousTimeMode(self.c),
+            OK,
+            "{:?}",
+            self.messages()
+        );
+    }
+
+    pub fn set_states(&self, x: &[f64]) -> c_int {
+        fmi2SetContinuousStates(self.c, x.as_ptr(), x.len())
+    }
+
+    pub fn states(&self, nx: usize) -> Vec<f64> {
+        let mut x = vec![f64::NAN; nx];
+        assert_eq!(fmi2GetContinuousStates(self.c, x.as_mut_ptr(), nx), OK);
+        x
+    }
+
+    pub fn derivatives(&self, nx: usize) -> Vec<f64> {
+        let mut dx = vec![f64::NAN; nx];
+        assert_eq!(
+            fmi2GetDerivatives(self.c, dx.as_mut_ptr(), nx),
+            OK,
+            "{:?}",
+            self.messages()
+        );
+        dx
+    }
+
+    /// fmi2GetDirectionalDerivative: J(unknowns, knowns) seed.
+    pub fn directional(&self, unknowns: &[u32], knowns: &[u32], seed: &[f64]) -> Vec<f64> {
+        let mut out = vec![f64::NAN; unknowns.len()];
+        assert_eq!(
+            fmi2GetDirectionalDerivative(
+                self.c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seed.as_ptr(),
+                out.as_mut_ptr()
+            ),
+            OK,
+            "{:?}",
+            self.messages()
+        );
+        out
+    }
+}
+
+/// A small deterministic generator (xorshift64*), for random states without a dependency.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let bits = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11;
+        bits as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in (-scale, scale).
+    pub fn sym(&mut self, scale: f64) -> f64 {
+        (2.0 * self.next() - 1.0) * scale
     }
 }
 

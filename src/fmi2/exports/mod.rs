@@ -1,24 +1,32 @@
-//! The C boundary: every exported fmi2 function. The only `unsafe` of the crate is here: it
+//! The C boundary: every exported fmi2 function, common ones here, the Model Exchange and
+//! Co-Simulation ones in `me` and `cs`. The only `unsafe` of the crate is in this module: it
 //! turns the importer's pointers into Rust references and slices after checking them, catches
 //! every panic (returned as fmi2Fatal), and hands the call to the safe `Instance`.
+//!
+//! Every exported function is `unsafe extern "C"`: its safety conditions are the standard's
+//! (2.1): a component that fmi2Instantiate returned and fmi2FreeInstance has not released, and
+//! arrays and pointers valid for the lengths given.
 
-#![allow(
-    non_snake_case,
-    clippy::missing_safety_doc,
-    clippy::not_unsafe_ptr_arg_deref
-)]
+#![allow(non_snake_case, clippy::missing_safety_doc)]
+
+pub mod cs;
+pub mod me;
+pub mod recorder;
+
+pub use cs::*;
+pub use me::*;
 
 use super::instance::{Instance, Status};
-use super::state::{Func, State};
+use super::state::{Func, Kind, State};
 use crate::interface::BaseType;
 use libc::{c_char, c_int, c_void, size_t};
 use std::ffi::{CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-type Fmi2Component = *mut c_void;
-type Fmi2String = *const c_char;
-type Fmi2Boolean = c_int;
-type Fmi2Status = c_int;
+pub type Fmi2Component = *mut c_void;
+pub type Fmi2String = *const c_char;
+pub type Fmi2Boolean = c_int;
+pub type Fmi2Status = c_int;
 
 /// fmi2CallbackLogger.
 pub type LoggerFn =
@@ -45,25 +53,30 @@ struct CLogger {
 unsafe impl Send for CLogger {}
 
 impl CLogger {
+    /// The message is passed as the format itself, every '%' doubled, and no variable
+    /// arguments: so a logger reads it the same whether or not it is variadic, on every C
+    /// calling convention (fixed arguments travel alike in both), and `recorder` needs none.
     fn call(&self, status: Status, category: &str, message: &str) {
         let category = CString::new(category).unwrap_or_default();
-        let message = CString::new(message.replace('\0', " ")).unwrap_or_default();
-        // SAFETY: all strings are NUL-terminated and outlive the call; "%s" keeps any '%' in
-        // the message from being read as a format directive.
+        let format =
+            CString::new(message.replace('\0', " ").replace('%', "%%")).unwrap_or_default();
+        // SAFETY: all strings are NUL-terminated and outlive the call; the format has no
+        // directive, so the logger reads no variable argument.
         unsafe {
             (self.logger)(
                 self.environment,
                 self.instance_name.as_ptr(),
                 status as Fmi2Status,
                 category.as_ptr(),
-                c"%s".as_ptr(),
-                message.as_ptr(),
+                format.as_ptr(),
             )
         }
     }
 }
 
-fn text<'a>(p: Fmi2String) -> Option<&'a str> {
+/// # Safety
+/// `p` is NULL or a NUL-terminated string that outlives `'a`.
+unsafe fn text<'a>(p: Fmi2String) -> Option<&'a str> {
     if p.is_null() {
         None
     } else {
@@ -72,14 +85,19 @@ fn text<'a>(p: Fmi2String) -> Option<&'a str> {
     }
 }
 
-fn instance<'a>(c: Fmi2Component) -> Option<&'a mut Instance> {
+/// # Safety
+/// `c` is NULL or a live component of this library.
+unsafe fn instance<'a>(c: Fmi2Component) -> Option<&'a mut Instance> {
     // SAFETY: a non-NULL component is one fmi2Instantiate returned and fmi2FreeInstance has
     // not yet released (the importer's obligation, 2.1.5).
     unsafe { (c as *mut Instance).as_mut() }
 }
 
 /// A slice from (pointer, length): NULL is allowed only with length zero.
-fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
+///
+/// # Safety
+/// A non-NULL `p` points to `n` valid elements that outlive `'a`.
+pub(super) unsafe fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
     if n == 0 {
         Some(&[])
     } else if p.is_null() {
@@ -90,7 +108,9 @@ fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
     }
 }
 
-fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
+/// # Safety
+/// As for `slice`, and nothing else refers to the elements while `'a` lasts.
+pub(super) unsafe fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
     if n == 0 {
         Some(&mut [])
     } else if p.is_null() {
@@ -102,7 +122,14 @@ fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
 }
 
 /// Runs one FMI call on an instance: NULL check, the call-order check, panic capture.
-fn call(c: Fmi2Component, f: Func, body: impl FnOnce(&mut Instance) -> Status) -> Fmi2Status {
+///
+/// # Safety
+/// `c` is NULL or a live component of this library.
+pub(super) unsafe fn call(
+    c: Fmi2Component,
+    f: Func,
+    body: impl FnOnce(&mut Instance) -> Status,
+) -> Fmi2Status {
     let Some(inst) = instance(c) else {
         return Status::Error as Fmi2Status;
     };
@@ -135,7 +162,7 @@ fn call(c: Fmi2Component, f: Func, body: impl FnOnce(&mut Instance) -> Status) -
     }
 }
 
-fn null_argument(inst: &mut Instance, f: Func, name: &str) -> Status {
+pub(super) fn null_argument(inst: &mut Instance, f: Func, name: &str) -> Status {
     inst.fail(
         f,
         &format!("argument {name} must not be NULL when its length is > 0"),
@@ -146,24 +173,24 @@ fn null_argument(inst: &mut Instance, f: Func, name: &str) -> Status {
 /// FMU, to prove the panic comes back as fmi2Fatal and the process lives on.
 #[cfg(feature = "test-hooks")]
 #[no_mangle]
-pub extern "C" fn flexarm_test_panic_on_next_call(c: Fmi2Component) {
+pub unsafe extern "C" fn flexarm_test_panic_on_next_call(c: Fmi2Component) {
     if let Some(inst) = instance(c) {
         inst.panic_on_next_call = true;
     }
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetTypesPlatform() -> Fmi2String {
+pub unsafe extern "C" fn fmi2GetTypesPlatform() -> Fmi2String {
     c"default".as_ptr()
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetVersion() -> Fmi2String {
+pub unsafe extern "C" fn fmi2GetVersion() -> Fmi2String {
     c"2.0".as_ptr()
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2Instantiate(
+pub unsafe extern "C" fn fmi2Instantiate(
     instance_name: Fmi2String,
     fmu_type: c_int,
     guid: Fmi2String,
@@ -194,11 +221,11 @@ pub extern "C" fn fmi2Instantiate(
         if instance_name.is_null() || name.is_empty() {
             return refuse("instanceName must be a non-empty string");
         }
-        if fmu_type != 1 {
-            return refuse(
-                "this FMU implements co-simulation only (fmuType must be fmi2CoSimulation)",
-            );
-        }
+        let Some(kind) = Kind::from_fmi(fmu_type) else {
+            return refuse(&format!(
+                "fmuType = {fmu_type} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)"
+            ));
+        };
         let Some(guid) = text(guid) else {
             return refuse("fmuGUID must not be NULL");
         };
@@ -214,6 +241,7 @@ pub extern "C" fn fmi2Instantiate(
         };
         let instance = Instance::new(
             name,
+            kind,
             model.interface,
             model.create,
             Box::new(move |status, category, message| log.call(status, category, message)),
@@ -228,7 +256,7 @@ pub extern "C" fn fmi2Instantiate(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
+pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
     if c.is_null() {
         return;
     }
@@ -239,7 +267,7 @@ pub extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetDebugLogging(
+pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: Fmi2Component,
     logging_on: Fmi2Boolean,
     n: size_t,
@@ -261,7 +289,7 @@ pub extern "C" fn fmi2SetDebugLogging(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetupExperiment(
+pub unsafe extern "C" fn fmi2SetupExperiment(
     c: Fmi2Component,
     tolerance_defined: Fmi2Boolean,
     tolerance: f64,
@@ -279,31 +307,31 @@ pub extern "C" fn fmi2SetupExperiment(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
     call(c, Func::EnterInitializationMode, |inst| {
         inst.enter_initialization_mode()
     })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
     call(c, Func::ExitInitializationMode, |inst| {
         inst.exit_initialization_mode()
     })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
+pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
     call(c, Func::Terminate, |inst| inst.terminate())
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
+pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
     call(c, Func::Reset, |inst| inst.reset())
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetReal(
+pub unsafe extern "C" fn fmi2GetReal(
     c: Fmi2Component,
     vr: *const u32,
     n: size_t,
@@ -319,7 +347,7 @@ pub extern "C" fn fmi2GetReal(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetInteger(
+pub unsafe extern "C" fn fmi2GetInteger(
     c: Fmi2Component,
     vr: *const u32,
     n: size_t,
@@ -335,7 +363,7 @@ pub extern "C" fn fmi2GetInteger(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetBoolean(
+pub unsafe extern "C" fn fmi2GetBoolean(
     c: Fmi2Component,
     vr: *const u32,
     n: size_t,
@@ -351,7 +379,7 @@ pub extern "C" fn fmi2GetBoolean(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetString(
+pub unsafe extern "C" fn fmi2GetString(
     c: Fmi2Component,
     vr: *const u32,
     n: size_t,
@@ -367,7 +395,7 @@ pub extern "C" fn fmi2GetString(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetReal(
+pub unsafe extern "C" fn fmi2SetReal(
     c: Fmi2Component,
     vr: *const u32,
     n: size_t,
@@ -383,7 +411,7 @@ pub extern "C" fn fmi2SetReal(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetInteger(
+pub unsafe extern "C" fn fmi2SetInteger(
     c: Fmi2Component,
     vr: *const u32,
     n: size_t,
@@ -399,7 +427,7 @@ pub extern "C" fn fmi2SetInteger(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetBoolean(
+pub unsafe extern "C" fn fmi2SetBoolean(
     c: Fmi2Component,
     vr: *const u32,
     n: size_t,
@@ -415,7 +443,7 @@ pub extern "C" fn fmi2SetBoolean(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetString(
+pub unsafe extern "C" fn fmi2SetString(
     c: Fmi2Component,
     vr: *const u32,
     n: size_t,
@@ -431,7 +459,7 @@ pub extern "C" fn fmi2SetString(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut *mut c_void) -> Fmi2Status {
+pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut *mut c_void) -> Fmi2Status {
     call(c, Func::GetFMUstate, |inst| {
         // SAFETY: a non-NULL pointer to the importer's fmi2FMUstate variable.
         let Some(slot) = (unsafe { state.as_mut() }) else {
@@ -449,14 +477,14 @@ pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut *mut c_void) -> 
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: *mut c_void) -> Fmi2Status {
+pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: *mut c_void) -> Fmi2Status {
     call(c, Func::SetFMUstate, |inst| {
         inst.set_fmu_state(state as usize)
     })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut *mut c_void) -> Fmi2Status {
+pub unsafe extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut *mut c_void) -> Fmi2Status {
     call(c, Func::FreeFMUstate, |inst| {
         // SAFETY: a non-NULL pointer to the importer's fmi2FMUstate variable.
         let Some(slot) = (unsafe { state.as_mut() }) else {
@@ -474,7 +502,7 @@ pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut *mut c_void) ->
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SerializedFMUstateSize(
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     c: Fmi2Component,
     state: *mut c_void,
     size: *mut size_t,
@@ -498,7 +526,7 @@ pub extern "C" fn fmi2SerializedFMUstateSize(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SerializeFMUstate(
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
     c: Fmi2Component,
     state: *mut c_void,
     out: *mut c_char,
@@ -525,7 +553,7 @@ pub extern "C" fn fmi2SerializeFMUstate(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2DeSerializeFMUstate(
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: Fmi2Component,
     bytes: *const c_char,
     size: size_t,
@@ -554,166 +582,28 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetDirectionalDerivative(
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: Fmi2Component,
-    _unknown: *const u32,
-    _n_unknown: size_t,
-    _known: *const u32,
-    _n_known: size_t,
-    _dv_known: *const f64,
-    _dv_unknown: *mut f64,
+    unknown: *const u32,
+    n_unknown: size_t,
+    known: *const u32,
+    n_known: size_t,
+    dv_known: *const f64,
+    dv_unknown: *mut f64,
 ) -> Fmi2Status {
-    call(c, Func::GetDirectionalDerivative, |inst| {
-        inst.unsupported(
-            Func::GetDirectionalDerivative,
-            "providesDirectionalDerivative is false",
-        )
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2SetRealInputDerivatives(
-    c: Fmi2Component,
-    _vr: *const u32,
-    _n: size_t,
-    _order: *const c_int,
-    _value: *const f64,
-) -> Fmi2Status {
-    call(c, Func::SetRealInputDerivatives, |inst| {
-        inst.unsupported(
-            Func::SetRealInputDerivatives,
-            "canInterpolateInputs is false: inputs are held over a step",
-        )
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetRealOutputDerivatives(
-    c: Fmi2Component,
-    _vr: *const u32,
-    _n: size_t,
-    _order: *const c_int,
-    _value: *mut f64,
-) -> Fmi2Status {
-    call(c, Func::GetRealOutputDerivatives, |inst| {
-        inst.unsupported(
-            Func::GetRealOutputDerivatives,
-            "maxOutputDerivativeOrder is 0",
-        )
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2DoStep(
-    c: Fmi2Component,
-    tc: f64,
-    h: f64,
-    _no_set_prior: Fmi2Boolean,
-) -> Fmi2Status {
-    // noSetFMUStatePriorToCurrentPoint only permits discarding history; this FMU keeps none.
-    call(c, Func::DoStep, |inst| inst.do_step(tc, h))
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
-    // Never allowed: fmi2DoStep is synchronous, so no step is ever in progress.
-    call(c, Func::CancelStep, |_| Status::Error)
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetStatus(
-    c: Fmi2Component,
-    _kind: c_int,
-    value: *mut Fmi2Status,
-) -> Fmi2Status {
-    call(c, Func::GetStatus, |inst| {
-        if value.is_null() {
-            return inst.fail(Func::GetStatus, "argument value must not be NULL");
+    let f = Func::GetDirectionalDerivative;
+    call(c, f, |inst| {
+        match (
+            slice(unknown, n_unknown),
+            slice(known, n_known),
+            slice(dv_known, n_known),
+            slice_mut(dv_unknown, n_unknown),
+        ) {
+            (Some(u), Some(k), Some(dk), Some(du)) => inst.directional_derivative(u, k, dk, du),
+            (None, ..) => null_argument(inst, f, "vUnknown_ref"),
+            (_, None, ..) => null_argument(inst, f, "vKnown_ref"),
+            (_, _, None, _) => null_argument(inst, f, "dvKnown"),
+            _ => null_argument(inst, f, "dvUnknown"),
         }
-        inst.log(
-            Status::Discard,
-            "fmi2GetStatus: no asynchronous step is ever pending",
-        );
-        Status::Discard
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetRealStatus(c: Fmi2Component, kind: c_int, value: *mut f64) -> Fmi2Status {
-    call(c, Func::GetRealStatus, |inst| {
-        // SAFETY: a non-NULL pointer to the importer's fmi2Real.
-        let Some(value) = (unsafe { value.as_mut() }) else {
-            return inst.fail(Func::GetRealStatus, "argument value must not be NULL");
-        };
-        if kind == 2 {
-            *value = inst.last_successful_time();
-            Status::Ok
-        } else {
-            inst.log(
-                Status::Discard,
-                &format!("fmi2GetRealStatus: status kind {kind} has no Real value"),
-            );
-            Status::Discard
-        }
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetIntegerStatus(
-    c: Fmi2Component,
-    kind: c_int,
-    value: *mut c_int,
-) -> Fmi2Status {
-    call(c, Func::GetIntegerStatus, |inst| {
-        if value.is_null() {
-            return inst.fail(Func::GetIntegerStatus, "argument value must not be NULL");
-        }
-        inst.log(
-            Status::Discard,
-            &format!("fmi2GetIntegerStatus: status kind {kind} has no Integer value"),
-        );
-        Status::Discard
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetBooleanStatus(
-    c: Fmi2Component,
-    kind: c_int,
-    value: *mut Fmi2Boolean,
-) -> Fmi2Status {
-    call(c, Func::GetBooleanStatus, |inst| {
-        // SAFETY: a non-NULL pointer to the importer's fmi2Boolean.
-        let Some(value) = (unsafe { value.as_mut() }) else {
-            return inst.fail(Func::GetBooleanStatus, "argument value must not be NULL");
-        };
-        if kind == 3 {
-            *value = 0; // The slave never asks to end the simulation.
-            Status::Ok
-        } else {
-            inst.log(
-                Status::Discard,
-                &format!("fmi2GetBooleanStatus: status kind {kind} has no Boolean value"),
-            );
-            Status::Discard
-        }
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetStringStatus(
-    c: Fmi2Component,
-    kind: c_int,
-    value: *mut Fmi2String,
-) -> Fmi2Status {
-    call(c, Func::GetStringStatus, |inst| {
-        if value.is_null() {
-            return inst.fail(Func::GetStringStatus, "argument value must not be NULL");
-        }
-        inst.log(
-            Status::Discard,
-            &format!("fmi2GetStringStatus: status kind {kind} has no String value"),
-        );
-        Status::Discard
     })
 }

@@ -13,10 +13,15 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use zip::write::SimpleFileOptions;
 
+/// The repository (the library crate's folder), which holds target/ and docs/.
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
 fn build_cdylib(release: bool) -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.args(["build", "--lib"]);
+    cmd.args(["build", "-p", "flexarm-fmu", "--lib"]);
     if release {
         cmd.arg("--release");
     }
@@ -24,7 +29,7 @@ fn build_cdylib(release: bool) -> PathBuf {
     assert!(status.success(), "building the cdylib failed");
     let target = std::env::var("CARGO_TARGET_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|_| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"));
+        .unwrap_or_else(|_| root().join("target"));
     target
         .join(if release { "release" } else { "debug" })
         .join("libflexarm_fmu.so")
@@ -49,7 +54,7 @@ fn causality(v: &Variable) -> &'static str {
 
 /// documentation/index.html: the model's hand-written page with the variable table appended.
 fn documentation(interface: &Interface) -> String {
-    let page = Path::new(env!("CARGO_MANIFEST_DIR"))
+    let page = root()
         .join("docs")
         .join(format!("{}.html", interface.model_identifier));
     let body = std::fs::read_to_string(&page).unwrap_or_else(|e| panic!("{}: {e}", page.display()));

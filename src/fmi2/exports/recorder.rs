@@ -1,0 +1,183 @@
+//! A logger that records what the FMUs say, for Rust programs that drive them in-process
+//! through the exported functions: this crate's tests, benchmarks, fuzzing and examples.
+//!
+//! It is not variadic (stable Rust cannot define a C-variadic function), and needs not be: the
+//! FMUs of this library pass each message as the format itself, '%' doubled, with no variable
+//! arguments (see `CLogger::call`), and the fixed arguments of a variadic call are passed as in a
+//! plain one on every C calling convention. It reads only such messages.
+//!
+//! It also checks the logger's contract and records each breach in `violations()` (a harness
+//! asserts that list empty): a NULL string, a status outside 0..=4, a format with a printf
+//! directive other than "%%". A call whose environment is NULL or not a Recorder cannot be
+//! recorded anywhere; it is counted in `stray_calls()`.
+
+use super::{CallbackFunctions, Fmi2Status, Fmi2String, LoggerFn};
+use libc::c_void;
+use std::ffi::CStr;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// One call of the logger.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogEntry {
+    pub status: i32,
+    pub category: String,
+    pub message: String,
+    pub instance: String,
+}
+
+/// Marks a live Recorder, so that the logger can tell a foreign environment.
+const MAGIC: u64 = 0x464c_4558_4152_4d21;
+
+/// Logger calls with a NULL or foreign environment, in the whole process.
+static STRAY_CALLS: AtomicUsize = AtomicUsize::new(0);
+
+#[derive(Debug)]
+pub struct Recorder {
+    magic: u64,
+    entries: Mutex<Vec<LogEntry>>,
+    violations: Mutex<Vec<String>>,
+}
+
+impl Default for Recorder {
+    fn default() -> Self {
+        Recorder {
+            magic: MAGIC,
+            entries: Mutex::default(),
+            violations: Mutex::default(),
+        }
+    }
+}
+
+impl Recorder {
+    /// Callbacks whose logger writes into this recorder. The recorder must outlive every
+    /// instance made with them (FMI 2.0 2.1.5: the environment stays valid).
+    pub fn callbacks(&self) -> CallbackFunctions {
+        type Record = extern "C" fn(*mut c_void, Fmi2String, Fmi2Status, Fmi2String, Fmi2String);
+        CallbackFunctions {
+            // SAFETY: the FMUs call the logger with the five fixed arguments only (above), which
+            // the non-variadic function receives unchanged.
+            logger: Some(unsafe { std::mem::transmute::<Record, LoggerFn>(record) }),
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: self as *const Recorder as *mut c_void,
+        }
+    }
+
+    pub fn entries(&self) -> Vec<LogEntry> {
+        self.entries
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
+    pub fn len(&self) -> usize {
+        self.entries.lock().unwrap_or_else(|e| e.into_inner()).len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Clears the entries (not the violations).
+    pub fn clear(&self) {
+        self.entries
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clear();
+    }
+
+    /// The breaches of the logger's contract seen so far (see the module comment).
+    pub fn violations(&self) -> Vec<String> {
+        self.violations
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
+    /// Logger calls, process-wide, whose environment was NULL or not a live Recorder.
+    pub fn stray_calls() -> usize {
+        STRAY_CALLS.load(Ordering::Relaxed)
+    }
+
+    fn violation(&self, what: String) {
+        self.violations
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(what);
+    }
+}
+
+/// The first printf directive of a format other than "%%", if any.
+fn directive(format: &[u8]) -> Option<String> {
+    let mut i = 0;
+    while i < format.len() {
+        if format[i] == b'%' {
+            if format.get(i + 1) != Some(&b'%') {
+                let end = (i + 2).min(format.len());
+                return Some(String::from_utf8_lossy(&format[i..end]).into_owned());
+            }
+            i += 1;
+        }
+        i += 1;
+    }
+    None
+}
+
+extern "C" fn record(
+    env: *mut c_void,
+    instance: Fmi2String,
+    status: Fmi2Status,
+    category: Fmi2String,
+    format: Fmi2String,
+) {
+    let text = |p: Fmi2String| {
+        if p.is_null() {
+            String::new()
+        } else {
+            // SAFETY: the FMU passes NUL-terminated strings that live through the call.
+            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+        }
+    };
+    // SAFETY: the environment is the Recorder that made these callbacks, still alive; the magic
+    // check only catches an FMU that passes some other pointer.
+    let recorder = unsafe { (env as *const Recorder).as_ref() }.filter(|r| r.magic == MAGIC);
+    let Some(recorder) = recorder else {
+        STRAY_CALLS.fetch_add(1, Ordering::Relaxed);
+        return;
+    };
+    if !(0..=4).contains(&status) {
+        recorder.violation(format!("status {status} outside 0..=4"));
+    }
+    for (what, p) in [
+        ("instanceName", instance),
+        ("category", category),
+        ("message", format),
+    ] {
+        if p.is_null() {
+            recorder.violation(format!("{what} is NULL"));
+        }
+    }
+    if !format.is_null() {
+        // SAFETY: as in `text`.
+        let bytes = unsafe { CStr::from_ptr(format) }.to_bytes();
+        if let Some(d) = directive(bytes) {
+            recorder.violation(format!(
+                "the format has the directive {d:?}: {}",
+                String::from_utf8_lossy(bytes)
+            ));
+        }
+    }
+    let entry = LogEntry {
+        status,
+        category: text(category),
+        message: text(format).replace("%%", "%"),
+        instance: text(instance),
+    };
+    recorder
+        .entries
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(entry);
+}

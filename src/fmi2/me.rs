@@ -1,0 +1,232 @@
+//! Model Exchange (FMI 2.0 chapter 3): the importer's solver owns time and integration; the
+//! instance answers f(x, u), g(x, u) and their exact directional derivatives. These models have
+//! no events: no event indicators, no time events, and event iterations that end at once.
+
+use super::instance::{Instance, Role, Status, TIME_MATCH_TOLERANCE};
+use super::state::{Func, Kind, State};
+use crate::interface::{BaseType, Causality};
+
+/// fmi2EventInfo (3.2.2), as the boundary fills it in.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: bool,
+    pub terminate_simulation: bool,
+    pub nominals_of_continuous_states_changed: bool,
+    pub values_of_continuous_states_changed: bool,
+    pub next_event_time_defined: bool,
+    pub next_event_time: f64,
+}
+
+impl Instance {
+    /// The vector length `nx` (or `ni`) an ME call passed, against the modelDescription's.
+    fn check_length(&mut self, f: Func, what: &str, given: usize, expected: usize) -> bool {
+        if given == expected {
+            return true;
+        }
+        self.fail(
+            f,
+            &format!("{what} = {given}, the modelDescription declares {expected}"),
+        );
+        false
+    }
+
+    pub fn enter_event_mode(&mut self) -> Status {
+        self.clock.last_successful_time = self.clock.time;
+        self.state = State::EventMode;
+        Status::Ok
+    }
+
+    /// Nothing discrete ever changes: the event iteration ends at the first call.
+    pub fn new_discrete_states(&mut self, info: &mut EventInfo) -> Status {
+        *info = EventInfo::default();
+        Status::Ok
+    }
+
+    pub fn enter_continuous_time_mode(&mut self) -> Status {
+        self.state = State::ContinuousTimeMode;
+        Status::Ok
+    }
+
+    /// (enterEventMode, terminateSimulation): never either. Marks the time before which
+    /// fmi2SetTime may no longer go (3.2.2).
+    pub fn completed_integrator_step(&mut self) -> (Status, bool, bool) {
+        self.clock.last_successful_time = self.clock.time;
+        (Status::Ok, false, false)
+    }
+
+    pub fn set_time(&mut self, t: f64) -> Status {
+        let f = Func::SetTime;
+        let floor = self.clock.last_successful_time;
+        if !t.is_finite() {
+            return self.fail(f, &format!("time = {t} must be finite"));
+        }
+        // The same allowance as fmi2DoStep's tc: a master that sums its steps lands a rounding
+        // error away from the time it marked.
+        if t < floor - TIME_MATCH_TOLERANCE * floor.abs().max(1.0) {
+            return self.fail(
+                f,
+                &format!("time = {t} goes back before the last completed integrator step or event at {floor} (3.2.2 forbids it)"),
+            );
+        }
+        self.clock.time = t;
+        Status::Ok
+    }
+
+    /// A vector with a NaN or an infinity is refused with fmi2Discard (3.2.2: the solver may
+    /// retry with a smaller step) and sets nothing.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Status {
+        let f = Func::SetContinuousStates;
+        if !self.check_length(f, "nx", x.len(), self.x.len()) {
+            return Status::Error;
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            let name = self.state_name(i);
+            self.log(
+                Status::Discard,
+                &format!(
+                    "{}: {name} = {} must be finite; the states are unchanged",
+                    f.name(),
+                    x[i]
+                ),
+            );
+            return Status::Discard;
+        }
+        self.x.copy_from_slice(x);
+        Status::Ok
+    }
+
+    fn state_name(&self, i: usize) -> &'static str {
+        let vr = self.interface.states[i];
+        self.interface
+            .find(BaseType::Real, vr)
+            .map_or("?", |v| v.name)
+    }
+
+    pub fn get_continuous_states(&mut self, out: &mut [f64]) -> Status {
+        if !self.check_length(Func::GetContinuousStates, "nx", out.len(), self.x.len()) {
+            return Status::Error;
+        }
+        out.copy_from_slice(&self.x);
+        Status::Ok
+    }
+
+    pub fn get_nominals(&mut self, out: &mut [f64]) -> Status {
+        let f = Func::GetNominalsOfContinuousStates;
+        if !self.check_length(f, "nx", out.len(), self.x.len()) {
+            return Status::Error;
+        }
+        out.copy_from_slice(self.interface.nominals);
+        Status::Ok
+    }
+
+    /// Non-finite derivatives (the state has left the model's range) are fmi2Discard: the
+    /// solver may retry from an earlier state.
+    pub fn get_derivatives(&mut self, out: &mut [f64]) -> Status {
+        let f = Func::GetDerivatives;
+        if !self.check_length(f, "nx", out.len(), self.x.len()) {
+            return Status::Error;
+        }
+        if let Err(s) = self.evaluate_derivatives(f) {
+            return s;
+        }
+        out.copy_from_slice(&self.scratch.dx);
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            let name = self.state_name(i);
+            let t = self.clock.time;
+            self.log(
+                Status::Discard,
+                &format!("{}: the derivative of {name} is {} at t = {t}: the state is outside the range the equations can be evaluated in", f.name(), out[i]),
+            );
+            return Status::Discard;
+        }
+        Status::Ok
+    }
+
+    pub fn get_event_indicators(&mut self, out: &[f64]) -> Status {
+        let ok = self.check_length(Func::GetEventIndicators, "ni", out.len(), 0);
+        if ok {
+            Status::Ok
+        } else {
+            Status::Error
+        }
+    }
+
+    /// fmi2GetDirectionalDerivative (2.1.9): dv_unknown = J dv_known, exact. Model Exchange:
+    /// unknowns are state derivatives and outputs, knowns are states and inputs. Co-Simulation:
+    /// outputs with respect to inputs at the communication point.
+    pub fn directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Status {
+        let f = Func::GetDirectionalDerivative;
+        let me = self.kind == Kind::ModelExchange;
+        if let Err(why) = self.model.prepare() {
+            return self.fail(f, &format!("the equations cannot be evaluated: {why}"));
+        }
+        self.scratch.seed_x.fill(0.0);
+        self.scratch.seed_u.fill(0.0);
+        for (k, (&vr, &dv)) in knowns.iter().zip(dv_known).enumerate() {
+            if knowns[..k].contains(&vr) {
+                return self.fail(f, &format!("known value reference {vr} is listed twice"));
+            }
+            let slot = match self.slot(f, BaseType::Real, vr) {
+                Ok(s) => s,
+                Err(s) => return s,
+            };
+            let input = self.interface.inputs.iter().position(|&r| r == vr);
+            match (slot.role, input) {
+                (_, Some(i)) => self.scratch.seed_u[i] = dv,
+                (Role::State(i), None) if me => self.scratch.seed_x[i] = dv,
+                _ => {
+                    let allowed = if me {
+                        "a continuous state or an input"
+                    } else {
+                        "an input (Co-Simulation)"
+                    };
+                    return self.fail(f, &format!("known {} must be {allowed}", slot.var.name));
+                }
+            }
+        }
+        let wants_derivatives = unknowns.iter().any(|&vr| {
+            self.slot_quiet(vr)
+                .is_some_and(|role| matches!(role, Role::Derivative(_)))
+        });
+        if me && wants_derivatives {
+            let s = &mut self.scratch;
+            self.model
+                .derivatives_directional(&self.x, &s.seed_x, &s.seed_u, &mut s.d_der);
+        }
+        for (&vr, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
+            let slot = match self.slot(f, BaseType::Real, vr) {
+                Ok(s) => s,
+                Err(s) => return s,
+            };
+            let output = slot.var.causality == Causality::Output;
+            let value = match slot.role {
+                Role::Derivative(i) if me => Some(self.scratch.d_der[i]),
+                Role::State(i) if output => Some(self.scratch.seed_x[i]),
+                Role::Model if output || (me && slot.var.causality == Causality::Local) => {
+                    let s = &self.scratch;
+                    self.model
+                        .output_directional(vr, &self.x, &s.seed_x, &s.seed_u)
+                }
+                _ => None,
+            };
+            match value {
+                Some(v) => *out = v,
+                None => {
+                    let allowed = if me {
+                        "a state derivative or an output"
+                    } else {
+                        "an output (Co-Simulation)"
+                    };
+                    return self.fail(f, &format!("unknown {} must be {allowed}", slot.var.name));
+                }
+            }
+        }
+        Status::Ok
+    }
+}
