@@ -459,6 +459,15 @@ fn log_categories_are_honoured() {
     );
     assert_eq!(fmu.step(0.0, 1e-3), OK);
     assert_eq!(fmu.last_message(), "fmi2DoStep -> fmi2Ok");
+    // Off by name: that category falls silent, the others keep logging.
+    assert_eq!(
+        fmi2SetDebugLogging(fmu.c, 0, 1, [discard.as_ptr()].as_ptr()),
+        OK
+    );
+    let n = fmu.messages().len();
+    assert_eq!(fmu.set_real(vr::TORQUE, f64::NAN), DISCARD);
+    assert_eq!(fmu.messages().len(), n + 1, "{:?}", fmu.messages());
+    assert_eq!(fmu.last_message(), "fmi2SetReal -> fmi2Discard");
     // Off again, by name, and all at once.
     assert_eq!(fmi2SetDebugLogging(fmu.c, 0, 0, null()), OK);
     let n = fmu.messages().len();

@@ -459,3 +459,126 @@ fn inputs_can_be_set_before_initialization() {
     fmu.initialize();
     assert_eq!(fmu.get_real(vr::TORQUE), 0.5);
 }
+
+/// fmi2GetFMUstate and fmi2DeSerializeFMUstate with an existing handle overwrite what it holds
+/// (2.1.8): restoring the handle afterwards gives the newer state, not the one first stored.
+#[test]
+fn an_existing_fmu_state_handle_is_overwritten() {
+    let fmu = plant();
+    fmu.initialize();
+    run(&fmu, 0.0, 1e-3, 100, |_| 2.0);
+    let mut handle = null_mut();
+    assert_eq!(fmi2GetFMUstate(fmu.c, &mut handle), OK);
+    run(&fmu, 0.1, 1e-3, 100, |_| 2.0);
+    let at_02 = fmu.reals(&STATE);
+    let kept = handle;
+    assert_eq!(fmi2GetFMUstate(fmu.c, &mut handle), OK);
+    assert_eq!(handle, kept);
+    run(&fmu, 0.2, 1e-3, 100, |_| -4.0);
+    assert_eq!(fmi2SetFMUstate(fmu.c, handle), OK);
+    assert_eq!(fmu.get_real(vr::TIME), 0.2);
+    assert_eq!(fmu.reals(&STATE), at_02);
+    // The same through deserialization: the bytes of t = 0.3 land in the t = 0.2 handle.
+    let t_03 = run(&fmu, 0.2, 1e-3, 100, |_| -4.0);
+    let at_03 = fmu.reals(&STATE);
+    let bytes = serialize(&fmu);
+    assert_eq!(
+        fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr(), bytes.len(), &mut handle),
+        OK
+    );
+    assert_eq!(handle, kept);
+    run(&fmu, t_03, 1e-3, 50, |_| 1.0);
+    assert_eq!(fmi2SetFMUstate(fmu.c, handle), OK);
+    assert_eq!(fmu.get_real(vr::TIME), t_03);
+    assert_eq!(fmu.reals(&STATE), at_03);
+}
+
+/// The tolerance of fmi2SetupExperiment reaches the integrator: a loose one moves the result
+/// by far more than a tight one does against a tighter still.
+#[test]
+fn the_experiment_tolerance_reaches_the_integrator() {
+    let end_state = |tolerance: Option<f64>| {
+        let fmu = plant();
+        assert_eq!(fmu.setup(tolerance, 0.0, None), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+        assert_eq!(fmi2ExitInitializationMode(fmu.c), OK);
+        run(&fmu, 0.0, 0.05, 20, |t| if t < 0.2 { 20.0 } else { 0.0 });
+        fmu.get_real(vr::DELTA_1)
+    };
+    let (loose, default, tight, tighter) = (
+        end_state(Some(1e-3)),
+        end_state(None),
+        end_state(Some(1e-10)),
+        end_state(Some(1e-12)),
+    );
+    let scale = tighter.abs();
+    assert!(
+        (tight - tighter).abs() < 1e-7 * scale,
+        "{tight} vs {tighter}"
+    );
+    assert!(
+        (loose - tighter).abs() > 1e-5 * scale,
+        "loose {loose} vs {tighter}"
+    );
+    // No tolerance given: the DefaultExperiment's 1e-6, between the two.
+    assert_eq!(default, end_state(Some(1e-6)));
+    assert_ne!(default, tight);
+}
+
+/// On fmi2Discard the FMU reports where the integration stopped, inside the step, not tc:
+/// the paper's equations with J_h = 0 under a held 1 N m diverge at about 0.76 s.
+#[test]
+fn a_failed_step_reports_where_it_stopped_not_where_it_began() {
+    let fmu = plant();
+    assert_eq!(fmu.set_real(vr::J_H, 0.0), OK);
+    fmu.initialize();
+    assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
+    assert_eq!(fmu.step(0.0, 2.0), DISCARD);
+    let mut last = f64::NAN;
+    assert_eq!(fmi2GetRealStatus(fmu.c, 2, &mut last), OK);
+    assert!(last > 0.5 && last < 1.0, "stopped at {last}");
+    assert_eq!(fmu.get_real(vr::TIME), last);
+    assert!(fmu.reals(&STATE).iter().all(|v| v.is_finite()));
+}
+
+/// `model` changes the equations integrated: the FMU follows the core's Full equations and
+/// leaves the Paper ones measurably, on a fast spin where the two differ.
+#[test]
+fn the_model_parameter_selects_the_equations() {
+    use flexarm_fmu::arm::{ArmDynamics, ArmParams, ModelVariant};
+    use flexarm_fmu::integrator::{Dopri5, Tolerance};
+    let core = |variant| {
+        let mut d = ArmDynamics::new(&ArmParams::paper(), variant).unwrap();
+        d.torque = 10.0;
+        let mut y = vec![0.0; 6];
+        y[3] = 25.0;
+        let mut solver = Dopri5::new(6);
+        for i in 0..500 {
+            let t = i as f64 * 1e-3;
+            solver
+                .advance(&d, &mut y, t, t + 1e-3, Tolerance::from_rtol(1e-10))
+                .unwrap();
+        }
+        y
+    };
+    let (full, paper) = (core(ModelVariant::Full), core(ModelVariant::Paper));
+    for (model, want, other) in [(2, &full, &paper), (1, &paper, &full)] {
+        let fmu = plant();
+        assert_eq!(fmu.set_integer(vr::MODEL, model), OK);
+        assert_eq!(fmu.set_real(vr::THETA_DOT_START, 25.0), OK);
+        assert_eq!(fmu.setup(Some(1e-10), 0.0, None), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+        assert_eq!(fmi2ExitInitializationMode(fmu.c), OK);
+        run(&fmu, 0.0, 1e-3, 500, |_| 10.0);
+        let got = fmu.reals(&STATE);
+        let d1 = want[1].abs();
+        assert!(
+            (got[1] - want[1]).abs() < 1e-7 * d1,
+            "model {model}: {got:?} vs {want:?}"
+        );
+        assert!(
+            (got[1] - other[1]).abs() > 1e-3 * d1,
+            "model {model} is not the other one"
+        );
+    }
+}

@@ -173,3 +173,69 @@ fn reading_outputs_in_initialization_mode_allocates_nothing() {
     });
     assert_eq!(n, 0);
 }
+
+/// Model Exchange: an integrator's inner loop (fmi2SetTime, fmi2SetContinuousStates,
+/// fmi2GetDerivatives, fmi2GetDirectionalDerivative for its Newton matrix, outputs,
+/// fmi2CompletedIntegratorStep) allocates nothing after initialization.
+#[test]
+fn model_exchange_evaluations_allocate_nothing() {
+    use common::{
+        fmi2CompletedIntegratorStep, fmi2GetDerivatives, fmi2GetDirectionalDerivative,
+        fmi2SetContinuousStates, fmi2SetTime,
+    };
+    use flexible_arm::{vr, DERIVATIVES, STATES};
+    for model in [1, 2] {
+        let plant = Fmu::instantiate_me(flexible_arm::INTERFACE.guid).unwrap();
+        assert_eq!(plant.set_integer(vr::MODEL, model), OK);
+        plant.start_continuous_time();
+        let mut x = [0.1, 0.01, 1e-4, 2.0, 0.1, 0.01];
+        let mut dx = [0.0; 6];
+        let mut column = [0.0; 6];
+        let mut y = [0.0; 6];
+        let h = 1e-4;
+        let mut t = 0.0;
+        let mut step = |t: &mut f64| {
+            *t += h;
+            assert_eq!(fmi2SetTime(plant.c, *t), OK);
+            assert_eq!(plant.set_real(vr::TORQUE, (*t * 7.0).sin()), OK);
+            assert_eq!(fmi2SetContinuousStates(plant.c, x.as_ptr(), 6), OK);
+            assert_eq!(fmi2GetDerivatives(plant.c, dx.as_mut_ptr(), 6), OK);
+            for k in 0..6 {
+                let seed = [1.0];
+                let known = [STATES[k]];
+                let s = fmi2GetDirectionalDerivative(
+                    plant.c,
+                    DERIVATIVES.as_ptr(),
+                    6,
+                    known.as_ptr(),
+                    1,
+                    seed.as_ptr(),
+                    column.as_mut_ptr(),
+                );
+                assert_eq!(s, OK);
+            }
+            for (a, b) in x.iter_mut().zip(&dx) {
+                *a += h * b;
+            }
+            assert_eq!(
+                fmi2GetReal(plant.c, PLANT_OTHER.as_ptr(), 6, y.as_mut_ptr()),
+                OK
+            );
+            let (mut enter, mut terminate) = (0, 0);
+            assert_eq!(
+                fmi2CompletedIntegratorStep(plant.c, 1, &mut enter, &mut terminate),
+                OK
+            );
+        };
+        for _ in 0..10 {
+            step(&mut t);
+        }
+        let n = allocations(|| {
+            for _ in 0..2_000 {
+                step(&mut t);
+            }
+        });
+        assert_eq!(n, 0, "model {model}");
+        assert!(x.iter().chain(&column).all(|v| v.is_finite()));
+    }
+}
