@@ -13,6 +13,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use zip::write::SimpleFileOptions;
 
+// A module of this binary only: the zip crate stays a packaging dependency.
+#[path = "package/ssp.rs"]
+mod ssp;
+
 fn build_cdylib(release: bool) -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
@@ -122,6 +126,7 @@ fn main() {
     let library_path = build_cdylib(!cfg!(debug_assertions));
     let library =
         std::fs::read(&library_path).unwrap_or_else(|e| panic!("{}: {e}", library_path.display()));
+    let mut packaged = Vec::new();
     for model in REGISTRY {
         let path = package(model.interface, &library, &out_dir);
         println!(
@@ -130,5 +135,14 @@ fn main() {
             model.interface.model_identifier,
             model.interface.guid
         );
+        packaged.push((model.interface, path));
+    }
+    // The SSP system of plant and controller (src/bin/package/ssp.rs).
+    let [(plant, plant_fmu), (controller, controller_fmu)] = &packaged[..] else {
+        panic!("the SSP system needs exactly the plant and the controller");
+    };
+    match ssp::write(&out_dir, (plant, plant_fmu), (controller, controller_fmu)) {
+        Ok(path) => println!("wrote {}", path.display()),
+        Err(e) => panic!("{}: {e}", ssp::FILE_NAME),
     }
 }

@@ -1,0 +1,282 @@
+//! fmus/FlexibleArmSystem.ssp: plant and controller as one SSP 1.0 system, with the paper's four
+//! cases as parameter sets. Written from the two FMUs' interfaces, so the connectors, the
+//! connections and the arm's parameter values follow the modelDescriptions.
+//!
+//! The layout is chosen for what the engines read (docs/engines.md):
+//! - Every case is one `.ssv` holding the arm's parameters (those both FMUs declare) and `law`,
+//!   bound to both components: a value is given once and reaches plant and controller alike.
+//!   The plant has no `law`; SSP lets an importer skip a parameter a component lacks (libcosim and
+//!   ecos do, with a warning).
+//! - ecos applies one parameter set by its name (`init(parameter_set=...)`); libcosim's Python
+//!   API applies the first binding of each component. So `SystemStructure.ssd` binds all four
+//!   cases, the default first, and one variant SSD per case (SSP 1.0 allows variants beside
+//!   `SystemStructure.ssd`) binds that case alone, with its communication step.
+//! - Only connected variables and the plant's outputs are connectors: fmpy writes every declared
+//!   input connector at every step, so a declared but unconnected `theta_ref` would become 0.
+
+use flexarm_fmu::interface::{Causality, Interface, Start, VarType};
+use std::fmt::Write as _;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use zip::write::SimpleFileOptions;
+
+pub const FILE_NAME: &str = "FlexibleArmSystem.ssp";
+const PLANT: &str = "plant";
+const CONTROLLER: &str = "controller";
+
+/// One case of the paper's section 4: set name, J_h, law (1 computed torque, 2 composite), and the
+/// communication step the study runs it at (a third of its stability bound or less).
+struct Case {
+    name: &'static str,
+    j_h: f64,
+    law: i32,
+    step: f64,
+}
+
+/// The first is the default (libcosim applies it when none is chosen): the FMUs' own defaults.
+const CASES: [Case; 4] = [
+    Case {
+        name: "Jh2_composite",
+        j_h: 2.0,
+        law: 2,
+        step: 1e-3,
+    },
+    Case {
+        name: "Jh2_computed_torque",
+        j_h: 2.0,
+        law: 1,
+        step: 1e-3,
+    },
+    Case {
+        name: "Jh0_computed_torque",
+        j_h: 0.0,
+        law: 1,
+        step: 2e-4,
+    },
+    Case {
+        name: "Jh0_composite",
+        j_h: 0.0,
+        law: 2,
+        step: 2e-6,
+    },
+];
+
+const NAMESPACES: &str = concat!(
+    " xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\"",
+    " xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\"",
+    " xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"",
+    " xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\""
+);
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn names(interface: &Interface, causality: Causality) -> Vec<&'static str> {
+    let of = |v: &&flexarm_fmu::interface::Variable| v.causality == causality;
+    interface
+        .variables
+        .iter()
+        .filter(of)
+        .map(|v| v.name)
+        .collect()
+}
+
+/// The arm's parameters: declared by both FMUs, with the plant's start value, which must be the
+/// controller's too (else the FMUs disagree on the default arm and no set can fix it silently).
+fn shared_parameters(
+    plant: &Interface,
+    controller: &Interface,
+) -> Result<Vec<(&'static str, f64)>, String> {
+    let mut shared = Vec::new();
+    for p in plant
+        .variables
+        .iter()
+        .filter(|v| v.causality == Causality::Parameter)
+    {
+        let Some(c) = controller
+            .variables
+            .iter()
+            .find(|v| v.name == p.name && v.causality == Causality::Parameter)
+        else {
+            continue;
+        };
+        match (p.ty, p.start, c.start) {
+            (VarType::Real, Some(Start::Number(a)), Some(Start::Number(b))) if a == b => {
+                shared.push((p.name, a))
+            }
+            _ => {
+                return Err(format!(
+                    "parameter {} differs between plant and controller",
+                    p.name
+                ))
+            }
+        }
+    }
+    Ok(shared)
+}
+
+fn parameter_set(case: &Case, shared: &[(&str, f64)]) -> String {
+    let mut s = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssv:ParameterSet{NAMESPACES} version=\"1.0\" name=\"{}\">\n  <ssv:Parameters>\n",
+        case.name
+    );
+    for &(name, default) in shared {
+        let value = if name == "J_h" { case.j_h } else { default };
+        let _ = writeln!(
+            s,
+            "    <ssv:Parameter name=\"{}\"><ssv:Real value=\"{value:?}\"/></ssv:Parameter>",
+            xml_escape(name)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "    <ssv:Parameter name=\"law\"><ssv:Integer value=\"{}\"/></ssv:Parameter>",
+        case.law
+    );
+    s.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
+    s
+}
+
+struct Component<'a> {
+    name: &'a str,
+    interface: &'a Interface,
+    connectors: Vec<(&'static str, &'static str)>,
+}
+
+/// The system description binding `cases` (the first is the default), run at `step`.
+fn system_structure(
+    components: &[Component],
+    connections: &[(&str, &str, &str, &str)],
+    cases: &[&Case],
+    step: f64,
+) -> String {
+    let mut s = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssd:SystemStructureDescription{NAMESPACES} name=\"FlexibleArmSystem\" version=\"1.0\">\n  <ssd:System name=\"FlexibleArmSystem\" description=\"One-link flexible arm (FlexibleArm) under ArmController, connected by name\">\n    <ssd:Elements>\n"
+    );
+    for c in components {
+        let id = c.interface.model_identifier;
+        let _ = writeln!(s, "      <ssd:Component name=\"{}\" source=\"resources/{id}.fmu\">\n        <ssd:Connectors>", c.name);
+        for &(name, kind) in &c.connectors {
+            let _ = writeln!(
+                s,
+                "          <ssd:Connector name=\"{}\" kind=\"{kind}\"><ssc:Real/></ssd:Connector>",
+                xml_escape(name)
+            );
+        }
+        s.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n");
+        for case in cases {
+            let _ = writeln!(
+                s,
+                "          <ssd:ParameterBinding source=\"resources/{}.ssv\"/>",
+                case.name
+            );
+        }
+        s.push_str("        </ssd:ParameterBindings>\n      </ssd:Component>\n");
+    }
+    s.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
+    for (from, output, to, input) in connections {
+        let (output, input) = (xml_escape(output), xml_escape(input));
+        let _ = writeln!(s, "      <ssd:Connection startElement=\"{from}\" startConnector=\"{output}\" endElement=\"{to}\" endConnector=\"{input}\"/>");
+    }
+    // libcosim takes its fixed step from this annotation when the caller gives none.
+    let _ = write!(
+        s,
+        "    </ssd:Connections>\n  </ssd:System>\n  <ssd:DefaultExperiment startTime=\"0\" stopTime=\"5\">\n    <ssd:Annotations>\n      <ssc:Annotation type=\"com.opensimulationplatform\">\n        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=\"{step:?}\"/></osp:Algorithm>\n      </ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n</ssd:SystemStructureDescription>\n"
+    );
+    s
+}
+
+/// Writes `out_dir/FlexibleArmSystem.ssp` around the packaged `plant_fmu` and `controller_fmu`.
+pub fn write(
+    out_dir: &Path,
+    plant: (&Interface, &Path),
+    controller: (&Interface, &Path),
+) -> Result<PathBuf, String> {
+    let shared = shared_parameters(plant.0, controller.0)?;
+    // Connected by name: a plant output feeds the controller input of the same name, and back.
+    let (plant_inputs, plant_outputs) = (
+        names(plant.0, Causality::Input),
+        names(plant.0, Causality::Output),
+    );
+    let (controller_inputs, controller_outputs) = (
+        names(controller.0, Causality::Input),
+        names(controller.0, Causality::Output),
+    );
+    let measured: Vec<_> = plant_outputs
+        .iter()
+        .copied()
+        .filter(|n| controller_inputs.contains(n))
+        .collect();
+    let actuated: Vec<_> = controller_outputs
+        .iter()
+        .copied()
+        .filter(|n| plant_inputs.contains(n))
+        .collect();
+    if measured.is_empty() || actuated.is_empty() {
+        return Err("plant and controller share no variable names".into());
+    }
+    let mut plant_connectors: Vec<_> = actuated.iter().map(|&n| (n, "input")).collect();
+    plant_connectors.extend(plant_outputs.iter().map(|&n| (n, "output")));
+    let mut controller_connectors: Vec<_> = measured.iter().map(|&n| (n, "input")).collect();
+    controller_connectors.extend(controller_outputs.iter().map(|&n| (n, "output")));
+    let components = [
+        Component {
+            name: PLANT,
+            interface: plant.0,
+            connectors: plant_connectors,
+        },
+        Component {
+            name: CONTROLLER,
+            interface: controller.0,
+            connectors: controller_connectors,
+        },
+    ];
+    // Plant to controller first: an importer that transfers in this order hands the plant a
+    // torque computed from its newest outputs.
+    let mut connections: Vec<_> = measured
+        .iter()
+        .map(|&n| (PLANT, n, CONTROLLER, n))
+        .collect();
+    connections.extend(actuated.iter().map(|&n| (CONTROLLER, n, PLANT, n)));
+
+    let mut entries: Vec<(String, Vec<u8>)> = Vec::new();
+    let all: Vec<&Case> = CASES.iter().collect();
+    entries.push((
+        "SystemStructure.ssd".into(),
+        system_structure(&components, &connections, &all, CASES[0].step).into_bytes(),
+    ));
+    for case in &CASES {
+        entries.push((
+            format!("{}.ssd", case.name),
+            system_structure(&components, &connections, &[case], case.step).into_bytes(),
+        ));
+        entries.push((
+            format!("resources/{}.ssv", case.name),
+            parameter_set(case, &shared).into_bytes(),
+        ));
+    }
+    for (interface, fmu) in [plant, controller] {
+        let bytes = std::fs::read(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
+        entries.push((
+            format!("resources/{}.fmu", interface.model_identifier),
+            bytes,
+        ));
+    }
+
+    let path = out_dir.join(FILE_NAME);
+    let file = std::fs::File::create(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    for (name, bytes) in entries {
+        zip.start_file(name.as_str(), options)
+            .map_err(|e| format!("{name}: {e}"))?;
+        zip.write_all(&bytes).map_err(|e| format!("{name}: {e}"))?;
+    }
+    zip.finish()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
+}
