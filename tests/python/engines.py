@@ -1,0 +1,452 @@
+"""Runs FlexibleArm and ArmController in the co-simulation engines of docs/engines.md, from the
+shipped FMUs or from fmus/FlexibleArmSystem.ssp, and returns every run in one shape: a dict of
+NumPy arrays sampled at the communication points t = h, 2h, ..., stop (the state after each
+step), keyed "time" and by the plant's variable names.
+
+Each engine is used as its documentation shows, through its own Python API. Where an engine is
+known to fall short of the SSP, the work-around is here and says so:
+- fmpy 0.3.32's simulate_ssp ignores ParameterBindings: `fmpy_ssp` reads the bindings of the
+  chosen set from the SSD itself and hands them to fmpy as its `parameter_set` argument, with the
+  component-qualified names fmpy expects (skipping, as libcosim and ecos do, a parameter that a
+  component lacks).
+- fmpy's simulate_ssp starts every connector at 0, so the plant's first step gets torque 0 (the
+  arm, at rest, stays at rest), and it labels each row with the step's start time while the
+  values are those at its end. The two offsets cancel exactly; `fmpy_ssp` checks the first
+  premise (the row labelled 0 is the rest state) instead of assuming it.
+- the FMU Manipulation Toolbox reads only components and connections from an SSP: `fmu_mt_ssp`
+  adds the outputs and the chosen set's parameter values as the container's start values.
+"""
+import pathlib
+import shutil
+import tempfile
+import zipfile
+
+import fmpy
+import numpy as np
+
+PLANT, CONTROLLER = "plant", "controller"
+MEASURED = ["theta", "theta_dot", "delta[1]", "delta[2]", "delta_dot[1]", "delta_dot[2]"]
+RECORDED = ["theta", "theta_dot", "delta[1]", "delta[2]"]
+# The plant alone also reports its angular momentum, whose rate is the torque: a check of its own.
+PLANT_RECORDED = RECORDED + ["angular_momentum"]
+LAWS = {"computed_torque": 1, "composite": 2}
+
+
+def case_name(J_h, law):
+    """The name of the SSP parameter set of a paper case (src/bin/package/ssp.rs)."""
+    return f"Jh{J_h:g}_{law}"
+
+
+def steps(stop, step):
+    n = int(round(stop / step))
+    return n, step * np.arange(1, n + 1)
+
+
+def _result(time, columns):
+    result = {"time": np.asarray(time, dtype=float)}
+    result.update({name: np.asarray(values, dtype=float) for name, values in columns.items()})
+    return result
+
+
+def ssv_parameters(ssp, case):
+    """{component: {variable: value}} of parameter set `case`, as SystemStructure.ssd binds it."""
+    from fmpy.ssp.ssd import read_ssd
+    system = read_ssd(str(ssp)).system
+    bound = {}
+    for component in system.elements:
+        for binding in component.parameterBindings:
+            for parameter_set in binding.parameterValues:
+                if parameter_set.name == case:
+                    values = bound.setdefault(component.name, {})
+                    for p in parameter_set.parameters:
+                        values[p.name] = int(p.value) if p.type in ("Integer", "Enumeration") else float(p.value)
+    if not bound:
+        raise KeyError(f"no parameter set {case!r} in {ssp}")
+    return bound
+
+
+def _has(fmu, names):
+    md = {v.name for v in fmpy.read_model_description(str(fmu)).modelVariables}
+    return {n: v for n, v in names.items() if n in md}
+
+
+# ---------------------------------------------------------------------------------- libcosim
+def _cosim_quiet():
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    log_output_level(CosimLogLevel.ERROR)
+
+
+def _cosim_record(execution, plant_index, stop, step, each_step=None, names=RECORDED):
+    """Runs `execution` to `stop` with a time-series observer (it reads only the variables it is
+    told to, unlike the last-value observer) and returns the plant's variables `names`."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimObserver import CosimObserver
+    n, time = steps(stop, step)
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(plant_index)}
+    observer = CosimObserver.create_time_series(buffer_size=n + 2)
+    execution.add_observer(observer)
+    for name in names:
+        observer.start_time_series(plant_index, refs[name], CosimVariableType.REAL)
+    if each_step is None:
+        assert execution.simulate_until(int(round(stop * 1e9))), "libcosim stopped early"
+    else:
+        for k in range(n):
+            each_step(k)
+            assert execution.step(), f"libcosim step {k} failed"
+    columns = {}
+    for name in names:
+        times, step_numbers, values = observer.time_series_real_samples(plant_index, refs[name], from_step=1,
+                                                                        sample_count=n)
+        assert list(step_numbers) == list(range(1, n + 1)), f"libcosim sampled steps {step_numbers[:3]}..."
+        np.testing.assert_allclose(np.asarray(times) * 1e-9, time, rtol=0, atol=1e-9)
+        columns[name] = values
+    return _result(time, columns)
+
+
+def _cosim_set(execution, index, values):
+    variables = {v.name.decode(): v for v in execution.slave_variables(index)}
+    for name, value in values.items():
+        if name not in variables:
+            raise KeyError(f"libcosim does not expose {name!r} of slave {index} (FMI 2.0 Enumerations are ignored)")
+        if isinstance(value, int):
+            assert execution.integer_initial_value(index, variables[name].reference, value)
+        else:
+            assert execution.real_initial_value(index, variables[name].reference, value)
+
+
+def libcosim(plant_fmu, controller_fmu, parameters, step, stop):
+    """The loop built in libcosim's API: `parameters` is {component: {variable: value}}."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    _cosim_quiet()
+    execution = CosimExecution.from_step_size(int(round(step * 1e9)))
+    p = execution.add_local_slave(CosimLocalSlave(fmu_path=str(plant_fmu), instance_name=PLANT))
+    c = execution.add_local_slave(CosimLocalSlave(fmu_path=str(controller_fmu), instance_name=CONTROLLER))
+    pv = {v.name.decode(): v.reference for v in execution.slave_variables(p)}
+    cv = {v.name.decode(): v.reference for v in execution.slave_variables(c)}
+    # connect_real_variables returns libcosim's status code (0: success), not a bool.
+    for name in MEASURED:
+        assert execution.connect_real_variables(p, pv[name], c, cv[name]) == 0, name
+    assert execution.connect_real_variables(c, cv["torque"], p, pv["torque"]) == 0
+    _cosim_set(execution, p, parameters.get(PLANT, {}))
+    _cosim_set(execution, c, parameters.get(CONTROLLER, {}))
+    return _cosim_record(execution, p, stop, step)
+
+
+def libcosim_ssp(ssp, case, step, stop, work):
+    """The SSP in libcosim: its Python API applies the first binding of each component, so the
+    case's variant SSD (which binds that case alone) is the one loaded."""
+    from libcosimpy.CosimExecution import CosimExecution
+    _cosim_quiet()
+    folder = pathlib.Path(work) / "ssp"
+    if not folder.exists():
+        zipfile.ZipFile(ssp).extractall(folder)
+    execution = CosimExecution.from_ssp_file(str(folder / f"{case}.ssd"), step_size=int(round(step * 1e9)))
+    plant = execution.slave_index_from_instance_name(PLANT)
+    return _cosim_record(execution, plant, stop, step)
+
+
+def libcosim_plant(plant_fmu, torque, step, stop):
+    """The plant alone, its torque set before each step through libcosim's override manipulator.
+    Outputs only: an observed local is read in Initialization Mode too, and an FMI error there
+    aborts the process (test_libcosim_default_observers_run_the_system_to_the_end covers that)."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    _cosim_quiet()
+    execution = CosimExecution.from_step_size(int(round(step * 1e9)))
+    p = execution.add_local_slave(CosimLocalSlave(fmu_path=str(plant_fmu), instance_name=PLANT))
+    ref = {v.name.decode(): v.reference for v in execution.slave_variables(p)}["torque"]
+    override = CosimManipulator.create_override()
+    execution.add_manipulator(override)
+    return _cosim_record(execution, p, stop, step,
+                         each_step=lambda k: override.slave_real_values(p, [ref], [torque(k * step)]))
+
+
+# -------------------------------------------------------------------------------------- ecos
+class _Recorder:
+    """An ecos listener that reads the plant's variables `names` after every step."""
+
+    def __init__(self, sim, names=RECORDED):
+        self.names = names
+        from ecospy.EcosSimulation import SimulationListener
+
+        rows = self.rows = []
+
+        class Listener(SimulationListener):
+            def post(self, info):
+                rows.append([info.time] + [sim.get_real(f"{PLANT}::{n}") for n in names])
+
+        sim.add_listener("recorder", Listener())
+
+    def result(self, stop, step):
+        n, time = steps(stop, step)
+        rows = np.array(self.rows[:n])
+        assert len(rows) == n, f"ecos made {len(rows)} steps, not {n}"
+        np.testing.assert_allclose(rows[:, 0], time, rtol=0, atol=1e-9)
+        return _result(time, {name: rows[:, 1 + i] for i, name in enumerate(self.names)})
+
+
+def _ecos_run(sim, parameter_set, expected, stop, step):
+    from ecospy.lib import EcosLib
+    EcosLib.set_log_level("err")
+    recorder = _Recorder(sim)
+    assert sim.init(parameter_set=parameter_set) is not False, "ecos init failed"
+    # ecos only warns when it cannot apply a parameter: check that each one took.
+    for component, values in expected.items():
+        for name, value in values.items():
+            read = sim.get_integer if isinstance(value, int) else sim.get_real
+            got = read(f"{component}::{name}")
+            if got != value:
+                raise AssertionError(f"ecos did not apply {component}::{name} = {value} (reads {got})")
+    sim.step_until(stop + step / 2)
+    sim.terminate()
+    return recorder.result(stop, step)
+
+
+def ecos(plant_fmu, controller_fmu, parameters, step, stop):
+    """The loop built in ecos's API; `parameters` goes in as a named parameter set."""
+    from ecospy.EcosSimulation import EcosSimulation
+    from ecospy.EcosSimulationStructure import EcosSimulationStructure
+    structure = EcosSimulationStructure()
+    structure.add_model(PLANT, str(plant_fmu))
+    structure.add_model(CONTROLLER, str(controller_fmu))
+    for name in MEASURED:
+        structure.make_real_connection(f"{PLANT}::{name}", f"{CONTROLLER}::{name}")
+    structure.make_real_connection(f"{CONTROLLER}::torque", f"{PLANT}::torque")
+    flat = {f"{c}::{n}": v for c, values in parameters.items() for n, v in values.items()}
+    if flat:
+        structure.add_parameter_set("case", flat)
+    return _ecos_run(EcosSimulation(structure=structure, step_size=step), "case" if flat else None, parameters,
+                     stop, step)
+
+
+def ecos_ssp(ssp, case, step, stop):
+    """The SSP in ecos: the case is chosen by its parameter set's name."""
+    from ecospy.EcosSimulation import EcosSimulation
+    expected = {c: {n: v for n, v in values.items() if c == CONTROLLER or n != "law"}
+                for c, values in ssv_parameters(ssp, case).items()}
+    return _ecos_run(EcosSimulation(step_size=step, ssp_path=str(ssp)), case, expected, stop, step)
+
+
+def ecos_plant(plant_fmu, torque, step, stop):
+    from ecospy.EcosSimulation import EcosSimulation
+    from ecospy.EcosSimulationStructure import EcosSimulationStructure
+    from ecospy.lib import EcosLib
+    EcosLib.set_log_level("err")
+    structure = EcosSimulationStructure()
+    structure.add_model(PLANT, str(plant_fmu))
+    sim = EcosSimulation(structure=structure, step_size=step)
+    recorder = _Recorder(sim, PLANT_RECORDED)
+    sim.init()
+    n, _ = steps(stop, step)
+    for k in range(n):
+        sim.set_real(f"{PLANT}::torque", torque(k * step))
+        sim.step()
+    sim.terminate()
+    return recorder.result(stop, step)
+
+
+# ------------------------------------------------------------------------------------- fmpy
+def fmpy_ssp(ssp, case, step, stop):
+    """The SSP in fmpy.ssp.simulate_ssp (Jacobi: every component steps, then values move)."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+    variables = {PLANT: _names_in_ssp(ssp, "FlexibleArm"), CONTROLLER: _names_in_ssp(ssp, "ArmController")}
+    parameters = [Parameter(name=f"{c}.{n}", value=v) for c, values in ssv_parameters(ssp, case).items()
+                  for n, v in values.items() if n in variables[c]]
+    n, time = steps(stop, step)
+    r = simulate_ssp(str(ssp), stop_time=stop, step_size=step, parameter_set=ParameterSet(parameters=parameters))
+    assert len(r) == n and np.allclose(r["time"], time - step, atol=1e-9)
+    # Row k holds the values at the end of step k: the arm at rest after its torque-0 first step.
+    assert all(r[0][f"{PLANT}.{name}"] == 0 for name in MEASURED), "fmpy's first step moved the arm"
+    # So row k is the state at t = k h of a master that starts the loop with the torque at rest:
+    # rows 1 .. n-1 are the states at h .. stop - h.
+    return _result(time[:-1], {name: r[f"{PLANT}.{name}"][1:] for name in RECORDED})
+
+
+def _names_in_ssp(ssp, model):
+    with zipfile.ZipFile(ssp) as z, tempfile.TemporaryDirectory() as tmp:
+        path = z.extract(f"resources/{model}.fmu", tmp)
+        return {v.name for v in fmpy.read_model_description(path).modelVariables}
+
+
+def fmpy_container(plant_fmu, controller_fmu, J_h, law, step, stop, work):
+    """The study's loop: fmpy's container FMU (study/closed_loop.py)."""
+    import closed_loop
+    container = closed_loop.build_container(plant_fmu, controller_fmu, step, pathlib.Path(work) / "fmpy_loop.fmu")
+    r = closed_loop.simulate(container, J_h, LAWS[law], stop_time=stop, output_interval=step, step_size=step)
+    return _from_fmpy(r, stop, step)
+
+
+def _from_fmpy(r, stop, step, names=RECORDED):
+    n, time = steps(stop, step)
+    assert len(r) == n + 1 and np.allclose(r["time"][1:], time, atol=1e-9)
+    return _result(time, {name: r[name][1:] for name in names})
+
+
+def profile_table(switches, values):
+    """An fmpy input table of a piecewise-constant torque (repeated time points: a true step)."""
+    rows, t0 = [], 0.0
+    for t, v in zip(list(switches) + [None], values):
+        rows.append((t0, v))
+        if t is not None:
+            rows.append((t, v))
+            t0 = t
+    return np.array(rows, dtype=[("time", float), ("torque", float)])
+
+
+def fmpy_plant(plant_fmu, table, step, stop):
+    r = fmpy.simulate_fmu(str(plant_fmu), input=table, stop_time=stop, step_size=step, output_interval=step,
+                          output=PLANT_RECORDED)
+    return _from_fmpy(r, stop, step, PLANT_RECORDED)
+
+
+# ------------------------------------------------------------------- FMU Manipulation Toolbox
+def _fmu_mt_node(name, step, sequential):
+    from fmu_manipulation_toolbox.assembly import AssemblyNode
+    return AssemblyNode(name, step_size=step, sequential=sequential, auto_link=False, auto_input=False,
+                        auto_output=False, auto_parameter=False)
+
+
+def _fmu_mt_loop(node, plant, controller, start_values):
+    for name in MEASURED:
+        node.add_link(plant, name, controller, name)
+    node.add_link(controller, "torque", plant, "torque")
+    for name in RECORDED:
+        node.add_output(plant, name, name)
+    for fmu, values in start_values.items():
+        for name, value in values.items():
+            node.add_start_value(fmu, name, repr(value))
+
+
+def fmu_mt(plant_fmu, controller_fmu, parameters, step, stop, work, sequential):
+    """A container of the FMU Manipulation Toolbox (its fmucontainer), run by fmpy. In parallel
+    mode (the default) it is a Jacobi master; `sequential` steps plant then controller."""
+    work = pathlib.Path(work) / ("fmu_mt_seq" if sequential else "fmu_mt")
+    work.mkdir(parents=True, exist_ok=True)
+    plant, controller = "FlexibleArm.fmu", "ArmController.fmu"
+    shutil.copy(plant_fmu, work / plant)
+    shutil.copy(controller_fmu, work / controller)
+    node = _fmu_mt_node("loop.fmu", step, sequential)
+    node.add_fmu(plant)
+    node.add_fmu(controller)
+    _fmu_mt_loop(node, plant, controller, {plant: parameters.get(PLANT, {}), controller: parameters.get(CONTROLLER, {})})
+    node.make_fmu(work)
+    return _from_fmpy(fmpy.simulate_fmu(str(work / "loop.fmu"), stop_time=stop, step_size=step,
+                                        output_interval=step), stop, step)
+
+
+def fmu_mt_ssp(ssp, case, step, stop, work):
+    """The toolbox's own SSP import (Assembly of an .ssp), outputs and the case's values added."""
+    from fmu_manipulation_toolbox.assembly import Assembly
+    work = pathlib.Path(work) / "fmu_mt_ssp"
+    work.mkdir(parents=True, exist_ok=True)
+    shutil.copy(ssp, work / "system.ssp")
+    assembly = Assembly("system.ssp", fmu_directory=work, default_step_size=step)
+    node = assembly.root
+    plant, controller = (next(f for f in node.fmu_names_list if m in f) for m in ("FlexibleArm", "ArmController"))
+    assert len(node.links) == len(MEASURED) + 1, "the toolbox read the SSD's connections"
+    node.links.clear()  # _fmu_mt_loop adds them again, with the outputs
+    bound = ssv_parameters(ssp, case)
+    _fmu_mt_loop(node, plant, controller, {plant: {n: v for n, v in bound[PLANT].items() if n != "law"},
+                                           controller: bound[CONTROLLER]})
+    assembly.make_fmu()
+    container = work / "system.fmu"
+    return _from_fmpy(fmpy.simulate_fmu(str(container), stop_time=stop, step_size=step, output_interval=step),
+                      stop, step)
+
+
+def fmu_mt_plant(plant_fmu, table, step, stop, work):
+    work = pathlib.Path(work) / "fmu_mt_plant"
+    work.mkdir(parents=True, exist_ok=True)
+    shutil.copy(plant_fmu, work / "FlexibleArm.fmu")
+    node = _fmu_mt_node("plant.fmu", step, False)
+    node.add_fmu("FlexibleArm.fmu")
+    node.add_input("torque", "FlexibleArm.fmu", "torque")
+    for name in RECORDED:
+        node.add_output("FlexibleArm.fmu", name, name)
+    node.make_fmu(work)
+    return _from_fmpy(fmpy.simulate_fmu(str(work / "plant.fmu"), input=table, stop_time=stop, step_size=step,
+                                        output_interval=step), stop, step)
+
+
+# ------------------------------------------------------------------- a Jacobi master of our own
+def time_grid(stop, step, grid):
+    """Communication points as a master computes them: "ns" as libcosim does (integer
+    nanoseconds, each converted to seconds), "sum" by adding the step (ecos)."""
+    n, _ = steps(stop, step)
+    if grid == "mul":
+        return [k * step for k in range(n + 1)]
+    if grid == "ns":
+        ns = int(round(step * 1e9))
+        return [k * ns / 1e9 for k in range(n + 1)]
+    times = [0.0]
+    for _ in range(n):
+        times.append(times[-1] + step)
+    return times
+
+
+def reference_jacobi(plant_fmu, controller_fmu, parameters, times):
+    """The Jacobi scheme written from FMI 2.0 alone, to tell the engines' rounding from their
+    scheme: values are exchanged once at initialization, then every step both FMUs step from
+    the same values, and all outputs are read before any input is set."""
+    from fmpy.fmi2 import FMU2Slave
+    slaves, refs = {}, {}
+    for name, fmu in ((PLANT, plant_fmu), (CONTROLLER, controller_fmu)):
+        md = fmpy.read_model_description(str(fmu))
+        refs[name] = {v.name: v.valueReference for v in md.modelVariables}
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(fmu)), instanceName=name,
+                          modelIdentifier=md.coSimulation.modelIdentifier)
+        slave.instantiate()
+        slave.setupExperiment(startTime=times[0])
+        for variable, value in parameters.get(name, {}).items():
+            (slave.setInteger if isinstance(value, int) else slave.setReal)([refs[name][variable]], [value])
+        slave.enterInitializationMode()
+        slaves[name] = slave
+    p, c, pv, cv = slaves[PLANT], slaves[CONTROLLER], refs[PLANT], refs[CONTROLLER]
+    measured_p, measured_c = [pv[n] for n in MEASURED], [cv[n] for n in MEASURED]
+
+    def exchange():
+        x, torque = p.getReal(measured_p), c.getReal([cv["torque"]])
+        c.setReal(measured_c, x)
+        p.setReal([pv["torque"]], torque)
+
+    exchange()
+    for slave in slaves.values():
+        slave.exitInitializationMode()
+    recorded = [pv[n] for n in RECORDED]
+    rows = []
+    for t0, t1 in zip(times[:-1], times[1:]):
+        for slave in slaves.values():
+            slave.doStep(currentCommunicationPoint=t0, communicationStepSize=t1 - t0)
+        rows.append(p.getReal(recorded))
+        exchange()
+    for slave in slaves.values():
+        slave.terminate()
+        slave.freeInstance()
+    rows = np.array(rows)
+    return _result(times[1:], {name: rows[:, i] for i, name in enumerate(RECORDED)})
+
+
+def reference_plant(plant_fmu, torque, times):
+    """The plant alone stepped through `times` with FMI 2.0's calls alone, `torque(t)` held over
+    each step."""
+    from fmpy.fmi2 import FMU2Slave
+    md = fmpy.read_model_description(str(plant_fmu))
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(plant_fmu)), instanceName=PLANT,
+                      modelIdentifier=md.coSimulation.modelIdentifier)
+    slave.instantiate()
+    slave.setupExperiment(startTime=times[0])
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    recorded, rows = [refs[n] for n in PLANT_RECORDED], []
+    for k, (t0, t1) in enumerate(zip(times[:-1], times[1:])):
+        slave.setReal([refs["torque"]], [torque(t0)])
+        slave.doStep(currentCommunicationPoint=t0, communicationStepSize=t1 - t0)
+        rows.append(slave.getReal(recorded))
+    slave.terminate()
+    slave.freeInstance()
+    rows = np.array(rows)
+    return _result(times[1:], {name: rows[:, i] for i, name in enumerate(PLANT_RECORDED)})

@@ -1,0 +1,196 @@
+"""The engine matrix (docs/engines.md): the closed loop and the plant alone in libcosim, ecos, the
+FMU Manipulation Toolbox's container (run by fmpy) and fmpy, from the shipped FMUs and from
+fmus/FlexibleArmSystem.ssp.
+
+What each run is held to, none of it taken from the run itself:
+- within a master scheme, the other engines: the Jacobi masters (libcosim, ecos, fmpy's
+  simulate_ssp, the toolbox's parallel container) agree with a Jacobi master written here from
+  FMI 2.0 alone (engines.reference_jacobi) on the same time grid to 1e-12, and with each other
+  to 1e-10 (libcosim counts time in integer nanoseconds: its steps differ from h by up to one
+  rounding of t, which moves the barely damped second mode by up to 4e-11 of its peak); the
+  Gauss-Seidel ones (the study's fmpy container, the toolbox's sequential container) agree to 1e-12;
+- the study's numbers (its own fmpy container run, study/closed_loop.py) and the paper's.
+"""
+import math
+import pathlib
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+
+import engines
+import paper_study
+
+# The matrix of the issue: (J_h, law, communication step) at the study's steps.
+LOOPS = [(2.0, "computed_torque", 1e-3), (2.0, "composite", 1e-3), (0.0, "computed_torque", 2e-4)]
+STOP = 5.0
+SCHEME = 1e-12
+ACROSS_GRIDS = 1e-10
+# The Jacobi scheme hands the plant a torque one step older than Gauss-Seidel does; at the
+# study's steps the paper's three numbers move by at most 1.8 % (measured: docs/engines.md).
+JACOBI_VS_STUDY = 0.025
+JACOBI = ["libcosim", "libcosim_ssp", "ecos", "ecos_ssp", "fmpy_ssp", "fmu_mt", "fmu_mt_ssp"]
+GAUSS_SEIDEL = ["fmpy_container", "fmu_mt_sequential"]
+GRID = {"libcosim": "ns", "libcosim_ssp": "ns"}  # the others add up the step
+
+
+def numbers(result):
+    """The paper's three numbers of a run: the peaks of delta_1 and delta_2, the 10-90 % rise time."""
+    t, theta, d1, d2 = result["time"], result["theta"], result["delta[1]"], result["delta[2]"]
+    rise = paper_study.crossing(t, theta, 0.9 * paper_study.THETA_REF) - paper_study.crossing(t, theta, 0.1 * paper_study.THETA_REF)
+    return {"delta1_peak": float(d1[np.argmax(np.abs(d1))]), "delta2_peak": float(d2[np.argmax(np.abs(d2))]),
+            "rise_time": float(rise)}
+
+
+def difference(a, b):
+    """Largest difference over the common samples, relative to each variable's peak."""
+    n = min(len(a["time"]), len(b["time"]))
+    np.testing.assert_allclose(a["time"][:n], b["time"][:n], rtol=0, atol=1e-9)
+    return max(float(np.max(np.abs(a[v][:n] - b[v][:n])) / np.max(np.abs(b[v][:n]))) for v in engines.RECORDED)
+
+
+@pytest.fixture(scope="module")
+def ssp(plant):
+    path = pathlib.Path(plant).parent / "FlexibleArmSystem.ssp"
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run scripts/build-fmus.sh first")
+    return path
+
+
+@pytest.fixture(scope="module", params=LOOPS, ids=lambda c: f"Jh{c[0]:g}-{c[1]}-{c[2]:g}s")
+def loop(request, plant, controller, ssp, tmp_path_factory):
+    J_h, law, step = request.param
+    work = tmp_path_factory.mktemp("engines")
+    case = engines.case_name(J_h, law)
+    parameters = {engines.PLANT: {"J_h": J_h}, engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law]}}
+    runs = {
+        "libcosim": engines.libcosim(plant, controller, parameters, step, STOP),
+        "libcosim_ssp": engines.libcosim_ssp(ssp, case, step, STOP, work),
+        "ecos": engines.ecos(plant, controller, parameters, step, STOP),
+        "ecos_ssp": engines.ecos_ssp(ssp, case, step, STOP),
+        "fmpy_ssp": engines.fmpy_ssp(ssp, case, step, STOP),
+        "fmu_mt": engines.fmu_mt(plant, controller, parameters, step, STOP, work, sequential=False),
+        "fmu_mt_ssp": engines.fmu_mt_ssp(ssp, case, step, STOP, work),
+        "fmu_mt_sequential": engines.fmu_mt(plant, controller, parameters, step, STOP, work, sequential=True),
+        "fmpy_container": engines.fmpy_container(plant, controller, J_h, law, step, STOP, work),
+    }
+    references = {grid: engines.reference_jacobi(plant, controller, parameters, engines.time_grid(STOP, step, grid))
+                  for grid in ("ns", "sum")}
+    return {"J_h": J_h, "law": law, "runs": runs, "references": references}
+
+
+def test_jacobi_masters_agree_with_the_scheme_written_from_the_standard(loop):
+    for name in JACOBI:
+        reference = loop["references"][GRID.get(name, "sum")]
+        assert difference(loop["runs"][name], reference) <= SCHEME, name
+
+
+def test_jacobi_masters_agree_with_each_other(loop):
+    runs = loop["runs"]
+    for name in JACOBI:
+        assert difference(runs[name], runs["ecos"]) <= ACROSS_GRIDS, name
+
+
+def test_gauss_seidel_masters_agree(loop):
+    runs = loop["runs"]
+    assert difference(runs["fmu_mt_sequential"], runs["fmpy_container"]) <= SCHEME
+    # ... and the two schemes are told apart: the Jacobi delay is far above that agreement.
+    assert difference(runs["ecos"], runs["fmpy_container"]) > 1e-4
+
+
+def test_every_engine_reproduces_the_study_and_the_paper(loop):
+    """The study's numbers are those of its fmpy container; the paper's within the study's 5 %
+    (but the one documented delta_2 excursion, see README and test_closed_loop)."""
+    study = numbers(loop["runs"]["fmpy_container"])
+    paper = paper_study.PAPER[(loop["J_h"], loop["law"])]
+    for name, run in loop["runs"].items():
+        ours = numbers(run)
+        for quantity, value in ours.items():
+            allowed = SCHEME * 10 if name in GAUSS_SEIDEL else JACOBI_VS_STUDY
+            assert abs(value / study[quantity] - 1) <= allowed, (name, quantity, value, study[quantity])
+            if (loop["J_h"], loop["law"], quantity) == (2.0, "computed_torque", "delta2_peak"):
+                assert value < paper[quantity], (name, value)  # the transient exceeds the paper's value
+            else:
+                assert abs(value / paper[quantity] - 1) <= paper_study.TOLERANCE, (name, quantity, value)
+
+
+def test_the_slow_case_from_the_ssp_in_libcosim_and_ecos(ssp, tmp_path):
+    """J_h = 0 under composite control needs 2 us steps (its fast pole is at 3.1e5 rad/s): too
+    many for fmpy's Python loop, run in the two native engines over the first 1.2 s."""
+    step, stop, case = 2e-6, 1.2, engines.case_name(0.0, "composite")
+    runs = {"libcosim": engines.libcosim_ssp(ssp, case, step, stop, tmp_path),
+            "ecos": engines.ecos_ssp(ssp, case, step, stop)}
+    assert difference(runs["libcosim"], runs["ecos"]) <= ACROSS_GRIDS
+    paper = paper_study.PAPER[(0.0, "composite")]
+    for name, run in runs.items():
+        for quantity, value in numbers(run).items():
+            assert abs(value / paper[quantity] - 1) <= paper_study.TOLERANCE, (name, quantity, value)
+
+
+# The plant alone: a torque of +1, -1, then 0 N m; the switches fall between communication
+# points, so every engine holds the same value over each step.
+PLANT_STEP, PLANT_STOP = 1e-3, 2.0
+SWITCHES, LEVELS = (0.5, 1.0), (1.0, -1.0, 0.0)
+
+
+# libcosim: integer nanoseconds; ecos and the toolbox's container: adds up the step; fmpy: start + k h.
+PLANT_GRID = {"libcosim": "ns", "libcosim_ssp_fmu": "ns", "ecos": "sum", "fmpy": "mul", "fmpy_ssp_fmu": "mul",
+              "fmu_mt": "sum"}
+
+
+def torque(t):
+    return LEVELS[sum(t >= s for s in SWITCHES)]
+
+
+def test_the_plant_alone_under_a_torque_profile(plant, ssp, tmp_path):
+    embedded = zipfile.ZipFile(ssp).extract("resources/FlexibleArm.fmu", tmp_path)
+    table = engines.profile_table(SWITCHES, LEVELS)
+    runs = {"libcosim": engines.libcosim_plant(plant, torque, PLANT_STEP, PLANT_STOP),
+            "libcosim_ssp_fmu": engines.libcosim_plant(embedded, torque, PLANT_STEP, PLANT_STOP),
+            "ecos": engines.ecos_plant(plant, torque, PLANT_STEP, PLANT_STOP),
+            "fmpy": engines.fmpy_plant(plant, table, PLANT_STEP, PLANT_STOP),
+            "fmpy_ssp_fmu": engines.fmpy_plant(embedded, table, PLANT_STEP, PLANT_STOP),
+            "fmu_mt": engines.fmu_mt_plant(plant, table, PLANT_STEP, PLANT_STOP, tmp_path)}
+    # Each engine against the plant stepped here on that engine's time grid.
+    references = {grid: engines.reference_plant(plant, torque, engines.time_grid(PLANT_STOP, PLANT_STEP, grid))
+                  for grid in ("ns", "sum", "mul")}
+    for name, run in runs.items():
+        assert difference(run, references[PLANT_GRID[name]]) <= SCHEME, name
+        assert difference(run, runs["fmpy"]) <= ACROSS_GRIDS, name
+    # Independent of every engine: the angular momentum about the hub is the torque's integral.
+    t = runs["fmpy"]["time"]
+    impulse = np.cumsum([torque(k * PLANT_STEP) * PLANT_STEP for k in range(len(t))])
+    for name, run in runs.items():
+        if "angular_momentum" in run:
+            np.testing.assert_allclose(run["angular_momentum"], impulse, rtol=0, atol=1e-6, err_msg=name)
+    # The arm turned: a test of a torque that never arrived would pass the checks above.
+    assert runs["ecos"]["theta"][-1] > 0.01
+
+
+DEFAULT_OBSERVERS = """
+import sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimObserver import CosimObserver
+execution = CosimExecution.from_ssp_file(sys.argv[1])
+last = CosimObserver.create_last_value()
+execution.add_observer(last)
+execution.add_observer(CosimObserver.create_to_dir(sys.argv[2]))
+assert execution.simulate_until(int(5e9))
+plant = execution.slave_index_from_instance_name("plant")
+refs = {v.name.decode(): v.reference for v in execution.slave_variables(plant)}
+print(execution.status().current_time * 1e-9, last.last_real_values(plant, [refs["theta"]])[0])
+"""
+
+
+def test_libcosim_default_observers_run_the_system_to_the_end(ssp, tmp_path):
+    """libcosim's last-value and file observers read every variable, in Initialization Mode too;
+    an FMI error there aborts the process, hence the subprocess."""
+    run = subprocess.run([sys.executable, "-c", DEFAULT_OBSERVERS, str(ssp), str(tmp_path)], capture_output=True,
+                         text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    time, theta = map(float, run.stdout.split()[-2:])
+    assert time == pytest.approx(5.0) and theta == pytest.approx(math.pi / 2, abs=0.01)
+    files = sorted(p.name for p in tmp_path.glob("*.csv"))
+    assert len(files) == 2, files
