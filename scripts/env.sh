@@ -4,6 +4,12 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 venv="$root/.venv"
 stamp="$venv/.requirements"
+# ecospy (tests/requirements.txt) loads Debian's libtbb12: install it where it is missing
+# (CI runs as root on a fresh machine).
+if ! ldconfig -p | grep 'libtbb\.so\.12' >/dev/null; then
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null
+fi
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi
