@@ -29,7 +29,8 @@ STOP = 5.0
 SCHEME = 1e-12
 ACROSS_GRIDS = 1e-10
 # The Jacobi scheme hands the plant a torque one step older than Gauss-Seidel does; at the
-# study's steps the paper's three numbers move by at most 1.8 % (measured: docs/engines.md).
+# study's steps the paper's three numbers move by at most 2.3 % (delta_2 peak, J_h = 2 composite;
+# measured: docs/engines.md).
 JACOBI_VS_STUDY = 0.025
 JACOBI = ["libcosim", "libcosim_ssp", "ecos", "ecos_ssp", "fmpy_ssp", "fmu_mt", "fmu_mt_ssp"]
 GAUSS_SEIDEL = ["fmpy_container", "fmu_mt_sequential"]
@@ -194,3 +195,14 @@ def test_libcosim_default_observers_run_the_system_to_the_end(ssp, tmp_path):
     assert time == pytest.approx(5.0) and theta == pytest.approx(math.pi / 2, abs=0.01)
     files = sorted(p.name for p in tmp_path.glob("*.csv"))
     assert len(files) == 2, files
+
+
+@pytest.mark.parametrize("name", ["FlexibleArm", "ArmController"])
+def test_the_toolbox_checks_each_fmu_clean(name, plant):
+    fmu = pathlib.Path(plant).parent / f"{name}.fmu"
+    run = subprocess.run([str(pathlib.Path(sys.executable).parent / "fmutool"), "-input", str(fmu), "-check"],
+                         capture_output=True, text=True, timeout=120)
+    report = run.stdout + run.stderr
+    assert run.returncode == 0, report
+    assert "compliant with FMI-2.0" in report and "No semantic error" in report, report
+    assert not any(word in report for word in ("ERROR", "WARNING")), report
