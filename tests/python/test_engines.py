@@ -206,3 +206,41 @@ def test_the_toolbox_checks_each_fmu_clean(name, plant):
     assert run.returncode == 0, report
     assert "compliant with FMI-2.0" in report and "No semantic error" in report, report
     assert not any(word in report for word in ("ERROR", "WARNING")), report
+
+
+def test_every_file_of_the_ssp_is_valid_ssp_1_0(ssp):
+    """Against the SSP 1.0 schemas (the copies fmpy ships)."""
+    from fmpy.ssp.ssd import validate_tree
+    from lxml import etree
+    with zipfile.ZipFile(ssp) as archive:
+        names = archive.namelist()
+        descriptions = [n for n in names if n.endswith(".ssd")]
+        sets = [n for n in names if n.endswith(".ssv")]
+        assert "SystemStructure.ssd" in descriptions and len(descriptions) == 5 and len(sets) == 4, names
+        for name in descriptions + sets:
+            schema = "SystemStructureDescription.xsd" if name.endswith(".ssd") else "SystemStructureParameterValues.xsd"
+            validate_tree(etree.fromstring(archive.read(name)), schema)
+
+
+def test_a_value_changed_once_reaches_plant_and_controller(ssp, tmp_path):
+    """A payload edited in one case file is the plant's and the controller's design's payload."""
+    edited = tmp_path / "edited.ssp"
+    case = engines.case_name(2.0, "computed_torque")
+    with zipfile.ZipFile(ssp) as source, zipfile.ZipFile(edited, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == f"resources/{case}.ssv":
+                old = b'name="m_payload"><ssv:Real value="0.1"/>'
+                assert old in data
+                data = data.replace(old, b'name="m_payload"><ssv:Real value="0.3"/>')
+            target.writestr(item, data)
+    from ecospy.EcosSimulation import EcosSimulation
+    sim = EcosSimulation(step_size=1e-3, ssp_path=str(edited))
+    sim.init(parameter_set=case)
+    assert sim.get_real("plant::m_payload") == sim.get_real("controller::m_payload") == 0.3
+    sim.terminate()
+    # and the loop moves differently from the unedited one, in ecos and in fmpy alike.
+    stop = 1.0
+    runs = [engines.ecos_ssp(path, case, 1e-3, stop) for path in (ssp, edited)]
+    assert difference(runs[1], runs[0]) > 1e-3
+    assert difference(engines.fmpy_ssp(edited, case, 1e-3, stop), runs[1]) <= SCHEME

@@ -61,12 +61,10 @@ const CASES: [Case; 4] = [
     },
 ];
 
-const NAMESPACES: &str = concat!(
-    " xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\"",
-    " xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\"",
-    " xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\"",
-    " xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\""
-);
+const SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+const SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
+const SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
+const OSP: &str = "http://opensimulationplatform.com/SSP/OSPAnnotations";
 
 fn xml_escape(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -121,21 +119,24 @@ fn shared_parameters(
 
 fn parameter_set(case: &Case, shared: &[(&str, f64)]) -> String {
     let mut s = format!(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssv:ParameterSet{NAMESPACES} version=\"1.0\" name=\"{}\">\n  <ssv:Parameters>\n",
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="{SSV}" version="1.0" name="{}">
+  <ssv:Parameters>
+"#,
         case.name
     );
     for &(name, default) in shared {
         let value = if name == "J_h" { case.j_h } else { default };
+        let name = xml_escape(name);
         let _ = writeln!(
             s,
-            "    <ssv:Parameter name=\"{}\"><ssv:Real value=\"{value:?}\"/></ssv:Parameter>",
-            xml_escape(name)
+            r#"    <ssv:Parameter name="{name}"><ssv:Real value="{value:?}"/></ssv:Parameter>"#
         );
     }
+    let law = case.law;
     let _ = writeln!(
         s,
-        "    <ssv:Parameter name=\"law\"><ssv:Integer value=\"{}\"/></ssv:Parameter>",
-        case.law
+        r#"    <ssv:Parameter name="law"><ssv:Integer value="{law}"/></ssv:Parameter>"#
     );
     s.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
     s
@@ -155,24 +156,34 @@ fn system_structure(
     step: f64,
 ) -> String {
     let mut s = format!(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssd:SystemStructureDescription{NAMESPACES} name=\"FlexibleArmSystem\" version=\"1.0\">\n  <ssd:System name=\"FlexibleArmSystem\" description=\"One-link flexible arm (FlexibleArm) under ArmController, connected by name\">\n    <ssd:Elements>\n"
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssc="{SSC}" xmlns:ssd="{SSD}" xmlns:osp="{OSP}"
+    name="FlexibleArmSystem" version="1.0">
+  <ssd:System name="FlexibleArmSystem"
+      description="One-link flexible arm (FlexibleArm) under ArmController, connected by name">
+    <ssd:Elements>
+"#
     );
     for c in components {
-        let id = c.interface.model_identifier;
-        let _ = writeln!(s, "      <ssd:Component name=\"{}\" source=\"resources/{id}.fmu\">\n        <ssd:Connectors>", c.name);
+        let (name, id) = (c.name, c.interface.model_identifier);
+        let _ = writeln!(
+            s,
+            r#"      <ssd:Component name="{name}" source="resources/{id}.fmu">"#
+        );
+        s.push_str("        <ssd:Connectors>\n");
         for &(name, kind) in &c.connectors {
+            let name = xml_escape(name);
             let _ = writeln!(
                 s,
-                "          <ssd:Connector name=\"{}\" kind=\"{kind}\"><ssc:Real/></ssd:Connector>",
-                xml_escape(name)
+                r#"          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>"#
             );
         }
         s.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n");
         for case in cases {
+            let set = case.name;
             let _ = writeln!(
                 s,
-                "          <ssd:ParameterBinding source=\"resources/{}.ssv\"/>",
-                case.name
+                r#"          <ssd:ParameterBinding source="resources/{set}.ssv"/>"#
             );
         }
         s.push_str("        </ssd:ParameterBindings>\n      </ssd:Component>\n");
@@ -180,12 +191,26 @@ fn system_structure(
     s.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
     for (from, output, to, input) in connections {
         let (output, input) = (xml_escape(output), xml_escape(input));
-        let _ = writeln!(s, "      <ssd:Connection startElement=\"{from}\" startConnector=\"{output}\" endElement=\"{to}\" endConnector=\"{input}\"/>");
+        let _ = writeln!(
+            s,
+            r#"      <ssd:Connection startElement="{from}" startConnector="{output}"
+          endElement="{to}" endConnector="{input}"/>"#
+        );
     }
     // libcosim takes its fixed step from this annotation when the caller gives none.
     let _ = write!(
         s,
-        "    </ssd:Connections>\n  </ssd:System>\n  <ssd:DefaultExperiment startTime=\"0\" stopTime=\"5\">\n    <ssd:Annotations>\n      <ssc:Annotation type=\"com.opensimulationplatform\">\n        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=\"{step:?}\"/></osp:Algorithm>\n      </ssc:Annotation>\n    </ssd:Annotations>\n  </ssd:DefaultExperiment>\n</ssd:SystemStructureDescription>\n"
+        r#"    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="5">
+    <ssd:Annotations>
+      <ssc:Annotation type="com.opensimulationplatform">
+        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step:?}"/></osp:Algorithm>
+      </ssc:Annotation>
+    </ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+"#
     );
     s
 }
