@@ -65,11 +65,6 @@ def ssv_parameters(ssp, case):
     return bound
 
 
-def _has(fmu, names):
-    md = {v.name for v in fmpy.read_model_description(str(fmu)).modelVariables}
-    return {n: v for n, v in names.items() if n in md}
-
-
 # ---------------------------------------------------------------------------------- libcosim
 def _cosim_quiet():
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -258,10 +253,11 @@ def fmpy_ssp(ssp, case, step, stop):
     n, time = steps(stop, step)
     r = simulate_ssp(str(ssp), stop_time=stop, step_size=step, parameter_set=ParameterSet(parameters=parameters))
     assert len(r) == n and np.allclose(r["time"], time - step, atol=1e-9)
-    # Row k holds the values at the end of step k: the arm at rest after its torque-0 first step.
+    # Row k, labelled k h, holds the state after fmpy's step k + 1. Its first step, under the
+    # torque 0 its connectors start with, leaves the arm at rest (checked here); from then on it
+    # runs the loop of a master that exchanges values at initialization, one step late. So row k
+    # is that master's state at k h: rows 1 .. n-1 are the states at h .. stop - h.
     assert all(r[0][f"{PLANT}.{name}"] == 0 for name in MEASURED), "fmpy's first step moved the arm"
-    # So row k is the state at t = k h of a master that starts the loop with the torque at rest:
-    # rows 1 .. n-1 are the states at h .. stop - h.
     return _result(time[:-1], {name: r[f"{PLANT}.{name}"][1:] for name in RECORDED})
 
 
