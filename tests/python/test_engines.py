@@ -181,7 +181,7 @@ execution.add_observer(CosimObserver.create_to_dir(sys.argv[2]))
 assert execution.simulate_until(int(5e9))
 plant = execution.slave_index_from_instance_name("plant")
 refs = {v.name.decode(): v.reference for v in execution.slave_variables(plant)}
-print(execution.status().current_time * 1e-9, last.last_real_values(plant, [refs["theta"]])[0])
+print("RESULT", execution.status().current_time * 1e-9, last.last_real_values(plant, [refs["theta"]])[0])
 """
 
 
@@ -191,7 +191,8 @@ def test_libcosim_default_observers_run_the_system_to_the_end(ssp, tmp_path):
     run = subprocess.run([sys.executable, "-c", DEFAULT_OBSERVERS, str(ssp), str(tmp_path)], capture_output=True,
                          text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
-    time, theta = map(float, run.stdout.split()[-2:])
+    result = next(line for line in run.stdout.splitlines() if line.startswith("RESULT"))  # libcosim logs there too
+    time, theta = map(float, result.split()[1:])
     assert time == pytest.approx(5.0) and theta == pytest.approx(math.pi / 2, abs=0.01)
     files = sorted(p.name for p in tmp_path.glob("*.csv"))
     assert len(files) == 2, files
