@@ -141,7 +141,7 @@ def libcosim_ssp(ssp, case, step, stop, work):
     return _cosim_record(execution, plant, stop, step)
 
 
-def libcosim_plant(plant_fmu, torque, step, stop):
+def libcosim_plant(plant_fmu, torque, step, stop, parameters=None):
     """The plant alone, its torque set before each step through libcosim's override manipulator.
     Outputs only: an observed local is read in Initialization Mode too, and an FMI error there
     aborts the process (test_libcosim_default_observers_run_the_system_to_the_end covers that)."""
@@ -152,6 +152,7 @@ def libcosim_plant(plant_fmu, torque, step, stop):
     execution = CosimExecution.from_step_size(int(round(step * 1e9)))
     p = execution.add_local_slave(CosimLocalSlave(fmu_path=str(plant_fmu), instance_name=PLANT))
     ref = {v.name.decode(): v.reference for v in execution.slave_variables(p)}["torque"]
+    _cosim_set(execution, p, parameters or {})
     override = CosimManipulator.create_override()
     execution.add_manipulator(override)
     return _cosim_record(execution, p, stop, step,
@@ -224,16 +225,20 @@ def ecos_ssp(ssp, case, step, stop):
     return _ecos_run(EcosSimulation(step_size=step, ssp_path=str(ssp)), case, expected, stop, step)
 
 
-def ecos_plant(plant_fmu, torque, step, stop):
+def ecos_plant(plant_fmu, torque, step, stop, parameters=None):
     from ecospy.EcosSimulation import EcosSimulation
     from ecospy.EcosSimulationStructure import EcosSimulationStructure
     from ecospy.lib import EcosLib
     EcosLib.set_log_level("err")
     structure = EcosSimulationStructure()
     structure.add_model(PLANT, str(plant_fmu))
+    if parameters:
+        structure.add_parameter_set("plant", {f"{PLANT}::{n}": v for n, v in parameters.items()})
     sim = EcosSimulation(structure=structure, step_size=step)
     recorder = _Recorder(sim, PLANT_RECORDED)
-    sim.init()
+    sim.init(parameter_set="plant" if parameters else None)
+    for name, value in (parameters or {}).items():  # ecos only warns when one does not apply
+        assert (sim.get_integer if isinstance(value, int) else sim.get_real)(f"{PLANT}::{name}") == value, name
     n, _ = steps(stop, step)
     for k in range(n):
         sim.set_real(f"{PLANT}::torque", torque(k * step))
@@ -425,7 +430,7 @@ def reference_jacobi(plant_fmu, controller_fmu, parameters, times):
     return _result(times[1:], {name: rows[:, i] for i, name in enumerate(RECORDED)})
 
 
-def reference_plant(plant_fmu, torque, times):
+def reference_plant(plant_fmu, torque, times, parameters=None):
     """The plant alone stepped through `times` with FMI 2.0's calls alone, `torque(t)` held over
     each step."""
     from fmpy.fmi2 import FMU2Slave
@@ -435,6 +440,8 @@ def reference_plant(plant_fmu, torque, times):
                       modelIdentifier=md.coSimulation.modelIdentifier)
     slave.instantiate()
     slave.setupExperiment(startTime=times[0])
+    for name, value in (parameters or {}).items():
+        (slave.setInteger if isinstance(value, int) else slave.setReal)([refs[name]], [value])
     slave.enterInitializationMode()
     slave.exitInitializationMode()
     recorded, rows = [refs[n] for n in PLANT_RECORDED], []

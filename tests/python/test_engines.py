@@ -245,3 +245,18 @@ def test_a_value_changed_once_reaches_plant_and_controller(ssp, tmp_path):
     runs = [engines.ecos_ssp(path, case, 1e-3, stop) for path in (ssp, edited)]
     assert difference(runs[1], runs[0]) > 1e-3
     assert difference(engines.fmpy_ssp(edited, case, 1e-3, stop), runs[1]) <= SCHEME
+
+
+@pytest.mark.parametrize("model", [1, 2], ids=["paper", "full"])
+def test_the_plants_option_is_selected_in_libcosim_and_ecos(plant, model):
+    """`model` (1 = paper, 2 = full) reaches the plant in both engines that ignore Enumerations:
+    each run equals the plant stepped here with the same option on the engine's grid, and the
+    two options move the arm differently (so a dropped option would show)."""
+    parameters = {"model": model}
+    runs = {"libcosim": engines.libcosim_plant(plant, torque, PLANT_STEP, PLANT_STOP, parameters),
+            "ecos": engines.ecos_plant(plant, torque, PLANT_STEP, PLANT_STOP, parameters)}
+    for name, run in runs.items():
+        grid = engines.time_grid(PLANT_STOP, PLANT_STEP, PLANT_GRID[name])
+        assert difference(run, engines.reference_plant(plant, torque, grid, parameters)) <= SCHEME, name
+        other = engines.reference_plant(plant, torque, grid, {"model": 3 - model})
+        assert difference(run, other) > 1e-6, name
