@@ -9,8 +9,8 @@
 //!   ecos do, with a warning).
 //! - ecos applies one parameter set by its name (`init(parameter_set=...)`); libcosim's Python
 //!   API applies the first binding of each component. So `SystemStructure.ssd` binds all four
-//!   cases, the default first, and one variant SSD per case (SSP 1.0 allows variants beside
-//!   `SystemStructure.ssd`) binds that case alone, with its communication step.
+//!   cases, the default first, and one variant SSD per case (SSP 1.0, section 3: variants beside
+//!   the default `SystemStructure.ssd`) binds that case alone, with its communication step.
 //! - Only connected variables and the plant's outputs are connectors: fmpy writes every declared
 //!   input connector at every step, so a declared but unconnected `theta_ref` would become 0.
 
@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 use zip::write::SimpleFileOptions;
 
 pub const FILE_NAME: &str = "FlexibleArmSystem.ssp";
+const SYSTEM: &str = "FlexibleArmSystem";
 const PLANT: &str = "plant";
 const CONTROLLER: &str = "controller";
 
@@ -148,8 +149,9 @@ struct Component<'a> {
     connectors: Vec<(&'static str, &'static str)>,
 }
 
-/// The system description binding `cases` (the first is the default), run at `step`.
+/// The system description `name` binding `cases` (the first is the default), run at `step`.
 fn system_structure(
+    name: &str,
     components: &[Component],
     connections: &[(&str, &str, &str, &str)],
     cases: &[&Case],
@@ -158,8 +160,8 @@ fn system_structure(
     let mut s = format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssc="{SSC}" xmlns:ssd="{SSD}" xmlns:osp="{OSP}"
-    name="FlexibleArmSystem" version="1.0">
-  <ssd:System name="FlexibleArmSystem"
+    name="{name}" version="1.0">
+  <ssd:System name="{SYSTEM}"
       description="One-link flexible arm (FlexibleArm) under ArmController, connected by name">
     <ssd:Elements>
 "#
@@ -272,12 +274,14 @@ pub fn write(
     let all: Vec<&Case> = CASES.iter().collect();
     entries.push((
         "SystemStructure.ssd".into(),
-        system_structure(&components, &connections, &all, CASES[0].step).into_bytes(),
+        system_structure(SYSTEM, &components, &connections, &all, CASES[0].step).into_bytes(),
     ));
     for case in &CASES {
+        // SSP 1.0 (section 3): tools present variants by this name.
+        let variant = format!("{SYSTEM}_{}", case.name);
         entries.push((
             format!("{}.ssd", case.name),
-            system_structure(&components, &connections, &[case], case.step).into_bytes(),
+            system_structure(&variant, &components, &connections, &[case], case.step).into_bytes(),
         ));
         entries.push((
             format!("resources/{}.ssv", case.name),
