@@ -33,7 +33,7 @@ LAWS = {"computed_torque": 1, "composite": 2}
 
 
 def case_name(J_h, law):
-    """The name of the SSP parameter set of a paper case (src/bin/package/ssp.rs)."""
+    """The name of the SSP parameter set of a paper case (packaging/src/ssp.rs)."""
     return f"Jh{J_h:g}_{law}"
 
 

@@ -13,14 +13,18 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use zip::write::SimpleFileOptions;
 
-// A module of this binary only: the zip crate stays a packaging dependency.
-#[path = "package/ssp.rs"]
+// The SSP system of both FMUs (fmus/FlexibleArmSystem.ssp).
 mod ssp;
+
+/// The repository (the library crate's folder), which holds target/ and docs/.
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
 
 fn build_cdylib(release: bool) -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.args(["build", "--lib"]);
+    cmd.args(["build", "-p", "flexarm-fmu", "--lib"]);
     if release {
         cmd.arg("--release");
     }
@@ -28,7 +32,7 @@ fn build_cdylib(release: bool) -> PathBuf {
     assert!(status.success(), "building the cdylib failed");
     let target = std::env::var("CARGO_TARGET_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|_| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"));
+        .unwrap_or_else(|_| root().join("target"));
     target
         .join(if release { "release" } else { "debug" })
         .join("libflexarm_fmu.so")
@@ -53,7 +57,7 @@ fn causality(v: &Variable) -> &'static str {
 
 /// documentation/index.html: the model's hand-written page with the variable table appended.
 fn documentation(interface: &Interface) -> String {
-    let page = Path::new(env!("CARGO_MANIFEST_DIR"))
+    let page = root()
         .join("docs")
         .join(format!("{}.html", interface.model_identifier));
     let body = std::fs::read_to_string(&page).unwrap_or_else(|e| panic!("{}: {e}", page.display()));
@@ -137,7 +141,7 @@ fn main() {
         );
         packaged.push((model.interface, path));
     }
-    // The SSP system of plant and controller (src/bin/package/ssp.rs).
+    // The SSP system of plant and controller (ssp.rs).
     let [(plant, plant_fmu), (controller, controller_fmu)] = &packaged[..] else {
         panic!("the SSP system needs exactly the plant and the controller");
     };
