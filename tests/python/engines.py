@@ -142,9 +142,7 @@ def libcosim_ssp(ssp, case, step, stop, work):
 
 
 def libcosim_plant(plant_fmu, torque, step, stop, parameters=None):
-    """The plant alone, its torque set before each step through libcosim's override manipulator.
-    Outputs only: an observed local is read in Initialization Mode too, and an FMI error there
-    aborts the process (test_libcosim_default_observers_run_the_system_to_the_end covers that)."""
+    """The plant alone, its torque set before each step through libcosim's override manipulator."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimSlave import CosimLocalSlave
@@ -156,7 +154,8 @@ def libcosim_plant(plant_fmu, torque, step, stop, parameters=None):
     override = CosimManipulator.create_override()
     execution.add_manipulator(override)
     return _cosim_record(execution, p, stop, step,
-                         each_step=lambda k: override.slave_real_values(p, [ref], [torque(k * step)]))
+                         each_step=lambda k: override.slave_real_values(p, [ref], [torque(k * step)]),
+                         names=PLANT_RECORDED)
 
 
 # -------------------------------------------------------------------------------------- ecos
