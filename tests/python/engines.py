@@ -66,9 +66,14 @@ def ssv_parameters(ssp, case):
 
 
 # ---------------------------------------------------------------------------------- libcosim
+# libcosim logs to standard output; its FMI Library reports a known bug of its own as an error
+# (docs/engines.md), which a caller that prints a table may silence with "FATAL".
+COSIM_LOG_LEVEL = "ERROR"
+
+
 def _cosim_quiet():
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    log_output_level(CosimLogLevel.ERROR)
+    log_output_level(CosimLogLevel[COSIM_LOG_LEVEL])
 
 
 def _cosim_record(execution, plant_index, stop, step, each_step=None, names=RECORDED):

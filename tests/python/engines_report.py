@@ -17,6 +17,7 @@ import test_engines as matrix  # noqa: E402
 
 
 def main(fmus):
+    engines.COSIM_LOG_LEVEL = "FATAL"
     plant, controller, ssp = fmus / "FlexibleArm.fmu", fmus / "ArmController.fmu", fmus / "FlexibleArmSystem.ssp"
     work = pathlib.Path(tempfile.mkdtemp(prefix="engines-"))
     print("| case | engine | delta_1 peak [m] | delta_2 peak [m] | rise time [s] | difference | wall [s] |")
