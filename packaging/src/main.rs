@@ -13,6 +13,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use zip::write::SimpleFileOptions;
 
+// The SSP system of both FMUs (fmus/FlexibleArmSystem.ssp).
+mod ssp;
+
 /// The repository (the library crate's folder), which holds target/ and docs/.
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -127,6 +130,7 @@ fn main() {
     let library_path = build_cdylib(!cfg!(debug_assertions));
     let library =
         std::fs::read(&library_path).unwrap_or_else(|e| panic!("{}: {e}", library_path.display()));
+    let mut packaged = Vec::new();
     for model in REGISTRY {
         let path = package(model.interface, &library, &out_dir);
         println!(
@@ -135,5 +139,14 @@ fn main() {
             model.interface.model_identifier,
             model.interface.guid
         );
+        packaged.push((model.interface, path));
+    }
+    // The SSP system of plant and controller (ssp.rs).
+    let [(plant, plant_fmu), (controller, controller_fmu)] = &packaged[..] else {
+        panic!("the SSP system needs exactly the plant and the controller");
+    };
+    match ssp::write(&out_dir, (plant, plant_fmu), (controller, controller_fmu)) {
+        Ok(path) => println!("wrote {}", path.display()),
+        Err(e) => panic!("{}: {e}", ssp::FILE_NAME),
     }
 }
