@@ -135,23 +135,60 @@ fn stiff_beam_follows_the_rigid_body_parabola() {
 
 /// The core is written for any number of modes: one, two and four, each conserving energy in
 /// the full model and converging to the clamped frequencies of its own matrices.
+/// For any number of modes, the simulated motion is the linear theory's: with the hub held
+/// (J_h huge), a beam released from rest in the first clamped mode shape (the first eigenvector
+/// of (K, Mee), computed here by nalgebra) vibrates as delta0 cos(omega_1 t), omega_1 from the
+/// same eigenproblem; the full model conserves energy meanwhile.
 #[test]
 fn any_number_of_modes() {
+    use nalgebra::{DVector, SymmetricEigen};
     for a in [vec![1.42], vec![1.42, 4.11], vec![1.42, 4.11, 7.2, 10.3]] {
+        let n = a.len();
         let params = ArmParams {
             a: a.clone(),
+            j_h: 1e9,
             ..ArmParams::paper()
         };
-        let (mut dynamics, mut y) = excited(ModelVariant::Full, &params);
-        let e0 = dynamics.energy(&y);
-        run(&mut dynamics, &mut y, 0.0, 1e-3, 1000, 1e-11);
-        assert!(
-            (dynamics.energy(&y) - e0).abs() < 1e-8 * e0,
-            "{} modes",
-            a.len()
+        let mats = ArmMatrices::new(&params);
+        let (mee, k) = (mats.mass_ee(), mats.stiffness_used(true));
+        let l = mee.clone().cholesky().unwrap();
+        let l_inv = l.l().try_inverse().unwrap();
+        let eig = SymmetricEigen::new(&l_inv * &k * l_inv.transpose());
+        let first = eig.eigenvalues.imin();
+        let omega = eig.eigenvalues[first].sqrt();
+        let shape: DVector<f64> = l_inv.transpose() * eig.eigenvectors.column(first);
+        let delta0 = &shape * (1e-3 / shape[0]);
+        let dynamics = ArmDynamics::new(&params, ModelVariant::Paper).unwrap();
+        let mut y = vec![0.0; dynamics.state_len()];
+        y[1..=n].copy_from_slice(delta0.as_slice());
+        let period = 2.0 * std::f64::consts::PI / omega;
+        let h = period / 40.0;
+        let mut solver = Dopri5::new(y.len());
+        for i in 0..80 {
+            let t = (i + 1) as f64 * h;
+            solver
+                .advance(&dynamics, &mut y, t - h, t, Tolerance::from_rtol(1e-11))
+                .unwrap();
+            for j in 0..n {
+                let want = delta0[j] * (omega * t).cos();
+                assert!(
+                    (y[1 + j] - want).abs() < 1e-7 * 1e-3,
+                    "{n} modes, delta_{} at t = {t}: {} vs {want}",
+                    j + 1,
+                    y[1 + j]
+                );
+            }
+        }
+        assert!((omega - mats.clamped_frequencies(true)[0]).abs() < 1e-9 * omega);
+        let (mut full, mut y) = excited(
+            ModelVariant::Full,
+            &ArmParams {
+                a,
+                ..ArmParams::paper()
+            },
         );
-        let w = ArmMatrices::new(&params).clamped_frequencies(true);
-        assert_eq!(w.len(), a.len());
-        assert!((w[0] - 26.43).abs() < 0.5, "{w:?}");
+        let e0 = full.energy(&y);
+        run(&mut full, &mut y, 0.0, 1e-3, 1000, 1e-11);
+        assert!((full.energy(&y) - e0).abs() < 1e-8 * e0, "{n} modes");
     }
 }
