@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Coverage-guided fuzzing of the exported FMI 2.0 C functions (both FMUs, in-process) with
-# cargo-fuzz / libFuzzer. The harness is fuzz/fuzz_targets/harness.rs; the same harness replays
+# Coverage-guided fuzzing of the exported FMI 2.0 C functions (both FMUs, Model Exchange and
+# Co-Simulation instances, in-process) with cargo-fuzz / libFuzzer. The harness is fuzz/fuzz_targets/harness.rs; the same harness replays
 # the committed seed corpus fuzz/corpus/fmi2_calls/ in the normal `cargo test` (tests/fuzz_replay.rs).
 #
 # Usage: scripts/fuzz.sh [SECONDS] [extra libFuzzer flags...]     (default 60 s)
@@ -17,8 +17,8 @@
 # A crash, leak or timeout stops the run and leaves its reproducer in fuzz/artifacts/fmi2_calls/;
 # replay it with: RUSTC_BOOTSTRAP=1 cargo fuzz run fmi2_calls fuzz/artifacts/fmi2_calls/<file>
 # (from fuzz/), or with the trace: FUZZ_REPLAY_TRACE=<file> cargo test --test fuzz_replay -- --nocapture
-# Minimise a grown corpus back into the committed one:
-#   RUSTC_BOOTSTRAP=1 cargo fuzz cmin fmi2_calls   (from fuzz/; keep it a few dozen files)
+# Pick a grown corpus back into the committed one (a few dozen files; the hand-made seeds of
+# fuzz/seeds/make_seeds.py and the finding* reproducers are kept): see fuzz/seeds/select_corpus.py.
 set -euo pipefail
 cd "$(dirname "$0")/../fuzz"
 

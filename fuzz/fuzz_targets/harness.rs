@@ -2,9 +2,11 @@
 //! stable replay test (tests/fuzz_replay.rs, which includes this file with `#[path]`).
 //!
 //! `run(data)` decodes the bytes into a sequence of FMI 2.0 calls on up to three instances of
-//! the FMUs and makes them through the exported C functions, in-process, the way an importer
-//! would. Every pointer passed keeps the C contract (arrays are at least `n` long, components
-//! are live ones or NULL); everything else — call order, value references, values, times,
+//! the FMUs, Model Exchange and Co-Simulation, and makes them through the exported C functions
+//! (by the safe wrappers of tests/common/fmi.rs), in-process, the way an importer would. Every
+//! pointer passed keeps the C contract (arrays are at least `n` long or NULL, components are
+//! live ones or NULL); everything else — call order, interface (ME calls on CS instances and the
+//! reverse), value references, values, times, vector lengths nx, directional-derivative seeds,
 //! state handles (including freed and foreign ones), serialized bytes — is the fuzzer's.
 //!
 //! It asserts (a failed assertion is a finding, reported as a panic / crash):
@@ -12,13 +14,24 @@
 //!   the FMU's test-only panic hook, which this harness never triggers);
 //! - no panic escapes an exported function (under libFuzzer the panic hook aborts even on a
 //!   panic the FMU would catch, so a caught panic is a finding too);
-//! - every Real read after fmi2OK (fmi2GetReal, fmi2GetRealStatus) is finite;
+//! - every Real read after fmi2OK is finite (fmi2GetReal, fmi2GetRealStatus,
+//!   fmi2GetRealOutputDerivatives, fmi2GetContinuousStates, fmi2GetNominalsOfContinuousStates
+//!   (also > 0), fmi2GetDerivatives, and fmi2GetDirectionalDerivative for finite seeds);
+//! - a vector length nx (ni) other than the model's, or a NULL vector, is fmi2Error, never a
+//!   crash; fmi2SetContinuousStates with a non-finite value is not fmi2OK, and after fmi2OK
+//!   fmi2GetContinuousStates gives back what was set; fmi2SetTime with a non-finite time is not
+//!   fmi2OK; the fmi2Boolean outputs of fmi2NewDiscreteStates / fmi2CompletedIntegratorStep are
+//!   0 or 1;
 //! - fmi2Instantiate returns NULL exactly for the refused argument combinations;
-//! - unmodified serialized bytes deserialize with fmi2OK; the logger always gets the
-//!   instance's componentEnvironment and NUL-terminated strings.
+//! - the logger (the library's `Recorder`) always gets the instance's componentEnvironment,
+//!   non-NULL strings, a status in 0..=4 and a format with no directive but "%%" (its
+//!   `violations()` and `Recorder::stray_calls()` stay empty / zero).
 //!
-//! Work per input is bounded (MAX_OPS calls, MAX_BIG_STEPS expensive fmi2DoStep calls) so that
-//! an input's run time stays well below libFuzzer's timeout.
+//! Work per input is bounded (MAX_OPS operations, MAX_BIG_STEPS expensive fmi2DoStep calls) so
+//! that an input's run time stays well below libFuzzer's timeout.
+//!
+//! Encoding: each operation is an op byte (% OPS, see `World::one`), a slot byte (% MAX_INSTANCES),
+//! then the op's own bytes; fuzz/seeds/make_seeds.py writes hand-made seeds in it.
 
 #![allow(
     dead_code,
@@ -27,8 +40,14 @@
     clippy::manual_range_patterns
 )]
 
-use flexarm_fmu::fmi2::exports::*;
+// The safe wrappers (not all of whose re-exports the harness needs; the fuzz crate has no
+// feature `test-hooks`).
+#[allow(unused_imports, unexpected_cfgs)]
+#[path = "../../tests/common/fmi.rs"]
+mod fmi;
+
 use flexarm_fmu::interface::{arm_controller, flexible_arm, BaseType, Causality, Interface};
+use fmi::*;
 use libc::{c_char, c_int, c_void};
 use std::ffi::{CStr, CString};
 use std::ptr::{null, null_mut};
@@ -38,16 +57,32 @@ pub const MAX_OPS: usize = 160;
 /// (h > 0.5 s, or a tolerance below 1e-9). The integrator caps one call at 10^6 steps.
 pub const MAX_BIG_STEPS: usize = 2;
 pub const MAX_INSTANCES: usize = 3;
+/// Number of operations the op byte selects from.
+pub const OPS: u8 = 50;
+/// Vector lengths the harness passes at most (arrays are allocated that long).
+const MAX_VECTOR: usize = 40;
 
 /// Known findings that the harness steers around while they are open, so that fuzzing can look
-/// for new ones; each gets a reproducer in the corpus. None is open: finding 1 (fmi2DoStep with
-/// tc + h overflowing to +inf, after which fmi2LastSuccessfulTime was +inf with fmi2OK) is fixed,
-/// and its reproducer, fuzz/corpus/fmi2_calls/finding1-doStep-tc-plus-h-overflows, is replayed
-/// by tests/fuzz_replay.rs.
-pub const MASK_KNOWN_FINDINGS: bool = false;
+/// for new ones; each gets a reproducer in the corpus. Finding 1 (fmi2DoStep with tc + h
+/// overflowing to +inf, after which fmi2LastSuccessfulTime was +inf with fmi2OK) is fixed; its
+/// reproducer, fuzz/corpus/fmi2_calls/finding1-doStep-tc-plus-h-overflows, is replayed by
+/// tests/fuzz_replay.rs.
+///
+/// Open: finding 2, Real values that are not finite returned with fmi2OK in Model Exchange:
+/// (a) fmi2SetContinuousStates accepts any finite x, e.g. 8.99e307 for every state, with fmi2OK;
+/// there fmi2GetDerivatives rightly returns fmi2Discard, but fmi2GetReal (energy, vr 30: NaN) and
+/// fmi2GetDirectionalDerivative (d der(theta_dot) / d theta_dot with seed 0: NaN) return fmi2OK;
+/// (b) fmi2GetDirectionalDerivative returns fmi2OK and -inf when J * seed overflows (seed
+/// 1.8e308 at the start state). Reproducers: corpus/fmi2_calls/finding2-*. The mask keeps the
+/// values the harness passes to fmi2SetContinuousStates and the seeds within +-1e6 (`steer`).
+/// Set this to false once finding 2 is fixed: the reproducers must then replay clean.
+pub const MASK_KNOWN_FINDINGS: bool = true;
 
 const OK: c_int = 0;
+const ERROR: c_int = 3;
 const FATAL: c_int = 4;
+const ME: c_int = 0;
+const CS: c_int = 1;
 
 // ---------------------------------------------------------------------------------------------
 // Input decoding: a byte cursor that yields zeros once the data is exhausted.
@@ -133,63 +168,45 @@ impl<'a> Bytes<'a> {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The recording logger.
+// The logger: the library's Recorder, which also records breaches of the logger's contract.
 
-/// What the logger saw for one instance: its componentEnvironment points here.
-pub struct Log {
-    magic: u64,
-    pub messages: usize,
-    pub last: String,
-    trace: bool,
+/// The callbacks of one instance: the Recorder's, without a logger for `with_logger = false`.
+fn callbacks(log: &Recorder, with_logger: bool) -> Box<CallbackFunctions> {
+    let mut cb = log.callbacks();
+    if !with_logger {
+        cb.logger = None;
+    }
+    Box::new(cb)
 }
 
-const LOG_MAGIC: u64 = 0x464c_4558_4152_4d21;
-
-/// The FMU formats every message as ("%s", message), so a non-variadic function taking the
-/// one string argument receives it (x86-64 System V passes it in the same register either way).
-extern "C" fn record(
-    env: *mut c_void,
-    name: *const c_char,
-    status: c_int,
-    category: *const c_char,
-    fmt: *const c_char,
-    message: *const c_char,
-) {
-    assert!(!env.is_null(), "the logger got a NULL componentEnvironment");
-    let log = unsafe { &mut *(env as *mut Log) };
-    assert_eq!(
-        log.magic, LOG_MAGIC,
-        "the logger got a foreign componentEnvironment"
+/// Asserts that the logger's contract held, and that every message came from the instance
+/// `name` (when known: this recorder is that instance's componentEnvironment); returns the last
+/// message, prints the messages when tracing, and clears the recorder.
+fn drain(log: &Recorder, name: Option<&str>, trace: bool) -> Option<String> {
+    let violations = log.violations();
+    assert!(
+        violations.is_empty(),
+        "FINDING: the logger was called against its contract: {violations:?}"
     );
-    assert!((0..=4).contains(&status), "logged status {status}");
-    for p in [name, category, fmt, message] {
-        assert!(!p.is_null(), "the logger got a NULL string");
-    }
-    let fmt = unsafe { CStr::from_ptr(fmt) };
     assert_eq!(
-        fmt.to_bytes(),
-        b"%s",
-        "the message must be passed as (\"%s\", message)"
+        Recorder::stray_calls(),
+        0,
+        "FINDING: the logger got a NULL or foreign componentEnvironment"
     );
-    log.messages += 1;
-    log.last = unsafe { CStr::from_ptr(message) }
-        .to_string_lossy()
-        .into_owned();
-    if log.trace {
-        eprintln!("  [log {status}] {}", log.last);
+    let entries = log.entries();
+    for e in &entries {
+        if trace {
+            eprintln!("  [log {} {}] {}", e.status, e.category, e.message);
+        }
+        if let Some(name) = name {
+            assert_eq!(
+                e.instance, name,
+                "FINDING: a message of another instance reached this instance's environment: {e:?}"
+            );
+        }
     }
-}
-
-fn callbacks(log: *mut Log, with_logger: bool) -> Box<CallbackFunctions> {
-    let logger: LoggerFn =
-        unsafe { std::mem::transmute(record as extern "C" fn(_, _, _, _, _, _)) };
-    Box::new(CallbackFunctions {
-        logger: with_logger.then_some(logger),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: log as *mut c_void,
-    })
+    log.clear();
+    entries.last().map(|e| e.message.clone())
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -198,12 +215,25 @@ fn callbacks(log: *mut Log, with_logger: bool) -> Box<CallbackFunctions> {
 struct Slot {
     c: *mut c_void,
     interface: &'static Interface,
-    log: Box<Log>,
+    /// fmi2ModelExchange (ME) or fmi2CoSimulation (CS).
+    kind: c_int,
+    /// The instanceName it was made with: the logger's instanceName argument.
+    name: String,
+    log: Box<Recorder>,
+    /// The last message the logger got (the recorder is cleared after each operation).
+    last: String,
     _callbacks: Box<CallbackFunctions>,
     /// Live FMU states of this instance.
     states: Vec<*mut c_void>,
-    /// The instance's time as far as the harness knows (valid tc for fmi2DoStep).
+    /// The instance's time as far as the harness knows (valid tc for fmi2DoStep, the time of
+    /// fmi2SetTime).
     time: f64,
+}
+
+impl Slot {
+    fn nx(&self) -> usize {
+        self.interface.states.len()
+    }
 }
 
 impl Drop for Slot {
@@ -226,6 +256,15 @@ struct World {
     mask: bool,
 }
 
+/// The vectors of the Model Exchange getters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Vector {
+    States,
+    Nominals,
+    Derivatives,
+    EventIndicators,
+}
+
 const INTERFACES: [&Interface; 2] = [&flexible_arm::INTERFACE, &arm_controller::INTERFACE];
 
 fn check_status(w: &World, slot: Option<&Slot>, what: &str, s: c_int) -> c_int {
@@ -236,11 +275,12 @@ fn check_status(w: &World, slot: Option<&Slot>, what: &str, s: c_int) -> c_int {
         (0..=4).contains(&s),
         "{what} returned status {s}, outside 0..=4"
     );
-    let last = slot.map(|s| s.log.last.as_str()).unwrap_or("");
-    assert_ne!(
-        s, FATAL,
-        "FINDING: {what} returned fmi2Fatal; last log message: {last:?}"
-    );
+    if s == FATAL {
+        let last = slot
+            .and_then(|s| s.log.entries().last().map(|e| e.message.clone()))
+            .unwrap_or_default();
+        panic!("FINDING: {what} returned fmi2Fatal; last log message: {last:?}");
+    }
     s
 }
 
@@ -308,7 +348,7 @@ impl World {
     }
 
     fn one(&mut self, b: &mut Bytes) {
-        let op = b.u8() % 32;
+        let op = b.u8() % OPS;
         let i = self.pick_slot(b);
         if self.trace {
             eprintln!("op {op} on slot {i}");
@@ -385,7 +425,8 @@ impl World {
                 self.check(i, "fmi2Terminate", s);
             }
             26 => self.debug_logging(b, i),
-            27 | 28 => self.unsupported(b, i),
+            27 | 47 => self.directional_derivative(b, i),
+            28 => self.unsupported(b, i),
             29 => self.status(b, i),
             30 => {
                 assert_eq!(
@@ -397,12 +438,58 @@ impl World {
                     b"default"
                 );
             }
-            _ => {
-                // A typical master step: set an input, step, read every output.
+            31 => {
+                // A typical Co-Simulation master step: set an input, step, read the outputs.
                 self.set_real(b, i);
                 self.do_step(b, i);
                 self.get_real(b, i);
             }
+            32 => self.simple(i, "fmi2EnterEventMode", fmi2EnterEventMode),
+            33 => {
+                self.new_discrete_states(b, i);
+            }
+            34 => self.simple(
+                i,
+                "fmi2EnterContinuousTimeMode",
+                fmi2EnterContinuousTimeMode,
+            ),
+            35 => {
+                self.completed_integrator_step(b, i);
+            }
+            36 => self.set_time(b, i),
+            37 | 38 => self.set_continuous_states(b, i),
+            39 => self.get_vector(b, i, Vector::States),
+            40 => self.get_vector(b, i, Vector::Nominals),
+            41 => self.get_vector(b, i, Vector::Derivatives),
+            42 => self.get_vector(b, i, Vector::EventIndicators),
+            43..=45 | 49 => self.me_step(b, i),
+            46 => self.event_iteration(b, i),
+            48 => self.initialize(b, i),
+            _ => unreachable!("op {op} >= OPS"),
+        }
+        self.after_op();
+    }
+
+    /// After every operation: the logger's contract held for every instance.
+    fn after_op(&mut self) {
+        for slot in self.slots.iter_mut().flatten() {
+            if let Some(last) = drain(&slot.log, Some(&slot.name), self.trace) {
+                slot.last = last;
+            }
+        }
+    }
+
+    fn simple(&mut self, i: usize, what: &str, f: fn(Fmi2Component) -> Fmi2Status) {
+        let s = f(self.component(i));
+        self.check(i, what, s);
+    }
+
+    /// Known finding 2 (MASK_KNOWN_FINDINGS): a finite value beyond +-1e6 becomes +-1e6.
+    fn steer(&self, v: f64) -> f64 {
+        if self.mask && v.is_finite() && v.abs() > 1e6 {
+            1e6f64.copysign(v)
+        } else {
+            v
         }
     }
 
@@ -432,11 +519,13 @@ impl World {
             _ => Some(CString::new(format!("instance{i}")).unwrap()),
         };
         let fmu_type = match b.u8() % 16 {
-            0 => 0,
-            1 => 2,
-            2 => -1,
-            _ => 1,
+            0 => 2,
+            1 => -1,
+            2 => b.u32() as c_int,
+            3..=9 => CS,
+            _ => ME,
         };
+        let known_type = fmu_type == ME || fmu_type == CS;
         let resource_kind = b.u8() % 4;
         let resource = match resource_kind {
             0 => None,
@@ -447,13 +536,8 @@ impl World {
         let logging_on = b.u8() as c_int % 3;
         let visible = b.u8() as c_int % 2;
 
-        let mut log = Box::new(Log {
-            magic: LOG_MAGIC,
-            messages: 0,
-            last: String::new(),
-            trace: self.trace,
-        });
-        let cb = callbacks(&mut *log, callbacks_kind != 1);
+        let log: Box<Recorder> = Box::default();
+        let cb = callbacks(&log, callbacks_kind != 1);
         let functions: *const CallbackFunctions = if callbacks_kind == 0 { null() } else { &*cb };
         let p = |s: &Option<CString>| s.as_ref().map_or(null(), |s| s.as_ptr());
         let c = fmi2Instantiate(
@@ -465,17 +549,15 @@ impl World {
             visible,
             logging_on,
         );
-        let must_work = which <= 11
-            && name_kind >= 3
-            && fmu_type == 1
-            && callbacks_kind > 1
-            && resource_kind >= 2;
-        let must_fail = which > 11 || name_kind <= 1 || fmu_type != 1 || callbacks_kind <= 1;
+        // The resource location is not required (the FMUs ship none; fmpy passes NULL).
+        let must_work = which <= 11 && name_kind >= 3 && known_type && callbacks_kind > 1;
+        let must_fail = which > 11 || name_kind <= 1 || !known_type || callbacks_kind <= 1;
+        let last = drain(&log, None, self.trace);
         if must_fail {
             assert!(c.is_null(), "FINDING: fmi2Instantiate accepted a refused argument combination (guid kind {which}, name kind {name_kind}, fmuType {fmu_type}, callbacks kind {callbacks_kind})");
             if callbacks_kind > 1 {
                 assert!(
-                    log.messages > 0,
+                    last.is_some(),
                     "fmi2Instantiate refused without a logged reason"
                 );
             }
@@ -483,31 +565,35 @@ impl World {
         if must_work {
             assert!(
                 !c.is_null(),
-                "fmi2Instantiate refused a valid instance: {:?}",
-                log.last
+                "fmi2Instantiate refused a valid instance (fmuType {fmu_type}): {last:?}"
             );
         }
         if c.is_null() {
             return;
         }
         // The instance name is copied: the FMU must not keep our CString.
-        drop(name);
+        let name = name.map_or_else(String::new, |s| s.to_string_lossy().into_owned());
         drop(guid);
         drop(resource);
         self.slots[i] = Some(Slot {
             c,
             interface,
+            kind: fmu_type,
+            name,
             log,
+            last: last.unwrap_or_default(),
             _callbacks: cb,
             states: Vec::new(),
             time: 0.0,
         });
     }
 
+    /// The instance's interface, or for a NULL component either (taking one byte).
     fn interface_of(&self, b: &mut Bytes, i: usize) -> &'static Interface {
-        self.slots[i]
-            .as_ref()
-            .map_or(INTERFACES[b.below(2)], |s| s.interface)
+        match &self.slots[i] {
+            Some(slot) => slot.interface,
+            None => INTERFACES[b.below(2)],
+        }
     }
 
     fn current_time(&mut self, i: usize) -> f64 {
@@ -551,9 +637,6 @@ impl World {
                 self.big_steps += 1;
             }
         }
-        if self.mask && tc.is_finite() && h.is_finite() && !(tc + h).is_finite() {
-            h = 1e-3; // known finding 1
-        }
         let no_prior = b.u8() as c_int % 3;
         let c = self.component(i);
         if self.trace {
@@ -588,11 +671,11 @@ impl World {
         };
         self.check(i, "fmi2GetReal", s);
         if s == OK {
-            let last = self.slots[i].as_ref().map(|s| s.log.last.clone());
             for (vr, v) in vrs.iter().zip(&values) {
                 assert!(
                     v.is_finite(),
-                    "FINDING: fmi2GetReal returned fmi2OK with vr {vr} = {v} (last log {last:?})"
+                    "FINDING: fmi2GetReal returned fmi2OK with vr {vr} = {v} (last log {:?})",
+                    self.last_message(i)
                 );
             }
         }
@@ -933,38 +1016,498 @@ impl World {
         self.check(i, "fmi2SetDebugLogging", s);
     }
 
+    /// The Co-Simulation functions these FMUs do not support (canInterpolateInputs,
+    /// maxOutputDerivativeOrder = 0, synchronous fmi2DoStep).
     fn unsupported(&mut self, b: &mut Bytes, i: usize) {
         let interface = self.interface_of(b, i);
         let vrs = self.vrs(b, interface);
         let n = vrs.len();
         let orders = vec![1 as c_int; n];
         let values = vec![0.5f64; n];
-        let mut out = vec![0.0f64; n];
+        let mut out = vec![f64::NAN; n];
         let c = self.component(i);
-        let (what, s) = match b.u8() % 4 {
+        let (what, s) = match b.u8() % 3 {
             0 => (
-                "fmi2GetDirectionalDerivative",
-                fmi2GetDirectionalDerivative(
-                    c,
-                    vrs.as_ptr(),
-                    n,
-                    vrs.as_ptr(),
-                    n,
-                    values.as_ptr(),
-                    out.as_mut_ptr(),
-                ),
-            ),
-            1 => (
                 "fmi2SetRealInputDerivatives",
                 fmi2SetRealInputDerivatives(c, vrs.as_ptr(), n, orders.as_ptr(), values.as_ptr()),
             ),
-            2 => (
-                "fmi2GetRealOutputDerivatives",
-                fmi2GetRealOutputDerivatives(c, vrs.as_ptr(), n, orders.as_ptr(), out.as_mut_ptr()),
-            ),
+            1 => {
+                let s = fmi2GetRealOutputDerivatives(
+                    c,
+                    vrs.as_ptr(),
+                    n,
+                    orders.as_ptr(),
+                    out.as_mut_ptr(),
+                );
+                if s == OK {
+                    assert_finite("fmi2GetRealOutputDerivatives", &vrs, &out);
+                }
+                ("fmi2GetRealOutputDerivatives", s)
+            }
             _ => ("fmi2CancelStep", fmi2CancelStep(c)),
         };
         self.check(i, what, s);
+    }
+
+    /// The last message the logger got for slot i, this operation's included.
+    fn last_message(&self, i: usize) -> String {
+        self.slots[i].as_ref().map_or_else(String::new, |s| {
+            s.log
+                .entries()
+                .last()
+                .map_or_else(|| s.last.clone(), |e| e.message.clone())
+        })
+    }
+
+    /// A value reference for fmi2GetDirectionalDerivative: mostly a state, derivative, input or
+    /// output of the model, sometimes any (see `vr`).
+    fn dd_vr(&self, b: &mut Bytes, interface: &Interface) -> u32 {
+        let outputs: Vec<u32> = interface
+            .variables
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .map(|v| v.vr)
+            .collect();
+        let list: &[u32] = match b.u8() % 8 {
+            0 | 1 => interface.states,
+            2 | 3 => interface.derivatives,
+            4 | 5 => interface.inputs,
+            6 => &outputs,
+            _ => &[],
+        };
+        if list.is_empty() {
+            self.vr(b, interface)
+        } else {
+            list[b.below(list.len())]
+        }
+    }
+
+    /// fmi2GetDirectionalDerivative: unknowns mostly derivatives and outputs, knowns mostly
+    /// states and inputs (the allowed ones for ME; CS allows only inputs as knowns).
+    fn directional_derivative(&mut self, b: &mut Bytes, i: usize) {
+        let interface = self.interface_of(b, i);
+        let outputs: Vec<u32> = interface
+            .variables
+            .iter()
+            .filter(|v| v.causality == Causality::Output && v.ty.base() == BaseType::Real)
+            .map(|v| v.vr)
+            .collect();
+        let unknowns: Vec<u32> = match b.u8() % 8 {
+            0 => Vec::new(),
+            1..=4 => vec![self.dd_vr(b, interface)],
+            5 => (0..2 + b.below(4))
+                .map(|_| self.dd_vr(b, interface))
+                .collect(),
+            6 => interface.derivatives.to_vec(),
+            _ => [interface.derivatives, &outputs].concat(),
+        };
+        let knowns: Vec<u32> = match b.u8() % 8 {
+            0 => Vec::new(),
+            1..=4 => vec![self.dd_vr(b, interface)],
+            5 => (0..2 + b.below(4))
+                .map(|_| self.dd_vr(b, interface))
+                .collect(),
+            6 => interface.inputs.to_vec(),
+            _ => [interface.states, interface.inputs].concat(),
+        };
+        let seeds: Vec<f64> = knowns
+            .iter()
+            .map(|_| match b.u8() % 8 {
+                0..=5 => [1.0, -1.0, 0.5, 0.0, 2.0, 1e-3][b.below(6)],
+                _ => {
+                    let v = b.real(1.0);
+                    self.steer(v)
+                }
+            })
+            .collect();
+        let mut out = vec![f64::NAN; unknowns.len()];
+        // Rarely a NULL array of length > 0 (refused with fmi2Error).
+        let null_kind = if b.u8() % 32 == 0 { 1 + b.below(4) } else { 0 };
+        let pu = if null_kind == 1 {
+            null()
+        } else {
+            unknowns.as_ptr()
+        };
+        let pk = if null_kind == 2 {
+            null()
+        } else {
+            knowns.as_ptr()
+        };
+        let ps = if null_kind == 3 {
+            null()
+        } else {
+            seeds.as_ptr()
+        };
+        let po = if null_kind == 4 {
+            null_mut()
+        } else {
+            out.as_mut_ptr()
+        };
+        let c = self.component(i);
+        if self.trace {
+            eprintln!(
+                "  fmi2GetDirectionalDerivative(unknowns {unknowns:?}, knowns {knowns:?}, seeds {seeds:?})"
+            );
+        }
+        let s = fmi2GetDirectionalDerivative(c, pu, unknowns.len(), pk, knowns.len(), ps, po);
+        self.check(i, "fmi2GetDirectionalDerivative", s);
+        let broken = match null_kind {
+            1 | 4 => !unknowns.is_empty(),
+            2 | 3 => !knowns.is_empty(),
+            _ => false,
+        };
+        if broken {
+            assert_eq!(
+                s, ERROR,
+                "FINDING: fmi2GetDirectionalDerivative with a NULL array returned {s}"
+            );
+        }
+        if s == OK {
+            if self.trace {
+                eprintln!("  = {out:?}");
+            }
+            if seeds.iter().all(|v| v.is_finite()) {
+                for (vr, v) in unknowns.iter().zip(&out) {
+                    assert!(
+                        v.is_finite(),
+                        "FINDING: fmi2GetDirectionalDerivative returned fmi2OK with d{vr} = {v} for the finite seeds {seeds:?} of {knowns:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A vector length for an ME call: mostly the model's, sometimes another (fmi2Error).
+    fn length(&self, b: &mut Bytes, expected: usize) -> usize {
+        match b.u8() % 16 {
+            0..=11 => expected,
+            12 => expected + 1,
+            13 => expected.saturating_sub(1).max((expected == 0) as usize),
+            14 => INTERFACES[b.below(2)].states.len(),
+            _ => b.below(MAX_VECTOR + 1),
+        }
+    }
+
+    /// The model's nx: the instance's, or either model's for a NULL component.
+    fn nx(&self, b: &mut Bytes, i: usize) -> usize {
+        self.interface_of(b, i).states.len()
+    }
+
+    fn set_time(&mut self, b: &mut Bytes, i: usize) {
+        let time = self.slots[i].as_ref().map_or(0.0, |s| s.time);
+        let t = match b.u8() % 16 {
+            0..=7 => time + 1e-3,
+            8 => time,
+            9 => time + 0.1,
+            10 => time - 1e-3,
+            11 => [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][b.below(3)],
+            12 => time + 1e300,
+            _ => b.real(time),
+        };
+        if self.trace {
+            eprintln!("  fmi2SetTime({t:e})");
+        }
+        let s = fmi2SetTime(self.component(i), t);
+        self.check(i, "fmi2SetTime", s);
+        if s == OK {
+            assert!(t.is_finite(), "FINDING: fmi2SetTime({t}) returned fmi2OK");
+            if let Some(slot) = self.slots[i].as_mut() {
+                slot.time = t;
+            }
+        }
+    }
+
+    fn set_continuous_states(&mut self, b: &mut Bytes, i: usize) {
+        let interface = self.interface_of(b, i);
+        let expected = interface.states.len();
+        let n = self.length(b, expected);
+        let x: Vec<f64> = (0..n)
+            .map(|k| {
+                let v = b.real(interface.nominals.get(k).copied().unwrap_or(1.0));
+                self.steer(v)
+            })
+            .collect();
+        let pass_null = n > 0 && b.u8() % 32 == 0;
+        let c = self.component(i);
+        if self.trace {
+            eprintln!("  fmi2SetContinuousStates({x:?}, nx = {n}, NULL {pass_null})");
+        }
+        let p = if pass_null { null() } else { x.as_ptr() };
+        let s = fmi2SetContinuousStates(c, p, n);
+        self.check(i, "fmi2SetContinuousStates", s);
+        if n != expected || pass_null {
+            assert_eq!(
+                s, ERROR,
+                "FINDING: fmi2SetContinuousStates with nx = {n} (the model has {expected}, NULL {pass_null}) returned {s}"
+            );
+        }
+        if s == OK {
+            assert!(
+                x.iter().all(|v| v.is_finite()),
+                "FINDING: fmi2SetContinuousStates({x:?}) returned fmi2OK"
+            );
+            // The states read back are the ones set.
+            let mut back = vec![f64::NAN; n];
+            let s2 = fmi2GetContinuousStates(c, back.as_mut_ptr(), n);
+            self.check(i, "fmi2GetContinuousStates", s2);
+            assert_eq!(
+                s2, OK,
+                "fmi2GetContinuousStates after fmi2SetContinuousStates"
+            );
+            assert!(
+                back.iter().zip(&x).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "FINDING: fmi2GetContinuousStates gave {back:?} after fmi2SetContinuousStates({x:?})"
+            );
+        }
+    }
+
+    fn get_vector(&mut self, b: &mut Bytes, i: usize, which: Vector) {
+        let nx = self.nx(b, i);
+        let expected = if which == Vector::EventIndicators {
+            0
+        } else {
+            nx
+        };
+        let n = self.length(b, expected);
+        let pass_null = n > 0 && b.u8() % 32 == 0;
+        let mut v = vec![f64::NAN; n];
+        let p = if pass_null {
+            null_mut()
+        } else {
+            v.as_mut_ptr()
+        };
+        let c = self.component(i);
+        let (what, s) = match which {
+            Vector::States => ("fmi2GetContinuousStates", fmi2GetContinuousStates(c, p, n)),
+            Vector::Nominals => (
+                "fmi2GetNominalsOfContinuousStates",
+                fmi2GetNominalsOfContinuousStates(c, p, n),
+            ),
+            Vector::Derivatives => ("fmi2GetDerivatives", fmi2GetDerivatives(c, p, n)),
+            Vector::EventIndicators => ("fmi2GetEventIndicators", fmi2GetEventIndicators(c, p, n)),
+        };
+        self.check(i, what, s);
+        if self.trace && s == OK {
+            eprintln!("  {what} = {v:?}");
+        }
+        if n != expected || pass_null {
+            assert_eq!(
+                s, ERROR,
+                "FINDING: {what} with length {n} (the model has {expected}, NULL {pass_null}) returned {s}"
+            );
+        }
+        if s == OK {
+            let vrs: &[u32] = match which {
+                Vector::Derivatives => self.slots[i]
+                    .as_ref()
+                    .map_or(&[], |s| s.interface.derivatives),
+                _ => self.slots[i].as_ref().map_or(&[], |s| s.interface.states),
+            };
+            assert_finite(what, vrs, &v);
+            if which == Vector::Nominals {
+                assert!(
+                    v.iter().all(|x| *x > 0.0),
+                    "FINDING: {what} = {v:?}, a nominal <= 0"
+                );
+            }
+        }
+    }
+
+    fn new_discrete_states(&mut self, b: &mut Bytes, i: usize) -> Option<Fmi2EventInfo> {
+        let mut info = Fmi2EventInfo {
+            new_discrete_states_needed: 7,
+            terminate_simulation: 7,
+            nominals_of_continuous_states_changed: 7,
+            values_of_continuous_states_changed: 7,
+            next_event_time_defined: 7,
+            next_event_time: f64::NAN,
+        };
+        let pass_null = b.u8() % 32 == 0;
+        let p = if pass_null { null_mut() } else { &mut info };
+        let s = fmi2NewDiscreteStates(self.component(i), p);
+        self.check(i, "fmi2NewDiscreteStates", s);
+        if pass_null {
+            assert_eq!(
+                s, ERROR,
+                "FINDING: fmi2NewDiscreteStates(NULL) returned {s}"
+            );
+        }
+        if s != OK {
+            return None;
+        }
+        for v in [
+            info.new_discrete_states_needed,
+            info.terminate_simulation,
+            info.nominals_of_continuous_states_changed,
+            info.values_of_continuous_states_changed,
+            info.next_event_time_defined,
+        ] {
+            assert!(
+                v == 0 || v == 1,
+                "FINDING: fmi2NewDiscreteStates returned fmi2OK and the fmi2Boolean {v}: {info:?}"
+            );
+        }
+        if info.next_event_time_defined == 1 {
+            assert!(
+                info.next_event_time.is_finite(),
+                "FINDING: fmi2NewDiscreteStates: nextEventTime = {}",
+                info.next_event_time
+            );
+        }
+        Some(info)
+    }
+
+    /// Returns enterEventMode after fmi2OK.
+    fn completed_integrator_step(&mut self, b: &mut Bytes, i: usize) -> Option<bool> {
+        let no_prior = b.u8() as c_int % 3;
+        let (mut enter, mut terminate) = (7 as c_int, 7 as c_int);
+        let null_kind = if b.u8() % 32 == 0 { 1 + b.below(2) } else { 0 };
+        let pe = if null_kind == 1 {
+            null_mut()
+        } else {
+            &mut enter
+        };
+        let pt = if null_kind == 2 {
+            null_mut()
+        } else {
+            &mut terminate
+        };
+        let s = fmi2CompletedIntegratorStep(self.component(i), no_prior, pe, pt);
+        self.check(i, "fmi2CompletedIntegratorStep", s);
+        if null_kind != 0 {
+            assert_eq!(
+                s, ERROR,
+                "FINDING: fmi2CompletedIntegratorStep with a NULL output returned {s}"
+            );
+        }
+        if s != OK {
+            return None;
+        }
+        assert!(
+            (enter == 0 || enter == 1) && (terminate == 0 || terminate == 1),
+            "FINDING: fmi2CompletedIntegratorStep returned fmi2OK and enterEventMode = {enter}, terminateSimulation = {terminate}"
+        );
+        Some(enter == 1)
+    }
+
+    /// The event iteration of an ME master: fmi2EnterEventMode, fmi2NewDiscreteStates until no
+    /// new discrete states are needed (at most 4 times), fmi2EnterContinuousTimeMode.
+    fn event_iteration(&mut self, b: &mut Bytes, i: usize) {
+        if b.u8() % 4 != 0 {
+            self.simple(i, "fmi2EnterEventMode", fmi2EnterEventMode);
+        }
+        for _ in 0..4 {
+            match self.new_discrete_states(b, i) {
+                Some(info) if info.new_discrete_states_needed == 1 => continue,
+                _ => break,
+            }
+        }
+        self.simple(
+            i,
+            "fmi2EnterContinuousTimeMode",
+            fmi2EnterContinuousTimeMode,
+        );
+    }
+
+    /// A typical ME master step (explicit Euler): x and dx at t, fmi2SetTime(t + h),
+    /// fmi2SetContinuousStates(x + h dx), fmi2CompletedIntegratorStep, an event iteration if
+    /// asked for, then fmi2GetReal of some variables.
+    fn me_step(&mut self, b: &mut Bytes, i: usize) {
+        let nx = self.nx(b, i);
+        let time = self.slots[i].as_ref().map_or(0.0, |s| s.time);
+        let h = match b.u8() % 16 {
+            0..=9 => 1e-3,
+            10 | 11 => 1e-2,
+            12 => 0.1,
+            13 => 1e-6,
+            _ => b.real(1e-3),
+        };
+        let c = self.component(i);
+        let mut dx = vec![f64::NAN; nx];
+        let s = fmi2GetDerivatives(c, dx.as_mut_ptr(), nx);
+        self.check(i, "fmi2GetDerivatives", s);
+        let dx_ok = s == OK;
+        if dx_ok {
+            let vrs = self.slots[i]
+                .as_ref()
+                .map_or(&[][..], |s| s.interface.derivatives);
+            assert_finite("fmi2GetDerivatives", vrs, &dx);
+        }
+        let mut x = vec![f64::NAN; nx];
+        let s = fmi2GetContinuousStates(c, x.as_mut_ptr(), nx);
+        self.check(i, "fmi2GetContinuousStates", s);
+        let x_ok = s == OK;
+        if x_ok {
+            let vrs = self.slots[i]
+                .as_ref()
+                .map_or(&[][..], |s| s.interface.states);
+            assert_finite("fmi2GetContinuousStates", vrs, &x);
+        }
+        let t = time + h;
+        if self.trace {
+            eprintln!("  ME step t = {time:e} + h = {h:e}, x = {x:?}, dx = {dx:?}");
+        }
+        let s = fmi2SetTime(c, t);
+        self.check(i, "fmi2SetTime", s);
+        if s == OK {
+            assert!(t.is_finite(), "FINDING: fmi2SetTime({t}) returned fmi2OK");
+            if let Some(slot) = self.slots[i].as_mut() {
+                slot.time = t;
+            }
+        }
+        if x_ok {
+            let next: Vec<f64> = if dx_ok {
+                x.iter()
+                    .zip(&dx)
+                    .map(|(x, d)| self.steer(x + h * d))
+                    .collect()
+            } else {
+                x
+            };
+            let s = fmi2SetContinuousStates(c, next.as_ptr(), nx);
+            self.check(i, "fmi2SetContinuousStates", s);
+            if s == OK {
+                assert!(
+                    next.iter().all(|v| v.is_finite()),
+                    "FINDING: fmi2SetContinuousStates({next:?}) returned fmi2OK"
+                );
+            }
+        }
+        if self.completed_integrator_step(b, i) == Some(true) {
+            self.event_iteration(b, i);
+        }
+        self.get_real(b, i);
+    }
+
+    /// SetupExperiment, EnterInitializationMode, ExitInitializationMode (and for ME the event
+    /// iteration that leads to Continuous-Time Mode): a short way into the stepping states.
+    fn initialize(&mut self, b: &mut Bytes, i: usize) {
+        let start = [0.0, 1.0, -5.0, 1e6][b.below(4)];
+        let tol_def = b.bool() as c_int;
+        let s = fmi2SetupExperiment(self.component(i), tol_def, 1e-6, start, 0, 0.0);
+        self.check(i, "fmi2SetupExperiment", s);
+        if s == OK {
+            if let Some(slot) = self.slots[i].as_mut() {
+                slot.time = start;
+            }
+        }
+        self.simple(
+            i,
+            "fmi2EnterInitializationMode",
+            fmi2EnterInitializationMode,
+        );
+        if b.u8() % 4 == 0 {
+            self.set_real(b, i);
+        }
+        self.simple(i, "fmi2ExitInitializationMode", fmi2ExitInitializationMode);
+        let me = self.slots[i].as_ref().is_some_and(|s| s.kind == ME);
+        if me && self.new_discrete_states(b, i).is_some() {
+            self.simple(
+                i,
+                "fmi2EnterContinuousTimeMode",
+                fmi2EnterContinuousTimeMode,
+            );
+        }
     }
 
     fn status(&mut self, b: &mut Bytes, i: usize) {
@@ -1059,5 +1602,6 @@ pub fn run_full(data: &[u8], trace: bool, mask: bool) {
             }
         }
     }
+    w.after_op();
     w.slots.clear(); // fmi2FreeInstance for each live instance
 }

@@ -9,8 +9,9 @@ cover of libFuzzer's features, using the per-file FT lines of a merge control fi
       /tmp/empty-dir target/corpus-work/fmi2_calls corpus/fmi2_calls
   python3 seeds/select_corpus.py /tmp/mcf corpus/fmi2_calls 40
 
-Hand-made seeds (corpus/fmi2_calls/seed-*) are always kept; the rest of the target directory is
-replaced by the picked files, named by their SHA-1 like libFuzzer's."""
+Hand-made seeds (corpus/fmi2_calls/seed-*) and findings' reproducers (finding*) are always
+kept; the rest of the target directory is replaced by the picked files, named by their SHA-1
+like libFuzzer's."""
 import hashlib, os, sys
 
 control, target = sys.argv[1], sys.argv[2]
@@ -26,7 +27,8 @@ for line in lines[2 + nfiles:]:
 
 size = {i: os.path.getsize(f) for i, f in enumerate(files) if os.path.exists(f)}
 cov = {i: c for i, c in cov.items() if i in size}
-keep = [i for i, f in enumerate(files) if os.path.basename(f).startswith("seed-")
+KEPT = ("seed-", "finding")
+keep = [i for i, f in enumerate(files) if os.path.basename(f).startswith(KEPT)
         and os.path.dirname(os.path.abspath(f)) == os.path.abspath(target)]
 covered = set().union(*(cov.get(i, set()) for i in keep)) if keep else set()
 total = set().union(*cov.values())
@@ -45,7 +47,7 @@ print(f"{len(keep)} hand seeds + {len(picked)} picked cover {len(covered)} of {l
 
 data = [open(files[i], "rb").read() for i in picked]
 for name in os.listdir(target):
-    if not name.startswith("seed-"):
+    if not name.startswith(KEPT):
         os.remove(os.path.join(target, name))
 for d in data:
     with open(os.path.join(target, hashlib.sha1(d).hexdigest()), "wb") as f:
