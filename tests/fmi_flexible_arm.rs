@@ -582,3 +582,35 @@ fn the_model_parameter_selects_the_equations() {
         );
     }
 }
+
+/// A step that cannot be finished is reported at the default logging settings, with where and
+/// why, and every error that follows names that cause (the importer's next call is often a
+/// refused fmi2SetReal in StepFailed, which alone would say nothing about the arm).
+#[test]
+fn a_failed_step_is_reported_by_default_and_named_by_later_errors() {
+    let fmu = plant();
+    assert_eq!(fmu.set_real(vr::J_H, 0.0), OK);
+    fmu.initialize();
+    assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
+    assert_eq!(fmu.step(0.0, 2.0), DISCARD);
+    let report = fmu.last_message();
+    assert!(
+        report.starts_with(
+            "fmi2DoStep: the last fmi2DoStep, from t = 0 by h = 2, stopped at t = 0.7"
+        ),
+        "{report}"
+    );
+    assert_eq!(fmu.set_real(vr::TORQUE, 0.0), ERROR);
+    let refusal = fmu.last_message();
+    assert!(
+        refusal.contains("not allowed in state StepFailed"),
+        "{refusal}"
+    );
+    assert!(refusal.contains("stopped at t = 0.7"), "{refusal}");
+    // Still named in the Error state; fmi2Reset forgets it.
+    assert_eq!(fmu.step(0.0, 1e-3), ERROR);
+    assert!(fmu.last_message().contains("stopped at t = 0.7"));
+    assert_eq!(fmi2Reset(fmu.c), OK);
+    assert_eq!(fmu.set_real(vr::THETA, 0.0), ERROR);
+    assert!(!fmu.last_message().contains("stopped at"));
+}

@@ -398,3 +398,26 @@ fn model_exchange_rules_are_enforced_with_the_rule_named() {
     assert_eq!(fmi2GetEventIndicators(fmu.c, std::ptr::null_mut(), 0), OK);
     assert_eq!(fmi2Terminate(fmu.c), OK);
 }
+
+/// Regression (fuzzing, finding 2): a finite state or seed that overflows the equations gave
+/// NaN or infinity with fmi2OK; now fmi2Discard, with the value written and the instance usable.
+#[test]
+fn results_that_overflow_are_discarded_not_ok() {
+    let fmu = plant_me(2, 2.0, 0.0);
+    let mut out = [0.0];
+    assert_eq!(
+        fmi2GetDirectionalDerivative(fmu.c, &DER[4], 1, &X[1], 1, &1.797e308, out.as_mut_ptr()),
+        DISCARD
+    );
+    assert!(out[0].is_infinite());
+    assert_eq!(fmu.set_states(&[8.99e307; NX]), OK);
+    let mut energy = 0.0;
+    assert_eq!(fmi2GetReal(fmu.c, &vr::ENERGY, 1, &mut energy), DISCARD);
+    assert_eq!(
+        fmi2GetDirectionalDerivative(fmu.c, &DER[3], 1, &X[3], 1, &0.0, out.as_mut_ptr()),
+        DISCARD
+    );
+    // Back in range, everything is fine again.
+    assert_eq!(fmu.set_states(&[0.0; NX]), OK);
+    assert_eq!(fmu.get_real(vr::ENERGY), 0.0);
+}

@@ -200,9 +200,9 @@ fn model_exchange_evaluations_allocate_nothing() {
             assert_eq!(plant.set_real(vr::TORQUE, (*t * 7.0).sin()), OK);
             assert_eq!(fmi2SetContinuousStates(plant.c, x.as_ptr(), 6), OK);
             assert_eq!(fmi2GetDerivatives(plant.c, dx.as_mut_ptr(), 6), OK);
-            for k in 0..6 {
+            for state in STATES {
                 let seed = [1.0];
-                let known = [STATES[k]];
+                let known = [state];
                 let s = fmi2GetDirectionalDerivative(
                     plant.c,
                     DERIVATIVES.as_ptr(),

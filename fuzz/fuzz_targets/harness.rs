@@ -63,20 +63,19 @@ pub const OPS: u8 = 50;
 const MAX_VECTOR: usize = 40;
 
 /// Known findings that the harness steers around while they are open, so that fuzzing can look
-/// for new ones; each gets a reproducer in the corpus. Finding 1 (fmi2DoStep with tc + h
-/// overflowing to +inf, after which fmi2LastSuccessfulTime was +inf with fmi2OK) is fixed; its
-/// reproducer, fuzz/corpus/fmi2_calls/finding1-doStep-tc-plus-h-overflows, is replayed by
-/// tests/fuzz_replay.rs.
+/// for new ones; each gets a reproducer in the corpus, replayed by tests/fuzz_replay.rs. None is
+/// open. Finding 1 (fmi2DoStep with tc + h overflowing to +inf, after which
+/// fmi2LastSuccessfulTime was +inf with fmi2OK) is fixed: finding1-doStep-tc-plus-h-overflows.
 ///
-/// Open: finding 2, Real values that are not finite returned with fmi2OK in Model Exchange:
+/// Fixed: finding 2, Real values that are not finite returned with fmi2OK in Model Exchange
+/// (now fmi2Discard, the value written):
 /// (a) fmi2SetContinuousStates accepts any finite x, e.g. 8.99e307 for every state, with fmi2OK;
 /// there fmi2GetDerivatives rightly returns fmi2Discard, but fmi2GetReal (energy, vr 30: NaN) and
 /// fmi2GetDirectionalDerivative (d der(theta_dot) / d theta_dot with seed 0: NaN) return fmi2OK;
 /// (b) fmi2GetDirectionalDerivative returns fmi2OK and -inf when J * seed overflows (seed
-/// 1.8e308 at the start state). Reproducers: corpus/fmi2_calls/finding2-*. The mask keeps the
-/// values the harness passes to fmi2SetContinuousStates and the seeds within +-1e6 (`steer`).
-/// Set this to false once finding 2 is fixed: the reproducers must then replay clean.
-pub const MASK_KNOWN_FINDINGS: bool = true;
+/// 1.8e308 at the start state). Reproducers: corpus/fmi2_calls/finding2-*. While it was open the
+/// mask kept the values passed to fmi2SetContinuousStates and the seeds within +-1e6 (`steer`).
+pub const MASK_KNOWN_FINDINGS: bool = false;
 
 const OK: c_int = 0;
 const ERROR: c_int = 3;

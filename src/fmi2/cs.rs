@@ -76,10 +76,10 @@ impl Instance {
                 self.clock.time = reached;
                 self.clock.last_successful_time = reached;
                 self.state = State::StepFailed;
-                self.log(
-                    Status::Discard,
-                    &format!("fmi2DoStep: stopped at t = {reached}: {stopped}"),
-                );
+                let why = format!("the last fmi2DoStep, from t = {tc} by h = {h}, stopped at t = {reached}: {stopped}");
+                // At any logging setting: without it an importer sees only the refusals that follow.
+                self.report(Status::Discard, &format!("fmi2DoStep: {why}"));
+                self.stopped = Some(why);
                 Status::Discard
             }
         }

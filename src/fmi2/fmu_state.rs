@@ -67,6 +67,7 @@ impl Instance {
                 self.state = s.state;
                 self.x.copy_from_slice(&s.x);
                 self.solver.h_next = s.h_next;
+                self.stopped = None;
                 Status::Ok
             }
             None => self.fail(

@@ -124,6 +124,8 @@ pub struct Instance {
     /// The Co-Simulation stepper (unused in Model Exchange).
     pub(super) solver: Dopri5,
     pub(super) scratch: Scratch,
+    /// Why the last fmi2DoStep stopped short, if it did: every later error names it.
+    pub(super) stopped: Option<String>,
     pub state: State,
     logger: Logger,
     categories: Vec<bool>,
@@ -161,6 +163,7 @@ impl Instance {
             x,
             solver: Dopri5::new(interface.states.len()),
             scratch: Scratch::new(interface),
+            stopped: None,
             state: State::Instantiated,
             logger,
             categories: vec![logging_on; interface.log_categories.len()],
@@ -200,6 +203,17 @@ impl Instance {
         }
     }
 
+    /// Logged whatever the categories say: what an importer must see at the default settings
+    /// (a step that could not be finished, and why).
+    pub fn report(&self, status: Status, message: &str) {
+        let category = match status {
+            Status::Warning => "logStatusWarning",
+            Status::Discard => "logStatusDiscard",
+            _ => return self.log(status, message),
+        };
+        (self.logger)(status, category, message);
+    }
+
     /// The logCalls category: every call that reached the instance, with its status.
     pub fn trace(&self, f: Func, status: Status) {
         if self.calls_on {
@@ -213,7 +227,10 @@ impl Instance {
 
     /// Reports a broken rule: fmi2Error, and the instance enters the Error state (2.1.3).
     pub fn fail(&mut self, f: Func, message: &str) -> Status {
-        self.log(Status::Error, &format!("{}: {message}", f.name()));
+        match &self.stopped {
+            Some(why) => self.log(Status::Error, &format!("{}: {message} ({why})", f.name())),
+            None => self.log(Status::Error, &format!("{}: {message}", f.name())),
+        }
         if self.state != State::Fatal {
             self.state = State::Error;
         }
@@ -347,6 +364,7 @@ impl Instance {
         self.clock = Clock::new(self.interface);
         self.model.start_states(&mut self.x);
         self.solver.h_next = 0.0;
+        self.stopped = None;
         self.state = State::Instantiated;
         Status::Ok
     }
@@ -452,6 +470,7 @@ impl Instance {
     /// rest from the model at x.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
         let f = Func::GetReal;
+        let mut status = Status::Ok;
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let found = match self.check_get(f, BaseType::Real, vr) {
                 Ok(s) => s,
@@ -467,11 +486,27 @@ impl Instance {
                 Role::Model => self.model.get_real(vr, &self.x),
             };
             match value {
-                Some(v) => *slot = v,
+                Some(v) if v.is_finite() => *slot = v,
+                // Found by fuzzing: states an ME importer set may be finite but overflow the
+                // equations. The value is written, and the status says it is not usable.
+                Some(v) => {
+                    *slot = v;
+                    status = self.out_of_range(f, found.var.name, v);
+                }
                 None => return self.unavailable(f, found.var),
             }
         }
-        Status::Ok
+        status
+    }
+
+    /// fmi2Discard for a result that is not finite (2.1.3: the solver may retry elsewhere).
+    pub(super) fn out_of_range(&self, f: Func, name: &str, v: f64) -> Status {
+        let t = self.clock.time;
+        self.log(
+            Status::Discard,
+            &format!("{}: {name} = {v} at t = {t}: the state is outside the range the equations can be evaluated in", f.name()),
+        );
+        Status::Discard
     }
 
     /// A value the model cannot give: its parameters do not describe an arm (the reason), or

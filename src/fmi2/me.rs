@@ -227,6 +227,20 @@ impl Instance {
                 }
             }
         }
-        Status::Ok
+        // Found by fuzzing: a huge state or seed overflows the products; not a usable result.
+        match unknowns
+            .iter()
+            .zip(dv_unknown.iter())
+            .find(|(_, v)| !v.is_finite())
+        {
+            Some((&vr, &v)) => {
+                let name = self
+                    .interface
+                    .find(BaseType::Real, vr)
+                    .map_or("?", |v| v.name);
+                self.out_of_range(f, &format!("the derivative of {name}"), v)
+            }
+            None => Status::Ok,
+        }
     }
 }
