@@ -1,0 +1,37 @@
+"""Where the FMUs are: the ones installed with the package, or those of the source tree."""
+import hashlib
+import os
+import pathlib
+
+_HERE = pathlib.Path(__file__).resolve().parent
+
+
+def _candidates():
+    env = os.environ.get("FLEXARM_FMUS")
+    if env:
+        yield pathlib.Path(env)
+    yield _HERE / "fmus"  # installed by pip (the wheel carries them)
+    yield _HERE.parents[1] / "fmus"  # the source tree (python/flexarm -> repository root)
+
+
+def fmu_dir():
+    """The folder holding FlexibleArm.fmu and ArmController.fmu (FLEXARM_FMUS overrides)."""
+    for folder in _candidates():
+        if (folder / "FlexibleArm.fmu").is_file() and (folder / "ArmController.fmu").is_file():
+            return folder
+    raise FileNotFoundError("FlexibleArm.fmu and ArmController.fmu not found: install the package with pip "
+                            "(it builds them), run scripts/build-fmus.sh in the repository, or set FLEXARM_FMUS")
+
+
+def plant_fmu():
+    """Path of the packaged plant FMU, FlexibleArm.fmu."""
+    return str(fmu_dir() / "FlexibleArm.fmu")
+
+
+def controller_fmu():
+    """Path of the packaged controller FMU, ArmController.fmu."""
+    return str(fmu_dir() / "ArmController.fmu")
+
+
+def digest(path):
+    return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()

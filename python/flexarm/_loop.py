@@ -1,0 +1,291 @@
+"""The closed loop of a plant FMU and a controller FMU, connected by name.
+
+Both FMUs run inside one fmpy container FMU whose native code exchanges the connected values at
+every fixed communication step, so short steps cost no Python round trip each; Python only
+samples the outputs. One container is built per (plant, controller, step) and process, and kept
+for the life of the process."""
+import atexit
+import math
+import os
+import pathlib
+import shutil
+import tempfile
+
+import attrs
+import fmpy
+import numpy as np
+import pandas as pd
+from fmpy.container_fmu.cli import create_container_fmu
+from fmpy.container_fmu.config import Component, Configuration, Connection
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
+
+from . import _fmus
+
+# The items of the two Integer options (names accepted wherever a value is).
+LAWS = {"computed_torque": 1, "composite": 2}
+MODELS = {"paper": 1, "full": 2}
+_ITEMS = {"law": LAWS, "model": MODELS}
+
+_WORK = None
+_LOOPS = {}
+
+
+class SimulationError(RuntimeError):
+    """An FMI call of the loop failed. `status` is the FMI status (2: fmi2Discard, the plant
+    stopped because its state ran away; 3: fmi2Error), `time` the last communication point
+    reached, `result` the samples up to it (a DataFrame)."""
+
+    def __init__(self, message, status, time, result):
+        super().__init__(message)
+        self.status, self.time, self.result = status, time, result
+
+
+def _work_dir():
+    global _WORK
+    if _WORK is None or not _WORK.exists():
+        _WORK = pathlib.Path(tempfile.mkdtemp(prefix=f"flexarm-{os.getpid()}-"))
+        atexit.register(shutil.rmtree, _WORK, True)
+    return _WORK
+
+
+def _container_type(variable):
+    return "Real" if variable.type == "Real" else "Integer" if variable.type in ("Integer", "Enumeration") else None
+
+
+def _as_float64(variable):
+    # fmpy 0.3.32 writes connection types with FMI 2 names ("Real"); its container reads FMI 3 names.
+    return attrs.evolve(variable, type="Float64")
+
+
+@attrs.define
+class _Exposed:
+    name: str
+    type: str  # "Real" or "Integer"
+    vr: int
+    start: object
+    targets: list  # [(role, component variable)]
+
+
+class Loop:
+    """A built container: plant and controller at the fixed communication step `step`.
+
+    `parameters`: every parameter of both FMUs by name (a name the two share sets both; prefix
+    `plant.` or `controller.` to set one only) and the controller's unconnected inputs (held at
+    the value given, else at their start value). `outputs`: every output and local of the plant,
+    and the controller's, by name (`controller.` prefixed where the plant has the same name).
+    `calculated`: the calculated parameters of both, read after initialization."""
+
+    def __init__(self, plant, controller, step):
+        self.plant, self.controller, self.step = str(plant), str(controller), float(step)
+        mds = {"plant": fmpy.read_model_description(self.plant), "controller": fmpy.read_model_description(self.controller)}
+        variables = {role: {v.name: v for v in md.modelVariables} for role, md in mds.items()}
+        components = {role: Component(name=role, filename=pathlib.Path(path), modelDescription=mds[role])
+                      for role, path in (("plant", self.plant), ("controller", self.controller))}
+        pv, cv = variables["plant"], variables["controller"]
+        # Connections by name: plant outputs -> controller inputs, controller outputs -> plant inputs.
+        p_to_c = [n for n, v in cv.items() if v.causality == "input" and n in pv and pv[n].causality == "output"]
+        c_to_p = [n for n, v in pv.items() if v.causality == "input" and n in cv and cv[n].causality == "output"]
+        if not c_to_p:
+            raise ValueError("no controller output has the name of a plant input: nothing drives the plant")
+        self.connected = {"plant->controller": p_to_c, "controller->plant": c_to_p}
+
+        exposed = {}  # parameters (and unconnected inputs) first, then outputs and calculated parameters
+        settable = {role: [v for v in variables[role].values()
+                           if v.causality == "parameter" or (v.causality == "input" and v.name not in
+                                                             (p_to_c if role == "controller" else c_to_p))]
+                    for role in variables}
+        names = list(dict.fromkeys([v.name for v in settable["plant"]] + [v.name for v in settable["controller"]]))
+        for name in names:
+            owners = [role for role in ("plant", "controller") if any(v.name == name for v in settable[role])]
+            kinds = {_container_type(variables[r][name]) for r in owners}
+            if len(kinds) != 1:
+                raise ValueError(f"{name}: the plant and the controller declare it with different types")
+            kind = kinds.pop()
+            if kind is None:
+                continue
+            forms = [(name, owners)] + ([(f"{r}.{name}", [r]) for r in owners] if len(owners) == 2 else [])
+            for exposed_name, roles in forms:
+                exposed[exposed_name] = _Exposed(exposed_name, kind, 0, variables[roles[0]][name].start,
+                                                 [(r, variables[r][name]) for r in roles])
+        self.parameters = dict(exposed)
+        self.outputs, self.calculated = {}, {}
+        for role in ("plant", "controller"):
+            for v in variables[role].values():
+                kind = _container_type(v)
+                if v.causality not in ("output", "local", "calculatedParameter") or kind is None:
+                    continue
+                name = v.name
+                if role == "controller" and name in pv and name not in c_to_p:
+                    name = f"controller.{name}"
+                if name in exposed:
+                    continue
+                exposed[name] = _Exposed(name, kind, 0, None, [(role, v)])
+                (self.calculated if v.causality == "calculatedParameter" else self.outputs)[name] = exposed[name]
+
+        container_vars = [ModelVariable(type="Real", variability="continuous", causality="independent", name="time")]
+        mappings = {}
+        for e in exposed.values():
+            if e.name in self.outputs:
+                mv = ModelVariable(type=e.type, variability="continuous" if e.type == "Real" else "discrete",
+                                   causality="output", initial="calculated", name=e.name)
+            elif e.name in self.calculated:
+                mv = ModelVariable(type=e.type, variability="fixed", causality="calculatedParameter",
+                                   initial="calculated", name=e.name)
+            else:
+                mv = ModelVariable(type=e.type, variability="fixed", causality="parameter", initial="exact",
+                                   name=e.name, start=str(e.start))
+            container_vars.append(mv)
+            mappings[mv] = [(components[r], v) for r, v in e.targets]
+        connections = [Connection(components["plant"], [_as_float64(pv[n]) for n in p_to_c],
+                                  components["controller"], [_as_float64(cv[n]) for n in p_to_c]),
+                       Connection(components["controller"], [_as_float64(cv[n]) for n in c_to_p],
+                                  components["plant"], [_as_float64(pv[n]) for n in c_to_p])]
+        if not p_to_c:
+            connections = connections[1:]
+        md = ModelDescription(fmiVersion="2.0", modelName="FlexarmLoop", instantiationToken="",
+                              defaultExperiment=DefaultExperiment(stopTime="5", stepSize=repr(self.step)),
+                              coSimulation=CoSimulation(fixedInternalStepSize=self.step), modelVariables=container_vars)
+        config = Configuration(parallelDoStep=False, modelDescription=md, components=list(components.values()),
+                               connections=connections, variableMappings=mappings)
+        self.directory = pathlib.Path(tempfile.mkdtemp(prefix="loop-", dir=_work_dir()))
+        self.filename = self.directory.with_suffix(".fmu")
+        create_container_fmu(config, self.directory, self.filename)
+        # The container reads the value references create_container_fmu assigned (1, 2, ...).
+        for mv in container_vars[1:]:
+            target = exposed[mv.name]
+            target.vr = mv.valueReference
+        self.guid = fmpy.read_model_description(str(self.directory / "modelDescription.xml")).guid
+        self._slave = None
+
+    def slave(self):
+        """The container's library, loaded once (each run instantiates a fresh instance)."""
+        if self._slave is None:
+            self._slave = FMU2Slave(guid=self.guid, unzipDirectory=str(self.directory), modelIdentifier="container_fmu",
+                                    instanceName="flexarm")
+        return self._slave
+
+    def value(self, name, value):
+        """The value to set for parameter `name` (law and model accept their item names)."""
+        e = self.parameters[name]
+        base = name.split(".", 1)[-1]
+        if isinstance(value, str):
+            if base not in _ITEMS or value not in _ITEMS[base]:
+                raise ValueError(f"{name}: {value!r} is not one of {sorted(_ITEMS.get(base, {}))}")
+            value = _ITEMS[base][value]
+        if e.type == "Integer":
+            if float(value) != int(value):
+                raise ValueError(f"{name} is an integer parameter, got {value!r}")
+            return int(value)
+        return float(value)
+
+    def run(self, parameters=None, stop=5.0, output_interval=None, outputs=None):
+        parameters = dict(parameters or {})
+        unknown = sorted(set(parameters) - set(self.parameters))
+        if unknown:
+            raise ValueError(f"unknown parameters {unknown}; the loop's are {sorted(self.parameters)}")
+        values = {n: self.value(n, v) for n, v in parameters.items()}
+        # A name shared by both FMUs is set before its qualified forms, so plant.X / controller.X win.
+        order = sorted(values, key=lambda n: "." in n)
+        interval = self.step * max(1, round(2e-4 / self.step)) if output_interval is None else float(output_interval)
+        per = interval / self.step
+        if abs(per - round(per)) > 1e-9 * per or round(per) < 1:
+            raise ValueError(f"output_interval {interval:g} is not a multiple of the step {self.step:g}")
+        n = round(stop / interval)
+        if n < 1 or abs(n * interval - stop) > 1e-9 * stop:
+            raise ValueError(f"stop {stop:g} is not a multiple of the output interval {interval:g}")
+        names = list(self.outputs) if outputs is None else list(outputs)
+        missing = [o for o in names if o not in self.outputs]
+        if missing:
+            raise ValueError(f"unknown outputs {missing}; the loop's are {sorted(self.outputs)}")
+        vrs = [self.outputs[o].vr for o in names]
+        reals = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type == "Real"]
+        ints = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type == "Integer"]
+        data = np.full((n + 1, len(names)), np.nan)
+        times = np.arange(n + 1) * interval
+        slave = self.slave()
+        slave.instantiate()
+        k = -1
+        try:
+            slave.setupExperiment(startTime=0.0)
+            for vr, v in reals:
+                slave.setReal([vr], [v])
+            for vr, v in ints:
+                slave.setInteger([vr], [v])
+            slave.enterInitializationMode()
+            slave.exitInitializationMode()
+            calc_real = [c for c in self.calculated.values() if c.type == "Real"]
+            calculated = dict(zip([c.name for c in calc_real], slave.getReal([c.vr for c in calc_real]))) if calc_real else {}
+            data[0] = slave.getReal(vrs)
+            for k in range(n):
+                slave.doStep(currentCommunicationPoint=k * interval, communicationStepSize=interval)
+                data[k + 1] = slave.getReal(vrs)
+            k = n
+            slave.terminate()
+        except FMICallException as e:
+            frame = pd.DataFrame(data[:max(k, 0) + 1], columns=names)
+            frame.insert(0, "time", times[:max(k, 0) + 1])
+            status = getattr(e, "status", 3)
+            raise SimulationError(f"{e} at t = {max(k, 0) * interval:g} s", status, max(k, 0) * interval, frame) from e
+        finally:
+            slave.fmi2FreeInstance(slave.component)
+        frame = pd.DataFrame(data, columns=names)
+        frame.insert(0, "time", times)
+        settings = {n: self.parameters[n].start for n in self.parameters}
+        settings.update(values)
+        for n in order:
+            if "." not in n:
+                for r, _ in self.parameters[n].targets:
+                    if f"{r}.{n}" in settings:
+                        settings[f"{r}.{n}"] = values[n]
+        frame.attrs.update(parameters=settings, calculated=calculated, step=self.step, stop=float(stop),
+                           output_interval=interval)
+        return frame
+
+
+def _key(path):
+    p = pathlib.Path(path).resolve()
+    s = p.stat()
+    return str(p), s.st_mtime_ns, s.st_size
+
+
+def loop(plant=None, controller=None, step=1e-3):
+    """The Loop of these FMUs at this step, built once per process."""
+    plant = plant or _fmus.plant_fmu()
+    controller = controller or _fmus.controller_fmu()
+    key = (_key(plant), _key(controller), float(step))
+    if key not in _LOOPS:
+        _LOOPS[key] = Loop(plant, controller, step)
+    return _LOOPS[key]
+
+
+def closed_loop(plant=None, controller=None, parameters=None, step=1e-3, stop=5.0, output_interval=None, outputs=None):
+    """Runs plant and controller in closed loop at the fixed communication step `step` from 0 to
+    `stop` and returns the sampled outputs as a pandas DataFrame (column `time` first).
+
+    plant, controller: FMU paths (default: the packaged FlexibleArm.fmu and ArmController.fmu).
+    Any controller whose inputs carry the names of plant outputs (any subset) and whose output
+    carries the name of the plant's input connects; its other inputs keep their start values
+    unless given in `parameters`.
+    parameters: {name: value} for any parameter of either FMU. A name both declare (the arm's
+    J_h, m_payload, ...) is set on both; `plant.J_h` or `controller.J_h` sets one only. `law` and
+    `model` also take their item names ("computed_torque", "composite"; "paper", "full").
+    output_interval: sampling of the outputs, a multiple of `step` (default: the multiple of
+    step nearest 0.2 ms, at least step). outputs: names to sample (default: all).
+
+    The DataFrame's attrs hold the parameters in effect, the calculated parameters (the
+    controller's gains), step, stop and output_interval. Raises SimulationError if an FMI call
+    fails (its `result` holds the samples up to the failure)."""
+    return loop(plant, controller, step).run(parameters, stop=stop, output_interval=output_interval, outputs=outputs)
+
+
+def is_finite(frame):
+    return bool(np.all(np.isfinite(frame.drop(columns="time").to_numpy())))
+
+
+def angle_step(frame):
+    """(theta at t = 0, the reference) of a run of the arm."""
+    p = frame.attrs.get("parameters", {})
+    ref = p.get("theta_ref", math.pi / 2)
+    return float(frame["theta"].iloc[0]), float(ref)

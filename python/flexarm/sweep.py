@@ -1,0 +1,151 @@
+"""Parameter sweeps of the closed loop: serial, on all local cores (processes), or on a Dask
+cluster. Every run is independent (fresh FMU instances, the same inputs), so the three give the
+same DataFrame bit for bit."""
+import itertools
+import math
+import multiprocessing
+import os
+import pathlib
+import sys
+import tempfile
+
+import pandas as pd
+
+from . import _fmus, _loop
+from .metrics import NAMES, metrics
+
+PROGRESS_MIN_RUNS = 20  # a progress bar from this many runs on (progress=None)
+_OUTPUTS = ["theta", "delta[1]", "delta[2]", "torque"]
+
+
+def runs(parameters=None, laws=(1, 2), steps=(1e-3,)):
+    """The list of runs a sweep makes, each {"law": ..., "step": ..., **parameters}.
+
+    parameters: a dict {name: sequence of values} (their grid: every combination), or a list of
+    dicts (the given sets), or None (the defaults). Each is crossed with `laws` (None: the
+    controller's own, for controllers without a `law`) and `steps`; a set that names its own
+    `law` or `step` keeps it."""
+    if parameters is None:
+        sets = [{}]
+    elif isinstance(parameters, dict):
+        names = list(parameters)
+        sets = [dict(zip(names, values)) for values in itertools.product(*(list(parameters[n]) for n in names))]
+    else:
+        sets = [dict(s) for s in parameters]
+    out = []
+    for s in sets:
+        for law in ([s["law"]] if "law" in s else list(laws) if laws is not None else [None]):
+            for step in ([s["step"]] if "step" in s else list(steps)):
+                run = {"law": law} if law is not None else {}
+                run["step"] = float(step)
+                run.update((k, v) for k, v in s.items() if k not in ("law", "step"))
+                out.append(run)
+    return out
+
+
+def _one(task):
+    """One run of a sweep: (index, row). Failures are rows too (status), never exceptions."""
+    index, plant, controller, run, stop, output_interval = task
+    parameters = {k: v for k, v in run.items() if k != "step"}
+    row = dict(run)
+    try:
+        frame = _loop.closed_loop(plant, controller, parameters, step=run["step"], stop=stop,
+                                  output_interval=output_interval, outputs=_OUTPUTS)
+        row.update(metrics(frame), status="ok")
+    except _loop.SimulationError as e:
+        # fmi2Discard: the plant stopped because its state ran away (the loop diverged).
+        row.update({n: math.nan for n in NAMES}, stable=False,
+                   status="diverged" if e.status == 2 else f"error: {e}")
+    return index, row
+
+
+_BLOB_DIR = None
+
+
+def _materialize(blobs):
+    """On a Dask worker: write the FMUs shipped with the sweep once per process, by content."""
+    global _BLOB_DIR
+    if _BLOB_DIR is None:
+        _BLOB_DIR = pathlib.Path(tempfile.mkdtemp(prefix=f"flexarm-fmus-{os.getpid()}-"))
+    paths = {}
+    for role, (digest, name, data) in blobs.items():
+        path = _BLOB_DIR / digest / name
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(".part")
+            tmp.write_bytes(data)
+            tmp.rename(path)
+        paths[role] = str(path)
+    return paths
+
+
+def _one_shipped(task, blobs):
+    paths = _materialize(blobs)
+    index, _, _, run, stop, output_interval = task
+    return _one((index, paths["plant"], paths["controller"], run, stop, output_interval))
+
+
+def _bar(total, progress):
+    if progress is None:
+        progress = total >= PROGRESS_MIN_RUNS and sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm.auto import tqdm
+    return tqdm(total=total, desc="flexarm sweep", unit="run")
+
+
+def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, controller=None, client=None,
+          processes=None, progress=None, output_interval=None):
+    """Runs the closed loop over a grid or list of parameter sets (see runs()) and returns a
+    pandas DataFrame: one row per run, in the order of runs(), with the run's law, step and
+    parameters, then the study's metrics (flexarm.metrics.NAMES) and `status` ("ok",
+    "diverged": the plant stopped a step because its state ran away, or "error: ...").
+
+    Where it runs: `client` (a dask.distributed.Client) sends the runs to that cluster, with the
+    FMUs shipped to the workers (they need flexarm installed, not the FMUs); else `processes`
+    local processes (default: every core this process may use; 1 runs in this process).
+    progress: a tqdm bar (None: on a terminal, from PROGRESS_MIN_RUNS runs on)."""
+    plant = str(plant or _fmus.plant_fmu())
+    controller = str(controller or _fmus.controller_fmu())
+    todo = runs(parameters, laws, steps)
+    tasks = [(i, plant, controller, run, float(stop), output_interval) for i, run in enumerate(todo)]
+    rows = [None] * len(tasks)
+    bar = _bar(len(tasks), progress)
+    try:
+        if client is not None:
+            from dask.distributed import as_completed
+            blobs = {role: (_fmus.digest(path), pathlib.Path(path).name, pathlib.Path(path).read_bytes())
+                     for role, path in (("plant", plant), ("controller", controller))}
+            shipped = client.scatter([blobs], broadcast=True, hash=False)[0]
+            futures = client.map(_one_shipped, tasks, blobs=shipped, pure=False)
+            for future in as_completed(futures):
+                i, row = future.result()
+                rows[i] = row
+                if bar is not None:
+                    bar.update()
+        else:
+            if not processes:
+                processes = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+            processes = max(1, min(processes, len(tasks)))
+            if processes == 1:
+                results = map(_one, tasks)
+                pool = None
+            else:
+                method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
+                pool = multiprocessing.get_context(method).Pool(processes)
+                results = pool.imap_unordered(_one, tasks, chunksize=1)
+            try:
+                for i, row in results:
+                    rows[i] = row
+                    if bar is not None:
+                        bar.update()
+            finally:
+                if pool is not None:
+                    pool.close()
+                    pool.join()
+    finally:
+        if bar is not None:
+            bar.close()
+    frame = pd.DataFrame(rows)
+    frame.attrs.update(stop=float(stop), plant=plant, controller=controller)
+    return frame
