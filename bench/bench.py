@@ -21,16 +21,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
 FMUS = ROOT / "fmus"
-sys.path.insert(0, str(ROOT / "study"))
 sys.path.insert(0, str(ROOT / "bench"))
-import closed_loop  # noqa: E402
+sys.path.insert(0, str(ROOT / "python"))
+import flexarm  # noqa: E402
 import scipy_arm  # noqa: E402
 
 QUICK = "--quick" in sys.argv
 CASES = [(2.0, "computed_torque", 1e-3), (2.0, "composite", 1e-3), (0.0, "computed_torque", 2e-4),
          (0.0, "composite", 2e-6)]
 LAWS = {"computed_torque": 1, "composite": 2}
-MEASURED = closed_loop.MEASURED
+MEASURED = ["theta", "theta_dot", "delta[1]", "delta[2]", "delta_dot[1]", "delta_dot[2]"]
 
 
 def timed(f, repeat=1):
@@ -107,11 +107,11 @@ def main():
                 c.update(hold_effect_theta=abs(nat["theta_end"] - ref.y[0, -1]),
                          hold_effect_delta1=abs(nat["delta1_end"] - ref.y[1, -1]))
             # fmpy container FMU: the study's native master loop.
-            container = closed_loop.build_container(FMUS / "FlexibleArm.fmu", FMUS / "ArmController.fmu", h,
-                                                    pathlib.Path(tmp) / f"loop_{J_h}_{law}.fmu")
+            fmus = (str(FMUS / "FlexibleArm.fmu"), str(FMUS / "ArmController.fmu"))
+            flexarm.loop(*fmus, step=h)  # built once, outside the timing
             t_cont = 0.5 if QUICK else 5.0
-            wall, res = timed(lambda: closed_loop.simulate(container, J_h, LAWS[law], stop_time=t_cont,
-                                                           output_interval=max(h, 1e-3)))
+            wall, res = timed(lambda: flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law}, step=h,
+                                                          stop=t_cont, output_interval=max(h, 1e-3)))
             c.update(container_wall=wall * 5.0 / t_cont, container_horizon=t_cont)
             # Plain fmpy FMU2Slave loop in Python.
             t_py = {1e-3: 5.0, 2e-4: 1.0, 2e-6: 0.02}[h] * (0.1 if QUICK else 1.0)

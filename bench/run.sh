@@ -9,3 +9,5 @@ bash scripts/env.sh
 cargo bench --bench native -- "$@"
 cargo run --quiet --release --bin package
 "$root/.venv/bin/python" bench/bench.py "$@"
+# flexarm.sweep: 400 closed-loop runs serial, on 2 processes and on a Dask LocalCluster (bench/out/sweep.md).
+"$root/.venv/bin/python" bench/sweep.py "$@"

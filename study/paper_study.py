@@ -5,7 +5,8 @@ and composite control, run as a co-simulation of fmus/FlexibleArm.fmu and fmus/A
 For each case it finds the largest stable communication step of the sampled loop, runs the
 case at a step well inside it (checked by a run at twice the step), and writes to the output
 folder: results.md (the table beside the paper's numbers), results.json, and the paper's
-figures 3 to 22 as PNG, computed torque and composite side by side.
+figures 3 to 22 as PNG, computed torque and composite side by side, and index.html
+(all of it on one page, to look at).
 
     python study/paper_study.py [--out out/study] [--fmus fmus]
 """
@@ -14,15 +15,17 @@ import json
 import math
 import pathlib
 import sys
-import tempfile
 import time
 
-import fmpy
 import numpy as np
-from fmpy.fmi2 import FMU2Slave
 
-sys.path.insert(0, str(pathlib.Path(__file__).parent))
-import closed_loop  # noqa: E402
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+try:
+    import flexarm
+except ImportError:  # not installed: the package of this tree
+    sys.path.insert(0, str(HERE.parent / "python"))
+    import flexarm
 import stability  # noqa: E402
 
 LAWS = {"computed_torque": 1, "composite": 2}
@@ -44,23 +47,11 @@ SETTLE_FRACTION = 0.05  # settled: |delta_1| stays below 5 % of its peak
 NICE_STEPS = [1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6, 5e-7]
 
 
-def controller_gains(controller_fmu, J_h):
+def controller_gains(fmus, J_h):
     """The fast gains the controller FMU calculates (its calculated parameters)."""
-    md = fmpy.read_model_description(controller_fmu)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(controller_fmu),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="design")
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.setReal([vr["J_h"]], [J_h])
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    names = ["k_pf[1]", "k_pf[2]", "k_vf[1]", "k_vf[2]", "epsilon", "fast_pole_max"]
-    values = dict(zip(names, slave.getReal([vr[n] for n in names])))
-    slave.terminate()
-    slave.freeInstance()
-    return {"k_pf": [values["k_pf[1]"], values["k_pf[2]"]], "k_vf": [values["k_vf[1]"], values["k_vf[2]"]],
-            "epsilon": values["epsilon"], "fast_pole_max": values["fast_pole_max"]}
+    c = flexarm.closed_loop(*fmus, parameters={"J_h": J_h}, step=1e-3, stop=1e-3).attrs["calculated"]
+    return {"k_pf": [c["k_pf[1]"], c["k_pf[2]"]], "k_vf": [c["k_vf[1]"], c["k_vf[2]"]],
+            "epsilon": c["epsilon"], "fast_pole_max": c["fast_pole_max"]}
 
 
 def chosen_step(bound):
@@ -68,35 +59,25 @@ def chosen_step(bound):
     return next(h for h in NICE_STEPS if h <= bound / 3)
 
 
-def crossing(t, y, level):
-    i = int(np.argmax(y >= level))
-    return t[i - 1] + (level - y[i - 1]) / (y[i] - y[i - 1]) * (t[i] - t[i - 1])
-
-
 def metrics(result):
-    t, theta, d1, d2 = result["time"], result["theta"], result["delta[1]"], result["delta[2]"]
-    i1, i2 = int(np.argmax(np.abs(d1))), int(np.argmax(np.abs(d2)))
-    above = np.nonzero(np.abs(d1) > SETTLE_FRACTION * abs(d1[i1]))[0]
-    late = t >= 4.0
-    return {
-        "delta1_peak": float(d1[i1]), "delta1_peak_time": float(t[i1]),
-        "delta2_peak": float(d2[i2]), "delta2_peak_time": float(t[i2]),
-        "rise_time": float(crossing(t, theta, 0.9 * THETA_REF) - crossing(t, theta, 0.1 * THETA_REF)),
-        "settling_time": float(t[above[-1] + 1]) if above[-1] + 1 < len(t) else float(t[-1]),
-        "delta1_after_4s": float(np.max(np.abs(d1[late])) / abs(d1[i1])),
-        "theta_final": float(theta[-1]),
-    }
+    m = flexarm.metrics(result, theta_ref=THETA_REF, settle_fraction=SETTLE_FRACTION)
+    return {k: m[k] for k in ("delta1_peak", "delta1_peak_time", "delta2_peak", "delta2_peak_time", "rise_time",
+                              "settling_time", "delta1_after_4s", "theta_final")}
 
 
-def growth(container, J_h, law, h, horizon=2.0):
+def growth(fmus, J_h, law, h, horizon=2.0):
     """How much the sampled loop's deflection grows at step h: the FMUs run `horizon` seconds,
-    and the result is max |delta_1| over the last quarter over that of the first (infinite when a
-    step fails because the state ran away). Below 1 the loop settles."""
+    and the result is max |delta_1| over the last quarter over that of the first (infinite when
+    the plant stops a step with fmi2Discard because its state ran away; any other FMI failure
+    is an error of the study, not a verdict). Below 1 the loop settles."""
     interval = h * max(1, round(1e-3 / h))
     try:
-        r = closed_loop.simulate(container, J_h, LAWS[law], stop_time=interval * round(horizon / interval),
-                                 output_interval=interval)
-    except fmpy.fmi1.FMICallException:
+        r = flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law}, step=h,
+                                stop=interval * round(horizon / interval), output_interval=interval,
+                                outputs=["theta", "delta[1]", "delta[2]"])
+    except flexarm.SimulationError as e:
+        if e.status != 2:
+            raise
         return math.inf
     d1 = np.asarray(r["delta[1]"])
     quarter = len(d1) // 4
@@ -105,25 +86,22 @@ def growth(container, J_h, law, h, horizon=2.0):
     return float(np.max(np.abs(d1[-quarter:])) / np.max(np.abs(d1[:quarter])))
 
 
-def run_case(fmus, work, J_h, law, log):
-    gains = controller_gains(fmus / "ArmController.fmu", J_h)
+def run_case(fmus, J_h, law, log):
+    fmus = (str(fmus / "FlexibleArm.fmu"), str(fmus / "ArmController.fmu"))
+    gains = controller_gains(fmus, J_h)
     bound, F = stability.largest_stable_step(law, J_h, gains)
     h = chosen_step(bound)
     A, B = stability.plant_matrices(J_h)
     check, radius = {}, {}
     for factor in (0.8, 1.25):
         probe = bound * factor
-        container = closed_loop.build_container(fmus / "FlexibleArm.fmu", fmus / "ArmController.fmu", probe,
-                                                work / f"probe_{J_h}_{law}_{factor}.fmu")
-        check[factor] = growth(container, J_h, law, probe)
+        check[factor] = growth(fmus, J_h, law, probe)
         radius[factor] = float(stability.spectral_radius(A, B, F, probe))
     runs = {}
     for step in (h, 2 * h):
-        container = closed_loop.build_container(fmus / "FlexibleArm.fmu", fmus / "ArmController.fmu", step,
-                                                work / f"loop_{J_h}_{law}_{step:g}.fmu")
-        interval = step * max(1, round(2e-4 / step))
         start = time.perf_counter()
-        runs[step] = (closed_loop.simulate(container, J_h, LAWS[law], output_interval=interval), time.perf_counter() - start)
+        runs[step] = (flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law}, step=step, stop=5.0),
+                      time.perf_counter() - start)
     result, wall = runs[h]
     m, m2 = metrics(result), metrics(runs[2 * h][0])
     drift = max(abs(m[k] / m2[k] - 1) for k in ("delta1_peak", "delta2_peak", "rise_time"))
@@ -137,7 +115,7 @@ def run_case(fmus, work, J_h, law, log):
 
 def delta2_sampling_note(result):
     """How the first delta_2 peak reads when the history is sampled coarsely (as a plot does)."""
-    t, d2 = result["time"], result["delta[2]"]
+    t, d2 = result["time"].to_numpy(), result["delta[2]"].to_numpy()
     dt = t[1] - t[0]
     note = {}
     for every in (1e-3, 5e-3, 8e-3, 1e-2, 2e-2):
@@ -241,6 +219,69 @@ def table(cases, sampling):
     return "\n".join(rows), "\n".join(steps), "\n".join(gains), why, all(verdicts), verdicts
 
 
+STEPS_TEXT = ("The loop is sampled: the torque is held over each communication step. The largest stable step is that "
+              "of the loop linearized about rest (spectral radius of the zero-order-hold closed loop, study/stability.py), "
+              "checked by running the FMUs for 2 s at 0.8 and 1.25 times it (growth: largest |delta_1| of the last "
+              "quarter over that of the first; inf: the state ran away and the plant stopped the step). Computed torque "
+              "with joint inertia leaves the flexible modes almost undamped, so past its bound the loop is unstable by "
+              "a hair (spectral radius 1.00004 per step: growth by e in about 26,000 steps) and 2 s cannot show it; the "
+              "other cases diverge at once. Each case then runs at the largest round step below a third of its bound; "
+              "the last columns give how much the peaks and rise time move at twice that step.")
+CAPTIONS = {"delta1": "first modal variable delta_1", "delta2": "second modal variable delta_2",
+            "tip_x": "tip position along X_0", "torque": "control torque T", "theta": "joint angle theta"}
+
+
+def html_report(out, cases, sampling, figures_written, elapsed):
+    """out/index.html: the paper's table beside ours, the fast gains, the communication-step
+    analysis and every figure (the same content as results.md, to look at)."""
+    page = flexarm.Page("The paper's numerical example, reproduced by co-simulation of the FMUs")
+    page.paragraph("Paper: \u201cEffect of the joint inertia on selection of under-actuated control algorithm for "
+                   "flexible-link manipulators\u201d, section 4: the 0 to 90 degree step of the one-link flexible arm "
+                   f"with (J_h = 2) and without (J_h = 0) joint inertia. Generated by study/paper_study.py in {elapsed:.1f} s.")
+    page.heading("The paper's numbers beside the FMUs'")
+    rows = []
+    for c in cases:
+        key, name = (c["J_h"], c["law"]), f"J_h = {c['J_h']:g}, {c['law'].replace('_', ' ')}"
+        for quantity, fmt in (("delta1_peak", ".4g"), ("delta2_peak", ".3g"), ("rise_time", ".3f")):
+            paper, ours = PAPER[key][quantity], c["metrics"][quantity]
+            rows.append([name, quantity.replace("_", " "), f"{paper:{fmt}}", f"{ours:{fmt}}",
+                         f"{(ours / paper - 1) * 100:+.1f} %", "yes" if abs(ours / paper - 1) <= TOLERANCE else "NO"])
+        m, claim = c["metrics"], PAPER_SETTLING[key]
+        ok = (m["delta1_after_4s"] > SETTLE_FRACTION) if "after 4 s" in claim else (m["settling_time"] < 1.8)
+        rows.append([name, "oscillation", claim, f"settles at {m['settling_time']:.2f} s; after 4 s "
+                     f"{m['delta1_after_4s'] * 100:.1f} % of the peak", "", "yes" if ok else "NO"])
+    page.table(["case", "quantity", "paper", "FMUs", "difference", "within 5 %"], rows, flag=lambda r: r[-1] == "NO")
+    worst = next(c for c in cases if (c["J_h"], c["law"]) == (2.0, "computed_torque"))["metrics"]
+    page.paragraph(f"The one number outside 5 %, the delta_2 peak of computed torque with joint inertia, is the second "
+                   f"mode's first response to the torque step at t = 0 ({worst['delta2_peak']:.3g} m at "
+                   f"{worst['delta2_peak_time'] * 1e3:.1f} ms). Read off a plot, that transient depends on the sampling: "
+                   + ", ".join(f"every {k * 1e3:g} ms it reads {v:.3g} m" for k, v in sampling.items()) + ".")
+    page.heading("Fast gains")
+    printed = {2.0: "-0.1772, -2.8513 / -2.9389, -2.4436", 0.0: "-0.4380, -17.6052 / -2.9425, -2.0143"}
+    page.table(["J_h", "k_pf (FMU)", "k_vf (FMU)", "paper: k_pf / k_vf"],
+               [[f"{c['J_h']:g}", ", ".join(f"{g:.4f}" for g in c["gains"]["k_pf"]),
+                 ", ".join(f"{g:.4f}" for g in c["gains"]["k_vf"]), printed[c["J_h"]]] for c in cases[::2]])
+    page.heading("Communication steps")
+    page.paragraph(STEPS_TEXT)
+    page.table(["case", "largest stable step", "spectral radius at 0.8x / 1.25x", "FMUs: growth over 2 s at 0.8x / 1.25x",
+                "step used", "change at 2x step", "wall time"],
+               [[f"J_h = {c['J_h']:g}, {c['law'].replace('_', ' ')}", f"{c['stable_step']:.3g} s",
+                 f"{c['radius'][0.8]:.6f} / {c['radius'][1.25]:.6f}", f"{c['growth'][0.8]:.3g} / {c['growth'][1.25]:.3g}",
+                 f"{c['step']:g} s", f"{c['change_at_double_step'] * 100:.3f} %", f"{c['wall_time']:.2f} s"] for c in cases])
+    page.heading("Figures")
+    for name in figures_written:
+        if name.startswith("fig"):
+            first, last = name[3:5], name[6:8]
+            slug = name[9:].split("_with")[0]
+            inertia = "without" if "without" in name else "with"
+            caption = (f"Figs. {int(first)} and {int(last)}: {CAPTIONS.get(slug, slug)}, {inertia} joint inertia; "
+                       "computed torque (left) and composite control (right)")
+        else:
+            caption = "delta_2 of computed torque with joint inertia over the first 0.3 s: the torque step's first response"
+        page.figure(name, caption)
+    return page.write(out)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/study")
@@ -250,11 +291,10 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     cases, results = [], {}
-    with tempfile.TemporaryDirectory(prefix="flexarm-study-") as tmp:
-        for J_h, law in CASES:
-            case, result = run_case(fmus, pathlib.Path(tmp), J_h, law, print)
-            cases.append(case)
-            results[(J_h, law)] = result
+    for J_h, law in CASES:
+        case, result = run_case(fmus, J_h, law, print)
+        cases.append(case)
+        results[(J_h, law)] = result
     sampling = delta2_sampling_note(results[(2.0, "computed_torque")])
     comparison, steps, gains, why, all_ok, verdicts = table(cases, sampling)
     written = figures(out, results)
@@ -272,6 +312,7 @@ def main(argv=None):
               "the last columns give how much the peaks and rise time move at twice that step.\n\n"
               f"{steps}\n\n## Figures\n\n" + "\n".join(f"- {w}" for w in written) + "\n")
     (out / "results.md").write_text(report)
+    html_report(out, cases, sampling, written, elapsed)
     (out / "results.json").write_text(json.dumps({"cases": cases, "delta2_sampling": {str(k): v for k, v in sampling.items()},
                                                   "within_tolerance": verdicts, "elapsed": elapsed}, indent=2))
     print(report)

@@ -8,6 +8,7 @@ import atexit
 import math
 import os
 import pathlib
+import re
 import shutil
 import tempfile
 
@@ -18,7 +19,8 @@ import pandas as pd
 from fmpy.container_fmu.cli import create_container_fmu
 from fmpy.container_fmu.config import Component, Configuration, Connection
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
 
 from . import _fmus
@@ -30,6 +32,15 @@ _ITEMS = {"law": LAWS, "model": MODELS}
 
 _WORK = None
 _LOOPS = {}
+
+
+_DISCARD = re.compile(r"-> fmi2Discard")
+
+
+class _Failed(Exception):
+    def __init__(self, call, status, k, data):
+        super().__init__(call)
+        self.call, self.status, self.k, self.data = call, status, k, data
 
 
 class SimulationError(RuntimeError):
@@ -166,6 +177,47 @@ class Loop:
                                     instanceName="flexarm")
         return self._slave
 
+    def _execute(self, reals, ints, n, interval, vrs, messages=None):
+        """One run of the container; raises _Failed. With `messages` (a list), the FMUs log and
+        their messages of status fmi2Discard or worse are appended to it."""
+        data = np.full((n + 1, len(vrs)), np.nan)
+        slave = self.slave()
+        if messages is None:
+            slave.instantiate()
+        else:
+            def log(env, name, status, category, message):
+                if status >= 2:
+                    messages.append(message.decode(errors="replace"))
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(log)
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            slave.instantiate(callbacks=callbacks, loggingOn=True)
+        k, call = 0, "fmi2Instantiate"
+        try:
+            slave.setupExperiment(startTime=0.0)
+            for vr, v in reals:
+                slave.setReal([vr], [v])
+            for vr, v in ints:
+                slave.setInteger([vr], [v])
+            call = "initialization"
+            slave.enterInitializationMode()
+            slave.exitInitializationMode()
+            calc = [c for c in self.calculated.values() if c.type == "Real"]
+            calculated = dict(zip([c.name for c in calc], slave.getReal([c.vr for c in calc]))) if calc else {}
+            data[0] = slave.getReal(vrs)
+            call = "fmi2DoStep"
+            for k in range(n):
+                slave.doStep(currentCommunicationPoint=k * interval, communicationStepSize=interval)
+                data[k + 1] = slave.getReal(vrs)
+            k = n
+            slave.terminate()
+        except FMICallException as e:
+            raise _Failed(call, getattr(e, "status", 3), k, data) from e
+        finally:
+            slave.fmi2FreeInstance(slave.component)
+        return data, calculated
+
     def value(self, name, value):
         """The value to set for parameter `name` (law and model accept their item names)."""
         e = self.parameters[name]
@@ -202,37 +254,26 @@ class Loop:
         vrs = [self.outputs[o].vr for o in names]
         reals = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type == "Real"]
         ints = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type == "Integer"]
-        data = np.full((n + 1, len(names)), np.nan)
         times = np.arange(n + 1) * interval
-        slave = self.slave()
-        slave.instantiate()
-        k = -1
         try:
-            slave.setupExperiment(startTime=0.0)
-            for vr, v in reals:
-                slave.setReal([vr], [v])
-            for vr, v in ints:
-                slave.setInteger([vr], [v])
-            slave.enterInitializationMode()
-            slave.exitInitializationMode()
-            calc_real = [c for c in self.calculated.values() if c.type == "Real"]
-            calculated = dict(zip([c.name for c in calc_real], slave.getReal([c.vr for c in calc_real]))) if calc_real else {}
-            data[0] = slave.getReal(vrs)
-            for k in range(n):
-                slave.doStep(currentCommunicationPoint=k * interval, communicationStepSize=interval)
-                data[k + 1] = slave.getReal(vrs)
-            k = n
-            slave.terminate()
-        except FMICallException as e:
-            frame = pd.DataFrame(data[:max(k, 0) + 1], columns=names)
-            frame.insert(0, "time", times[:max(k, 0) + 1])
-            status = getattr(e, "status", 3)
-            raise SimulationError(f"{e} at t = {max(k, 0) * interval:g} s", status, max(k, 0) * interval, frame) from e
-        finally:
-            slave.fmi2FreeInstance(slave.component)
+            data, calculated = self._execute(reals, ints, n, interval, vrs)
+        except _Failed as failed:
+            # The container reports a component's fmi2Discard as fmi2Error. Run again (the same
+            # inputs fail the same way) with logging on to learn which FMU said what.
+            try:
+                self._execute(reals, ints, n, interval, vrs, messages := [])
+            except _Failed:
+                pass
+            discard = [m for m in messages if _DISCARD.search(m)]
+            status = 2 if discard else failed.status
+            detail = [m for m in messages if not _DISCARD.search(m)][-1:] + discard[-1:]
+            frame = pd.DataFrame(failed.data[:failed.k + 1], columns=names)
+            frame.insert(0, "time", times[:failed.k + 1])
+            raise SimulationError(f"{failed.call} failed at t = {failed.k * interval:g} s"
+                                  + (": " + "; ".join(detail) if detail else ""), status, failed.k * interval, frame)
         frame = pd.DataFrame(data, columns=names)
         frame.insert(0, "time", times)
-        settings = {n: self.parameters[n].start for n in self.parameters}
+        settings = {n: _number(self.parameters[n].start) for n in self.parameters}
         settings.update(values)
         for n in order:
             if "." not in n:
@@ -242,6 +283,14 @@ class Loop:
         frame.attrs.update(parameters=settings, calculated=calculated, step=self.step, stop=float(stop),
                            output_interval=interval)
         return frame
+
+
+def _number(text):
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return text
+    return int(value) if value.is_integer() and "." not in str(text) and "e" not in str(text).lower() else value
 
 
 def _key(path):
