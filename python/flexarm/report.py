@@ -42,6 +42,7 @@ class Page:
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / "index.html"
         path.write_text(f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+                        '<link rel="icon" href="data:,">'
                         f"<title>{html.escape(self.title)}</title><style>{STYLE}</style></head><body>\n"
                         + "\n".join(self.parts) + "\n</body></html>\n")
         return path
