@@ -1,5 +1,6 @@
 //! Packages every model of the library as `fmus/<Model>.fmu`:
-//! modelDescription.xml, binaries/linux64/<Model>.so, documentation/index.html.
+//! modelDescription.xml, binaries/<platform>/<Model>.<so|dll|dylib>, documentation/index.html,
+//! where <platform> is the FMI 2.0 folder of the host it runs on (linux64, win64, darwin64).
 //!
 //! build.rs cannot do this (it runs before the cdylib exists), so this binary first has cargo
 //! build the cdylib in the same profile, then zips it.
@@ -27,7 +28,25 @@ fn build_cdylib(release: bool) -> PathBuf {
         .unwrap_or_else(|_| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"));
     target
         .join(if release { "release" } else { "debug" })
-        .join("libflexarm_fmu.so")
+        .join(format!(
+            "{}flexarm_fmu{}",
+            std::env::consts::DLL_PREFIX,
+            std::env::consts::DLL_SUFFIX
+        ))
+}
+
+/// The FMI 2.0 platform folder (section 2.1.1 of the standard) of the host: the cdylib is built
+/// for it, so that is where the FMU carries it.
+fn platform_folder() -> &'static str {
+    match (std::env::consts::OS, std::env::consts::ARCH) {
+        ("linux", "x86_64") => "linux64",
+        ("linux", "x86") => "linux32",
+        ("windows", "x86_64") => "win64",
+        ("windows", "x86") => "win32",
+        // FMI 2.0 has one macOS folder; importers (fmpy among them) use it on arm64 as well.
+        ("macos", _) => "darwin64",
+        (os, arch) => panic!("no FMI 2.0 platform folder for {os} on {arch}"),
+    }
 }
 
 fn html_escape(s: &str) -> String {
@@ -103,7 +122,12 @@ fn package(interface: &Interface, library: &[u8], out_dir: &Path) -> PathBuf {
             interface.model_description.as_bytes(),
         ),
         (
-            format!("binaries/linux64/{}.so", interface.model_identifier),
+            format!(
+                "binaries/{}/{}{}",
+                platform_folder(),
+                interface.model_identifier,
+                std::env::consts::DLL_SUFFIX
+            ),
             library,
         ),
         ("documentation/index.html".into(), doc.as_bytes()),
