@@ -36,22 +36,64 @@ def timed(f):
     return time.perf_counter() - t0, out
 
 
+def cpu_timed(f):
+    """CPU seconds of this process (the FMUs run in it): what a run costs whatever else runs."""
+    t0 = time.process_time()
+    out = f()
+    return time.process_time() - t0, out
+
+
+def children_cpu():
+    t = os.times()
+    return t.children_user + t.children_system
+
+
+def workers_cpu(client):
+    def cpu():
+        import psutil
+        t = psutil.Process().cpu_times()
+        return t.user + t.system
+    return sum(client.run(cpu).values())
+
+
+def fmu_alone(path, n):
+    """CPU time of instantiate + initialize + free of one FMU by itself (the controller's
+    initialization is its Riccati design)."""
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+    md = fmpy.read_model_description(path)
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="alone")
+
+    def once():
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        slave.terminate()
+        slave.fmi2FreeInstance(slave.component)
+    once()
+    return statistics.median(cpu_timed(once)[0] for _ in range(n))
+
+
 def breakdown(n=20):
     """Per run, serial in this process: instantiate + initialize (controller's Riccati design) +
     one step; the whole run with the sampling of the outputs; the metrics."""
     lp = flexarm.loop(step=STEP)
     params = {"J_h": 1.0, "law": 2}
-    init = [timed(lambda: lp.run(params, stop=STEP, output_interval=STEP, outputs=["theta", "delta[1]", "delta[2]"]))[0]
+    init = [cpu_timed(lambda: lp.run(params, stop=STEP, output_interval=STEP, outputs=["theta", "delta[1]", "delta[2]"]))[0]
             for _ in range(n)]
-    full = [timed(lambda: lp.run(params, stop=STOP, output_interval=STEP, outputs=["theta", "delta[1]", "delta[2]", "torque"]))
+    full = [cpu_timed(lambda: lp.run(params, stop=STOP, output_interval=STEP, outputs=["theta", "delta[1]", "delta[2]", "torque"]))
             for _ in range(n)]
     frame = full[-1][1]
-    metric = [timed(lambda: flexarm.metrics(frame))[0] for _ in range(n)]
+    metric = [cpu_timed(lambda: flexarm.metrics(frame))[0] for _ in range(n)]
     steps = int(round(STOP / STEP))
     # The native cost of the same 5000 closed-loop steps (container's C loop and both FMUs),
     # measured by running with one output sample at the end only.
-    native = [timed(lambda: lp.run(params, stop=STOP, output_interval=STOP, outputs=["theta"]))[0] for _ in range(n)]
-    return {"instantiate_initialize_one_step": statistics.median(init), "run_sampled_every_step": statistics.median([w for w, _ in full]),
+    native = [cpu_timed(lambda: lp.run(params, stop=STOP, output_interval=STOP, outputs=["theta"]))[0] for _ in range(n)]
+    design = fmu_alone(flexarm.controller_fmu(), n)
+    plant_init = fmu_alone(flexarm.plant_fmu(), n)
+    return {"controller_alone": design, "plant_alone": plant_init, "instantiate_initialize_one_step": statistics.median(init), "run_sampled_every_step": statistics.median([w for w, _ in full]),
             "run_one_sample": statistics.median(native), "metrics": statistics.median(metric), "steps": steps}
 
 
@@ -61,18 +103,26 @@ def main():
     n = len(todo)
     result = {"runs": n, "step": STEP, "stop": STOP, "cores": os.cpu_count(), "load_before": load()}
     flexarm.loop(step=STEP)  # the container, built once before any timing (forked workers inherit it)
+    c0 = time.process_time()
     wall1, serial = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, processes=1, progress=False))
+    cpu1 = time.process_time() - c0
     result["load_after_serial"] = load()
+    c0, k0 = time.process_time(), children_cpu()
     wall2, local = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, processes=2, progress=False))
+    cpu2 = time.process_time() - c0 + children_cpu() - k0
     result["load_after_local"] = load()
     from dask.distributed import Client, LocalCluster
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         cold, dask1 = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, client=client, progress=False))
+        w0 = workers_cpu(client)
         wall3, dask2 = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, client=client, progress=False))
+        cpu3 = workers_cpu(client) - w0
     result["load_after_dask"] = load()
     for other in (local, dask1, dask2):
         pd.testing.assert_frame_equal(serial, other, check_exact=True)
+    result.update(cpu_serial=cpu1, cpu_local_2=cpu2, cpu_dask_2_workers=cpu3,
+                  projected_local=2 * cpu1 / cpu2, projected_dask=2 * cpu1 / cpu3)
     result.update(serial=wall1, local_2=wall2, dask_2_cold=cold, dask_2=wall3,
                   speedup_local=wall1 / wall2, speedup_dask=wall1 / wall3, identical=True,
                   ok_runs=int((serial["status"] == "ok").sum()), breakdown=breakdown(5 if QUICK else 20))
@@ -93,15 +143,22 @@ def main():
         f"| Dask LocalCluster, 2 worker processes (warm) | {wall3:.2f} s | {wall1 / wall3:.2f}x | >= 1.6x: {'met' if wall1 / wall3 >= 1.6 else 'NOT met'} |",
         f"| the same, first sweep (workers build their container) | {cold:.2f} s | {wall1 / cold:.2f}x | |", "",
         "The three DataFrames are identical bit for bit (pandas assert_frame_equal, check_exact).", "",
-        "Where one run's time goes (serial, medians):", "",
-        f"- instantiate + initialize (the controller's Riccati design) + one step: {b['instantiate_initialize_one_step'] * 1e3:.2f} ms",
+        "Wall-clock speedups need the machine to itself. What does not depend on the load is the CPU time each "
+        f"sweep consumed: serial {cpu1:.2f} s; on 2 local processes {cpu2:.2f} s in all (parent and workers); on the "
+        f"2 Dask workers {cpu3:.2f} s (the client's own share not counted). With the work spread evenly over 2 idle "
+        f"cores ({n} runs of ~{cpu1 / n * 1e3:.0f} ms, handed out one at a time), the speedup is at most 2 x serial CPU / "
+        f"parallel CPU: {2 * cpu1 / cpu2:.2f}x on local processes, {2 * cpu1 / cpu3:.2f}x on Dask.", "",
+        "Where one run's time goes (serial, CPU time, medians):", "",
+        f"- instantiate + initialize (the controller's Riccati design) + one step, both FMUs in the container: "
+        f"{b['instantiate_initialize_one_step'] * 1e3:.2f} ms; of which, measured alone, the controller's instantiate + "
+        f"initialize (its Riccati design) {b['controller_alone'] * 1e3:.3f} ms and the plant's {b['plant_alone'] * 1e3:.3f} ms "
+        "(the rest: the container loading and wiring its two FMUs, and Python)",
         f"- the {b['steps']} steps with one output sample at the end (the container's C loop and both FMUs): "
         f"{b['run_one_sample'] * 1e3:.2f} ms",
         f"- the same run sampling 4 outputs after every step (what the sweep does): {b['run_sampled_every_step'] * 1e3:.2f} ms, "
         f"so Python's per-sample calls cost {(b['run_sampled_every_step'] - b['run_one_sample']) * 1e3:.2f} ms",
         f"- the metrics: {b['metrics'] * 1e3:.2f} ms",
-        f"- the whole sweep per run, serial: {per_run * 1e3:.2f} ms (pool, pickling and DataFrame: "
-        f"{(per_run - b['run_sampled_every_step'] - b['metrics']) * 1e3:.2f} ms)", "",
+        f"- the whole sweep per run, serial: {cpu1 / n * 1e3:.2f} ms CPU ({per_run * 1e3:.2f} ms wall)", "",
         f"Load average after the serial, local and Dask sweeps: {result['load_after_serial'][0]:.2f}, "
         f"{result['load_after_local'][0]:.2f}, {result['load_after_dask'][0]:.2f}: other work on the machine's cores "
         "takes from the parallel runs first, so speedups measured on a loaded machine are lower bounds.",

@@ -9,6 +9,7 @@
 from ._fmus import controller_fmu, fmu_dir, plant_fmu
 from ._loop import LAWS, MODELS, Loop, SimulationError, closed_loop, loop
 from .linearize import Linearization, linearize, provides_model_exchange
+from .metrics import NAMES as METRICS
 from .metrics import metrics
 from .plot import plot_run, plot_sweep
 from .report import Page, sweep_report
@@ -27,4 +28,4 @@ except Exception:  # not installed: used from the source tree, whose Cargo.toml 
         __version__ = "unknown"
 __all__ = ["closed_loop", "sweep", "runs", "metrics", "linearize", "Linearization", "provides_model_exchange",
            "plot_run", "plot_sweep", "sweep_report", "Page", "plant_fmu", "controller_fmu", "fmu_dir", "loop",
-           "Loop", "SimulationError", "LAWS", "MODELS"]
+           "Loop", "SimulationError", "LAWS", "MODELS", "METRICS"]

@@ -5,6 +5,7 @@ every fixed communication step, so short steps cost no Python round trip each; P
 samples the outputs. One container is built per (plant, controller, step) and process, and kept
 for the life of the process."""
 import atexit
+import ctypes
 import math
 import os
 import pathlib
@@ -86,7 +87,12 @@ class Loop:
     `plant.` or `controller.` to set one only) and the controller's unconnected inputs (held at
     the value given, else at their start value). `outputs`: every output and local of the plant,
     and the controller's, by name (`controller.` prefixed where the plant has the same name).
-    `calculated`: the calculated parameters of both, read after initialization."""
+    `calculated`: the calculated parameters of both, read after initialization.
+
+    reuse: keep the container's instance between runs and fmi2Reset it (True), or instantiate
+    each run anew (False); both give the same results bit for bit (tests/python/test_flexarm.py)."""
+
+    reuse = True
 
     def __init__(self, plant, controller, step):
         self.plant, self.controller, self.step = str(plant), str(controller), float(step)
@@ -169,6 +175,8 @@ class Loop:
             target.vr = mv.valueReference
         self.guid = fmpy.read_model_description(str(self.directory / "modelDescription.xml")).guid
         self._slave = None
+        self._raw_functions = None
+        self._live = False
 
     def slave(self):
         """The container's library, loaded once (each run instantiates a fresh instance)."""
@@ -182,7 +190,22 @@ class Loop:
         their messages of status fmi2Discard or worse are appended to it."""
         data = np.full((n + 1, len(vrs)), np.nan)
         slave = self.slave()
-        if messages is None:
+        fresh = True
+        if self._live:
+            self._live = False
+            if messages is None and self.reuse:
+                # fmi2Reset returns the container and both FMUs to their state after instantiation
+                # (every start value), at a twentieth of the cost of a new instance.
+                try:
+                    slave.reset()
+                    fresh = False
+                except FMICallException:
+                    slave.fmi2FreeInstance(slave.component)
+            else:
+                slave.fmi2FreeInstance(slave.component)
+        if not fresh:
+            pass
+        elif messages is None:
             slave.instantiate()
         else:
             def log(env, name, status, category, message):
@@ -207,16 +230,42 @@ class Loop:
             calculated = dict(zip([c.name for c in calc], slave.getReal([c.vr for c in calc]))) if calc else {}
             data[0] = slave.getReal(vrs)
             call = "fmi2DoStep"
+            # The stepping loop calls the container's C functions directly (fmpy's wrappers cost
+            # a few microseconds a call, most of a run's time at fine sampling).
+            do_step, get_real = self._raw()
+            component = slave.component
+            refs = (ctypes.c_uint * len(vrs))(*vrs)
+            values = (ctypes.c_double * len(vrs))()
+            view = np.frombuffer(values, dtype=np.float64)
             for k in range(n):
-                slave.doStep(currentCommunicationPoint=k * interval, communicationStepSize=interval)
-                data[k + 1] = slave.getReal(vrs)
+                status = do_step(component, k * interval, interval, 1)
+                if status > 1:
+                    raise FMICallException("fmi2DoStep", status)
+                status = get_real(component, refs, len(vrs), values)
+                if status > 1:
+                    raise FMICallException("fmi2GetReal", status)
+                data[k + 1] = view
             k = n
             slave.terminate()
         except FMICallException as e:
+            slave.fmi2FreeInstance(slave.component)
             raise _Failed(call, getattr(e, "status", 3), k, data) from e
-        finally:
+        if self.reuse and messages is None:
+            self._live = True  # kept for the next run (reset, not instantiated anew)
+        else:
             slave.fmi2FreeInstance(slave.component)
         return data, calculated
+
+    def _raw(self):
+        if getattr(self, "_raw_functions", None) is None:
+            dll = self.slave().dll
+            address = lambda name: ctypes.cast(getattr(dll, name), ctypes.c_void_p).value  # noqa: E731
+            do_step = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)(
+                address("fmi2DoStep"))
+            get_real = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
+                                        ctypes.POINTER(ctypes.c_double))(address("fmi2GetReal"))
+            self._raw_functions = (do_step, get_real)
+        return self._raw_functions
 
     def value(self, name, value):
         """The value to set for parameter `name` (law and model accept their item names)."""

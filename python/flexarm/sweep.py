@@ -79,10 +79,17 @@ def _materialize(blobs):
     return paths
 
 
-def _one_shipped(task, blobs):
+def _batch_shipped(batch, blobs):
+    """A batch of runs on a Dask worker (one task per batch: Dask's per-task cost is a few ms)."""
     paths = _materialize(blobs)
-    index, _, _, run, stop, output_interval = task
-    return _one((index, paths["plant"], paths["controller"], run, stop, output_interval))
+    return [_one((index, paths["plant"], paths["controller"], run, stop, output_interval))
+            for index, _, _, run, stop, output_interval in batch]
+
+
+def _batches(tasks, workers, per_worker=8):
+    """About per_worker batches a worker, so the load stays even and the progress bar moves."""
+    size = max(1, math.ceil(len(tasks) / (workers * per_worker)))
+    return [tasks[i:i + size] for i in range(0, len(tasks), size)]
 
 
 def _bar(total, progress):
@@ -98,7 +105,7 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
           processes=None, progress=None, output_interval=None):
     """Runs the closed loop over a grid or list of parameter sets (see runs()) and returns a
     pandas DataFrame: one row per run, in the order of runs(), with the run's law, step and
-    parameters, then the study's metrics (flexarm.metrics.NAMES) and `status` ("ok",
+    parameters, then the study's metrics (flexarm.METRICS) and `status` ("ok",
     "diverged": the plant stopped a step because its state ran away, or "error: ...").
 
     Where it runs: `client` (a dask.distributed.Client) sends the runs to that cluster, with the
@@ -117,12 +124,13 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
             blobs = {role: (_fmus.digest(path), pathlib.Path(path).name, pathlib.Path(path).read_bytes())
                      for role, path in (("plant", plant), ("controller", controller))}
             shipped = client.scatter([blobs], broadcast=True, hash=False)[0]
-            futures = client.map(_one_shipped, tasks, blobs=shipped, pure=False)
+            workers = max(1, sum(client.nthreads().values()))
+            futures = client.map(_batch_shipped, _batches(tasks, workers), blobs=shipped, pure=False)
             for future in as_completed(futures):
-                i, row = future.result()
-                rows[i] = row
-                if bar is not None:
-                    bar.update()
+                for i, row in future.result():
+                    rows[i] = row
+                    if bar is not None:
+                        bar.update()
         else:
             if not processes:
                 processes = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -133,7 +141,7 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
             else:
                 method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
                 pool = multiprocessing.get_context(method).Pool(processes)
-                results = pool.imap_unordered(_one, tasks, chunksize=1)
+                results = pool.imap_unordered(_one, tasks, chunksize=len(_batches(tasks, processes)[0]))
             try:
                 for i, row in results:
                     rows[i] = row

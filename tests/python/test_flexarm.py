@@ -102,6 +102,18 @@ def test_metrics_of_a_run_match_a_direct_computation(plant, controller):
     assert m["torque_peak"] == np.max(np.abs(r["torque"].to_numpy()))
 
 
+def test_a_reset_instance_runs_exactly_as_a_new_one(plant, controller):
+    """Runs reuse the container's instance through fmi2Reset: a run after others with other
+    parameters equals, bit for bit, the same run on an instance made for it."""
+    sequence = [{"J_h": 0.5, "law": 1, "k_p": 30.0, "theta_start": 0.2}, {"m_payload": 0.4, "plant.EI": 40.0}, {}]
+    reused = [flexarm.closed_loop(plant, controller, p, step=1e-3, stop=2.0) for p in sequence]
+    fresh = flexarm.Loop(plant, controller, 1e-3)
+    fresh.reuse = False
+    for p, r in zip(sequence, reused):
+        pd.testing.assert_frame_equal(r, fresh.run(p, stop=2.0), check_exact=True)
+    assert not reused[2].equals(reused[1])
+
+
 GRID = {"J_h": [0.5, 2.0], "m_payload": [0.1, 0.3]}
 
 
