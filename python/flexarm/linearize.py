@@ -69,8 +69,8 @@ def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=N
         nx = len(states)
         if me:
             while True:
-                info = fmu_.newDiscreteStates()
-                if not info.newDiscreteStatesNeeded:
+                needed = fmu_.newDiscreteStates()[0]  # (newDiscreteStatesNeeded, terminate, ...)
+                if not needed:
                     break
             fmu_.enterContinuousTimeMode()
             fmu_.setTime(time)

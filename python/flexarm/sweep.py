@@ -94,7 +94,8 @@ def _batches(tasks, workers, per_worker=8):
 
 def _bar(total, progress):
     if progress is None:
-        progress = total >= PROGRESS_MIN_RUNS and sys.stderr.isatty()
+        interactive = sys.stderr.isatty() or "ipykernel" in sys.modules  # a terminal or a notebook
+        progress = total >= PROGRESS_MIN_RUNS and interactive
     if not progress:
         return None
     from tqdm.auto import tqdm
@@ -111,7 +112,7 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
     Where it runs: `client` (a dask.distributed.Client) sends the runs to that cluster, with the
     FMUs shipped to the workers (they need flexarm installed, not the FMUs); else `processes`
     local processes (default: every core this process may use; 1 runs in this process).
-    progress: a tqdm bar (None: on a terminal, from PROGRESS_MIN_RUNS runs on)."""
+    progress: a tqdm bar (None: on a terminal or in a notebook, from PROGRESS_MIN_RUNS runs on)."""
     plant = str(plant or _fmus.plant_fmu())
     controller = str(controller or _fmus.controller_fmu())
     todo = runs(parameters, laws, steps)

@@ -164,6 +164,13 @@ def test_sweep_reports_a_diverging_loop_and_lists(plant, controller):
     assert 0 < failure.value.time < 2.5 and len(failure.value.result) > 1
 
 
+def test_a_sweep_shows_its_progress(plant, controller, capsys):
+    flexarm.sweep({"J_h": [1.0, 2.0]}, laws=(1,), stop=0.5, plant=plant, controller=controller, processes=1,
+                  progress=True)
+    err = capsys.readouterr().err
+    assert "flexarm sweep" in err and "2/2" in err
+
+
 def test_runs_crosses_grid_laws_and_steps():
     todo = flexarm.runs({"J_h": [0, 1], "q": [10, 30, 50]}, laws=(1, 2), steps=(1e-3, 2e-4))
     assert len(todo) == 2 * 3 * 2 * 2
