@@ -231,7 +231,61 @@ CAPTIONS = {"delta1": "first modal variable delta_1", "delta2": "second modal va
             "tip_x": "tip position along X_0", "torque": "control torque T", "theta": "joint angle theta"}
 
 
-def html_report(out, cases, sampling, figures_written, elapsed):
+STEP_SWEEP_STOP = 2.0
+STEP_FACTORS = (0.5, 1.0, 2.0, 4.0)  # times the step used; and fractions of the stable bound:
+BOUND_FACTORS = (0.5, 0.8, 1.25)
+
+
+def step_sweep(fmus, cases):
+    """Every case at steps around the one used and up to past its stable bound, STEP_SWEEP_STOP
+    seconds each, as one flexarm.sweep on all cores: how the metrics move with the step, and
+    where the loop stops being stable. Steps are rounded so that the horizon is a whole number of
+    them."""
+    sets = []
+    for c in cases:
+        steps = sorted({STEP_SWEEP_STOP / round(STEP_SWEEP_STOP / (c["step"] * f)) for f in STEP_FACTORS}
+                       | {STEP_SWEEP_STOP / round(STEP_SWEEP_STOP / (c["stable_step"] * f)) for f in BOUND_FACTORS})
+        sets += [{"J_h": c["J_h"], "law": c["law"], "step": h} for h in steps]
+    return flexarm.sweep(sets, stop=STEP_SWEEP_STOP, plant=str(fmus / "FlexibleArm.fmu"),
+                         controller=str(fmus / "ArmController.fmu"), progress=False)
+
+
+def step_figure(out, cases, table):
+    """The step sweep: delta_1 peak and rise time against the communication step, per case."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+    fig, axes = plt.subplots(2, len(cases), figsize=(4 * len(cases), 6.5), sharex="col")
+    for j, c in enumerate(cases):
+        rows = table[(table["J_h"] == c["J_h"]) & (table["law"] == c["law"])].sort_values("step")
+        ok = rows[rows["stable"]]
+        for i, (metric, label) in enumerate((("delta1_peak", "$\\delta_1$ peak [m]"), ("rise_time", "rise time [s]"))):
+            ax = axes[i, j]
+            ax.semilogx(ok["step"], ok[metric], "o-", ms=3, **flexarm.plot.LINE)
+            ax.axvline(c["stable_step"], color="r", ls="--", lw=0.8, label="largest stable step")
+            ax.axvline(c["step"], color="k", ls=":", lw=0.8, label="step used")
+            for h in rows[~rows["stable"]]["step"]:
+                ax.plot([h], [ok[metric].iloc[-1]], "rx", ms=8)
+            ax.grid(alpha=0.3)
+            ax.yaxis.get_major_formatter().set_useOffset(False)
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            if j == 0:
+                ax.set_ylabel(label)
+            if i == 0:
+                ax.set_title(f"J_h = {c['J_h']:g}, {c['law'].replace('_', ' ')}", fontsize=10)
+            else:
+                ax.set_xlabel("communication step [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f"The metrics against the communication step ({STEP_SWEEP_STOP:g} s runs; x: the loop diverged)")
+    fig.tight_layout()
+    name = "communication_steps.png"
+    fig.savefig(out / name, dpi=flexarm.plot.DPI)
+    plt.close(fig)
+    return name
+
+
+def html_report(out, cases, sampling, figures_written, elapsed, step_table=None, step_png=None):
     """out/index.html: the paper's table beside ours, the fast gains, the communication-step
     analysis and every figure (the same content as results.md, to look at)."""
     page = flexarm.Page("The paper's numerical example, reproduced by co-simulation of the FMUs")
@@ -268,6 +322,15 @@ def html_report(out, cases, sampling, figures_written, elapsed):
                [[f"J_h = {c['J_h']:g}, {c['law'].replace('_', ' ')}", f"{c['stable_step']:.3g} s",
                  f"{c['radius'][0.8]:.6f} / {c['radius'][1.25]:.6f}", f"{c['growth'][0.8]:.3g} / {c['growth'][1.25]:.3g}",
                  f"{c['step']:g} s", f"{c['change_at_double_step'] * 100:.3f} %", f"{c['wall_time']:.2f} s"] for c in cases])
+    if step_table is not None:
+        page.paragraph(f"The same four cases swept over the communication step with flexarm.sweep ({len(step_table)} runs of "
+                       f"{STEP_SWEEP_STOP:g} s on every core): below the stable bound the metrics converge as the step shrinks; "
+                       "past it the plant stops with fmi2Discard (diverged), except for the barely unstable computed torque "
+                       "with joint inertia, whose growth 2 s cannot show.")
+        page.figure(step_png, "delta_1 peak and rise time against the communication step, per case")
+        page.table(["J_h", "law", "step [s]", "delta1 peak", "rise time", "growth", "status"],
+                   [[f"{r.J_h:g}", r.law.replace("_", " "), f"{r.step:.4g}", r.delta1_peak, r.rise_time, r.growth, r.status]
+                    for r in step_table.itertuples()], flag=lambda row: row[-1] != "ok")
     page.heading("Figures")
     for name in figures_written:
         if name.startswith("fig"):
@@ -298,6 +361,8 @@ def main(argv=None):
     sampling = delta2_sampling_note(results[(2.0, "computed_torque")])
     comparison, steps, gains, why, all_ok, verdicts = table(cases, sampling)
     written = figures(out, results)
+    steps_table = step_sweep(fmus, cases)
+    steps_png = step_figure(out, cases, steps_table)
     elapsed = time.perf_counter() - start
     report = (f"# The paper's numerical example, reproduced by co-simulation of the FMUs\n\n"
               f"Generated by `python study/paper_study.py` in {elapsed:.1f} s.\n\n## Fast gains\n\n{gains}\n\n"
@@ -312,9 +377,10 @@ def main(argv=None):
               "the last columns give how much the peaks and rise time move at twice that step.\n\n"
               f"{steps}\n\n## Figures\n\n" + "\n".join(f"- {w}" for w in written) + "\n")
     (out / "results.md").write_text(report)
-    html_report(out, cases, sampling, written, elapsed)
+    html_report(out, cases, sampling, written, elapsed, steps_table, steps_png)
     (out / "results.json").write_text(json.dumps({"cases": cases, "delta2_sampling": {str(k): v for k, v in sampling.items()},
-                                                  "within_tolerance": verdicts, "elapsed": elapsed}, indent=2))
+                                                  "within_tolerance": verdicts, "elapsed": elapsed,
+                                                  "step_sweep": steps_table.to_dict(orient="records")}, indent=2))
     print(report)
     return 0
 

@@ -12,17 +12,20 @@ import pathlib
 import re
 import shutil
 import tempfile
+import zipfile
 
 import attrs
 import fmpy
 import numpy as np
 import pandas as pd
-from fmpy.container_fmu.cli import create_container_fmu
+import fmpy.container_fmu
+from fmpy.container_fmu import write_configuration
 from fmpy.container_fmu.config import Component, Configuration, Connection
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                         fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
-from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
+from fmpy.model_description import (CoSimulation, DefaultExperiment, ModelDescription, ModelVariable,
+                                    write_model_description)
 
 from . import _fmus
 
@@ -60,6 +63,27 @@ def _work_dir():
         _WORK = pathlib.Path(tempfile.mkdtemp(prefix=f"flexarm-{os.getpid()}-"))
         atexit.register(shutil.rmtree, _WORK, True)
     return _WORK
+
+
+def _write_container(config, directory):
+    """fmpy's create_container_fmu without the zip archive (the loop runs from the folder, and
+    zipping was most of the cost of a new communication step) and for this platform only."""
+    for component in config.components:
+        with zipfile.ZipFile(component.filename) as archive:
+            archive.extractall(directory / "resources" / pathlib.Path(component.filename).stem)
+    config.modelDescription.coSimulation.modelIdentifier = "container_fmu"
+    for i, variable in enumerate(config.modelDescription.modelVariables):
+        variable.valueReference = i
+    write_model_description(config.modelDescription, directory / "modelDescription.xml")
+    write_configuration(config, directory / "resources" / "container.json")
+    platform = fmpy.platform_tuple  # e.g. x86_64-linux: the folder of fmpy's container binaries
+    binaries = pathlib.Path(fmpy.container_fmu.__file__).parent / "binaries" / platform
+    if not binaries.is_dir():
+        raise RuntimeError(f"fmpy has no container FMU binary for {platform}")
+    target = directory / "binaries" / fmpy.platform
+    target.mkdir(parents=True)
+    for library in binaries.iterdir():
+        shutil.copyfile(library, target / library.name)
 
 
 def _container_type(variable):
@@ -167,8 +191,7 @@ class Loop:
         config = Configuration(parallelDoStep=False, modelDescription=md, components=list(components.values()),
                                connections=connections, variableMappings=mappings)
         self.directory = pathlib.Path(tempfile.mkdtemp(prefix="loop-", dir=_work_dir()))
-        self.filename = self.directory.with_suffix(".fmu")
-        create_container_fmu(config, self.directory, self.filename)
+        _write_container(config, self.directory)
         # The container reads the value references create_container_fmu assigned (1, 2, ...).
         for mv in container_vars[1:]:
             target = exposed[mv.name]
@@ -289,7 +312,17 @@ class Loop:
         values = {n: self.value(n, v) for n, v in parameters.items()}
         # A name shared by both FMUs is set before its qualified forms, so plant.X / controller.X win.
         order = sorted(values, key=lambda n: "." in n)
-        interval = self.step * max(1, round(2e-4 / self.step)) if output_interval is None else float(output_interval)
+        if output_interval is None:
+            # The multiple of the step nearest 0.2 ms that divides the horizon.
+            steps = round(stop / self.step)
+            if steps < 1 or abs(steps * self.step - stop) > 1e-9 * stop:
+                raise ValueError(f"stop {stop:g} is not a multiple of the step {self.step:g}")
+            k = max(1, min(steps, round(2e-4 / self.step)))
+            while steps % k:
+                k -= 1
+            interval = self.step * k
+        else:
+            interval = float(output_interval)
         per = interval / self.step
         if abs(per - round(per)) > 1e-9 * per or round(per) < 1:
             raise ValueError(f"output_interval {interval:g} is not a multiple of the step {self.step:g}")
@@ -370,7 +403,7 @@ def closed_loop(plant=None, controller=None, parameters=None, step=1e-3, stop=5.
     J_h, m_payload, ...) is set on both; `plant.J_h` or `controller.J_h` sets one only. `law` and
     `model` also take their item names ("computed_torque", "composite"; "paper", "full").
     output_interval: sampling of the outputs, a multiple of `step` (default: the multiple of
-    step nearest 0.2 ms, at least step). outputs: names to sample (default: all).
+    step nearest 0.2 ms that divides `stop`, at least step). outputs: names to sample (default: all).
 
     The DataFrame's attrs hold the parameters in effect, the calculated parameters (the
     controller's gains), step, stop and output_interval. Raises SimulationError if an FMI call
