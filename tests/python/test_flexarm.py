@@ -197,11 +197,9 @@ def test_plots_draw_the_data(serial_sweep, plant, controller):
         np.testing.assert_array_equal(ln.get_ydata(), sub["rise_time"].to_numpy())
 
 
-@pytest.mark.skipif(not flexarm.provides_model_exchange(str(ROOT / "fmus" / "FlexibleArm.fmu")),
-                    reason="FlexibleArm.fmu has no Model Exchange interface with directional derivatives yet "
-                           "(issue 9, 'Model Exchange and exact Jacobians')")
 @pytest.mark.parametrize("J_h", [2.0, 0.0])
 def test_linearize_the_plant_at_rest_is_the_analytic_model(plant, J_h):
+    assert flexarm.provides_model_exchange(plant)
     lin = flexarm.linearize(plant, parameters={"J_h": J_h})
     order = ["theta", "delta[1]", "delta[2]", "theta_dot", "delta_dot[1]", "delta_dot[2]"]
     idx = [lin.states.index(n) for n in order]
@@ -218,9 +216,17 @@ def test_linearize_the_plant_at_rest_is_the_analytic_model(plant, J_h):
     assert np.all(lin.D == 0)
 
 
-@pytest.mark.skipif(not flexarm.provides_model_exchange(str(ROOT / "fmus" / "ArmController.fmu")),
-                    reason="ArmController.fmu has no Model Exchange interface with directional derivatives yet "
-                           "(issue 9, 'Model Exchange and exact Jacobians')")
+def test_linearize_away_from_rest_takes_the_operating_point(plant):
+    """tip = rotation by theta of (L, w(L)): at theta = 0.3 with delta = 0, d tip_x / d theta =
+    -L sin(theta), d tip_x / d delta_j = -phi_j(1) sin(theta), d tip_y / d delta_j = phi_j(1) cos(theta)."""
+    lin = flexarm.linearize(plant, operating_point={"theta": 0.3, "theta_dot": 1.0})
+    phi1 = np.array([arm_reference.phi(a, 1.0) for a in arm_reference.PAPER["a"]])
+    tip_x, tip_y = (lin.C[lin.outputs.index(n)] for n in ("tip_x", "tip_y"))
+    s = [lin.states.index(n) for n in ("theta", "delta[1]", "delta[2]")]
+    np.testing.assert_allclose(tip_x[s], [-1.2 * math.sin(0.3), *(-phi1 * math.sin(0.3))], rtol=1e-9)
+    np.testing.assert_allclose(tip_y[s], [1.2 * math.cos(0.3), *(phi1 * math.cos(0.3))], rtol=1e-9)
+
+
 @pytest.mark.parametrize("law", ["computed_torque", "composite"])
 def test_linearize_the_controller_is_the_feedback_of_its_law(controller, law):
     J_h = 2.0
