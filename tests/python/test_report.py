@@ -80,7 +80,8 @@ def test_the_study_page(browser, tmp_path):
     assert sorted(src for src, _, _ in images) == pngs and len(pngs) == 12  # figures 3 to 22 (pairs), the delta_2 transient, the step sweep
     assert all(loaded and width >= 600 for _, loaded, width in images), images
     # The paper's table beside ours, the gains, the communication steps.
-    for needle in ("-0.038", "-0.03747", "0.835", "0.836", "-6.5e-05", "-17.6052", "largest stable step", "6.3e-06 s"):
+    for needle in ("-0.038", "-0.03747", "0.835", "0.836", "-6.5e-05", "-17.6052", "largest stable step", "6.3e-06 s",
+                   "Natural frequencies", "27.948592, 206.870598"):
         assert needle in text, needle
 
 
