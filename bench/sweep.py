@@ -146,13 +146,14 @@ def main():
         "Wall-clock speedups need the machine to itself. What does not depend on the load is the CPU time each "
         f"sweep consumed: serial {cpu1:.2f} s; on 2 local processes {cpu2:.2f} s in all (parent and workers); on the "
         f"2 Dask workers {cpu3:.2f} s (the client's own share not counted). With the work spread evenly over 2 idle "
-        f"cores ({n} runs of ~{cpu1 / n * 1e3:.0f} ms, handed out one at a time), the speedup is at most 2 x serial CPU / "
+        f"cores ({n} runs of ~{cpu1 / n * 1e3:.0f} ms, in about 8 batches a worker), the speedup is at most 2 x serial CPU / "
         f"parallel CPU: {2 * cpu1 / cpu2:.2f}x on local processes, {2 * cpu1 / cpu3:.2f}x on Dask.", "",
         "Where one run's time goes (serial, CPU time, medians):", "",
-        f"- instantiate + initialize (the controller's Riccati design) + one step, both FMUs in the container: "
+        f"- reset + initialize (the controller's Riccati design) + one step, both FMUs in the container (a run "
+        "reuses the container's instance through fmi2Reset; a new instance costs about 3.5 ms more): "
         f"{b['instantiate_initialize_one_step'] * 1e3:.2f} ms; of which, measured alone, the controller's instantiate + "
         f"initialize (its Riccati design) {b['controller_alone'] * 1e3:.3f} ms and the plant's {b['plant_alone'] * 1e3:.3f} ms "
-        "(the rest: the container loading and wiring its two FMUs, and Python)",
+        "(the rest: the container and Python)",
         f"- the {b['steps']} steps with one output sample at the end (the container's C loop and both FMUs): "
         f"{b['run_one_sample'] * 1e3:.2f} ms",
         f"- the same run sampling 4 outputs after every step (what the sweep does): {b['run_sampled_every_step'] * 1e3:.2f} ms, "
