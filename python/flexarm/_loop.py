@@ -6,7 +6,6 @@ samples the outputs. One container is built per (plant, controller, step) and pr
 for the life of the process."""
 import atexit
 import ctypes
-import math
 import os
 import pathlib
 import re
@@ -409,14 +408,3 @@ def closed_loop(plant=None, controller=None, parameters=None, step=1e-3, stop=5.
     controller's gains), step, stop and output_interval. Raises SimulationError if an FMI call
     fails (its `result` holds the samples up to the failure)."""
     return loop(plant, controller, step).run(parameters, stop=stop, output_interval=output_interval, outputs=outputs)
-
-
-def is_finite(frame):
-    return bool(np.all(np.isfinite(frame.drop(columns="time").to_numpy())))
-
-
-def angle_step(frame):
-    """(theta at t = 0, the reference) of a run of the arm."""
-    p = frame.attrs.get("parameters", {})
-    ref = p.get("theta_ref", math.pi / 2)
-    return float(frame["theta"].iloc[0]), float(ref)
