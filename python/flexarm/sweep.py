@@ -118,13 +118,14 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
     todo = runs(parameters, laws, steps)
     tasks = [(i, plant, controller, run, float(stop), output_interval) for i, run in enumerate(todo)]
     rows = [None] * len(tasks)
-    bar = _bar(len(tasks), progress)
+    pool, bar = None, None
     try:
         if client is not None:
             from dask.distributed import as_completed
             blobs = {role: (_fmus.digest(path), pathlib.Path(path).name, pathlib.Path(path).read_bytes())
                      for role, path in (("plant", plant), ("controller", controller))}
             shipped = client.scatter([blobs], broadcast=True, hash=False)[0]
+            bar = _bar(len(tasks), progress)
             workers = max(1, sum(client.nthreads().values()))
             futures = client.map(_batch_shipped, _batches(tasks, workers), blobs=shipped, pure=False)
             for future in as_completed(futures):
@@ -138,21 +139,20 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
             processes = max(1, min(processes, len(tasks)))
             if processes == 1:
                 results = map(_one, tasks)
-                pool = None
             else:
+                # Forked before the progress bar starts its monitor thread.
                 method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
                 pool = multiprocessing.get_context(method).Pool(processes)
                 results = pool.imap_unordered(_one, tasks, chunksize=len(_batches(tasks, processes)[0]))
-            try:
-                for i, row in results:
-                    rows[i] = row
-                    if bar is not None:
-                        bar.update()
-            finally:
-                if pool is not None:
-                    pool.close()
-                    pool.join()
+            bar = _bar(len(tasks), progress)
+            for i, row in results:
+                rows[i] = row
+                if bar is not None:
+                    bar.update()
     finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
         if bar is not None:
             bar.close()
     frame = pd.DataFrame(rows)
