@@ -33,5 +33,20 @@ def controller_fmu():
     return str(fmu_dir() / "ArmController.fmu")
 
 
+def remove_stale(prefix):
+    """Removes the folders `<tmp>/<prefix><pid>-*` of processes that are gone (Dask workers are
+    stopped without running their exit handlers). Linux only (it asks /proc)."""
+    import re
+    import shutil
+    import tempfile
+    if not os.path.isdir("/proc/self"):
+        return
+    pattern = re.compile(re.escape(prefix) + r"(\d+)-")
+    for entry in pathlib.Path(tempfile.gettempdir()).glob(prefix + "*"):
+        m = pattern.match(entry.name)
+        if m and entry.is_dir() and not os.path.exists(f"/proc/{m.group(1)}"):
+            shutil.rmtree(entry, ignore_errors=True)
+
+
 def digest(path):
     return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()

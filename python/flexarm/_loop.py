@@ -59,6 +59,7 @@ class SimulationError(RuntimeError):
 def _work_dir():
     global _WORK
     if _WORK is None or not _WORK.exists():
+        _fmus.remove_stale("flexarm-")
         _WORK = pathlib.Path(tempfile.mkdtemp(prefix=f"flexarm-{os.getpid()}-"))
         atexit.register(shutil.rmtree, _WORK, True)
     return _WORK

@@ -1,11 +1,13 @@
 """Parameter sweeps of the closed loop: serial, on all local cores (processes), or on a Dask
 cluster. Every run is independent (fresh FMU instances, the same inputs), so the three give the
 same DataFrame bit for bit."""
+import atexit
 import itertools
 import math
 import multiprocessing
 import os
 import pathlib
+import shutil
 import sys
 import tempfile
 
@@ -66,7 +68,9 @@ def _materialize(blobs):
     """On a Dask worker: write the FMUs shipped with the sweep once per process, by content."""
     global _BLOB_DIR
     if _BLOB_DIR is None:
+        _fmus.remove_stale("flexarm-fmus-")
         _BLOB_DIR = pathlib.Path(tempfile.mkdtemp(prefix=f"flexarm-fmus-{os.getpid()}-"))
+        atexit.register(shutil.rmtree, _BLOB_DIR, True)
     paths = {}
     for role, (digest, name, data) in blobs.items():
         path = _BLOB_DIR / digest / name
