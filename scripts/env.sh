@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # Creates .venv with the pinned Python packages (idempotent); prints nothing when up to date.
 # tests/requirements.txt names the top-level packages, tests/requirements.lock pins every package
-# (scripts/lock.sh writes it). Also installs Debian's chromium and chromium-driver when missing
-# (the report test renders the pages in headless Chromium).
+# (scripts/lock.sh writes it). Also installs the Debian packages the tests need when missing.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 venv="$root/.venv"
@@ -15,11 +14,17 @@ if ! cat "$root/tests/requirements.txt" "$root/tests/requirements.lock" | cmp -s
     -r "$root/tests/requirements.txt" -c "$root/tests/requirements.lock"
   cat "$root/tests/requirements.txt" "$root/tests/requirements.lock" > "$stamp"
 fi
-if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
+# Debian packages (CI runs as root on a fresh machine): ecospy (tests/requirements.txt) loads
+# libtbb12; the report test renders the pages in headless Chromium.
+missing=()
+ldconfig -p | grep 'libtbb\.so\.12' >/dev/null || missing+=(libtbb12)
+command -v chromium >/dev/null || missing+=(chromium)
+command -v chromedriver >/dev/null || missing+=(chromium-driver)
+if [ ${#missing[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
   else
-    echo "scripts/env.sh: chromium and chromedriver are missing; install them (Debian: apt-get install chromium chromium-driver)" >&2
+    echo "scripts/env.sh: missing Debian packages ${missing[*]}: install them with apt-get" >&2
   fi
 fi
