@@ -27,6 +27,7 @@ except ImportError:  # not installed: the package of this tree
     sys.path.insert(0, str(HERE.parent / "python"))
     import flexarm
 import arm_reference  # noqa: E402
+from flexarm.metrics import crossing  # noqa: E402,F401  (the study's rise time; test_engines uses it)
 import stability  # noqa: E402
 
 LAWS = {"computed_torque": 1, "composite": 2}

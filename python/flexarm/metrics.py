@@ -10,7 +10,9 @@ NAMES = ["delta1_peak", "delta1_peak_time", "delta2_peak", "delta2_peak_time", "
          "settling_time", "delta1_after_4s", "theta_final", "growth", "stable"]
 
 
-def _crossing(t, y, level, rising):
+def crossing(t, y, level, rising=True):
+    """When y first crosses level upwards (rising) or downwards, by linear interpolation between
+    samples; NaN if it never does or starts beyond it."""
     above = y >= level if rising else y <= level
     if not above.any() or above[0]:
         return math.nan
@@ -40,7 +42,7 @@ def metrics(frame, theta_ref=None, settle_fraction=SETTLE_FRACTION):
     theta0 = float(theta[0])
     span = theta_ref - theta0
     rising = span >= 0
-    rise = (_crossing(t, theta, theta0 + 0.9 * span, rising) - _crossing(t, theta, theta0 + 0.1 * span, rising)
+    rise = (crossing(t, theta, theta0 + 0.9 * span, rising) - crossing(t, theta, theta0 + 0.1 * span, rising)
             if span != 0 else math.nan)
     peak = abs(d1[i1])
     above = np.nonzero(np.abs(d1) > settle_fraction * peak)[0]

@@ -277,11 +277,11 @@ def _names_in_ssp(ssp, model):
 
 
 def fmpy_container(plant_fmu, controller_fmu, J_h, law, step, stop, work):
-    """The study's loop: fmpy's container FMU (study/closed_loop.py)."""
-    import closed_loop
-    container = closed_loop.build_container(plant_fmu, controller_fmu, step, pathlib.Path(work) / "fmpy_loop.fmu")
-    r = closed_loop.simulate(container, J_h, LAWS[law], stop_time=stop, output_interval=step, step_size=step)
-    return _from_fmpy(r, stop, step)
+    """The study's loop: fmpy's container FMU, as flexarm.closed_loop builds and runs it."""
+    import flexarm
+    r = flexarm.closed_loop(plant_fmu, controller_fmu, {"J_h": J_h, "law": LAWS[law]}, step=step, stop=stop,
+                            output_interval=step)
+    return _from_fmpy(r.to_records(index=False), stop, step)
 
 
 def _from_fmpy(r, stop, step, names=RECORDED):

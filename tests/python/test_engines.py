@@ -9,7 +9,7 @@ What each run is held to, none of it taken from the run itself:
   to 1e-10 (libcosim counts time in integer nanoseconds: its steps differ from h by up to one
   rounding of t, which moves the barely damped second mode by up to 4e-11 of its peak); the
   Gauss-Seidel ones (the study's fmpy container, the toolbox's sequential container) agree to 1e-12;
-- the study's numbers (its own fmpy container run, study/closed_loop.py) and the paper's.
+- the study's numbers (its own fmpy container run, flexarm.closed_loop) and the paper's.
 """
 import math
 import pathlib
