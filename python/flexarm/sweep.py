@@ -1,0 +1,164 @@
+"""Parameter sweeps of the closed loop: serial, on all local cores (processes), or on a Dask
+cluster. Every run is independent (fresh FMU instances, the same inputs), so the three give the
+same DataFrame bit for bit."""
+import atexit
+import itertools
+import math
+import multiprocessing
+import os
+import pathlib
+import shutil
+import sys
+import tempfile
+
+import pandas as pd
+
+from . import _fmus, _loop
+from .metrics import NAMES, metrics
+
+PROGRESS_MIN_RUNS = 20  # a progress bar from this many runs on (progress=None)
+_OUTPUTS = ["theta", "delta[1]", "delta[2]", "torque"]
+
+
+def runs(parameters=None, laws=(1, 2), steps=(1e-3,)):
+    """The list of runs a sweep makes, each {"law": ..., "step": ..., **parameters}.
+
+    parameters: a dict {name: sequence of values} (their grid: every combination), or a list of
+    dicts (the given sets), or None (the defaults). Each is crossed with `laws` (None: the
+    controller's own, for controllers without a `law`) and `steps`; a set that names its own
+    `law` or `step` keeps it."""
+    if parameters is None:
+        sets = [{}]
+    elif isinstance(parameters, dict):
+        names = list(parameters)
+        sets = [dict(zip(names, values)) for values in itertools.product(*(list(parameters[n]) for n in names))]
+    else:
+        sets = [dict(s) for s in parameters]
+    out = []
+    for s in sets:
+        for law in ([s["law"]] if "law" in s else list(laws) if laws is not None else [None]):
+            for step in ([s["step"]] if "step" in s else list(steps)):
+                run = {"law": law} if law is not None else {}
+                run["step"] = float(step)
+                run.update((k, v) for k, v in s.items() if k not in ("law", "step"))
+                out.append(run)
+    return out
+
+
+def _one(task):
+    """One run of a sweep: (index, row). Failures are rows too (status), never exceptions."""
+    index, plant, controller, run, stop, output_interval = task
+    parameters = {k: v for k, v in run.items() if k != "step"}
+    row = dict(run)
+    try:
+        frame = _loop.closed_loop(plant, controller, parameters, step=run["step"], stop=stop,
+                                  output_interval=output_interval, outputs=_OUTPUTS)
+        row.update(metrics(frame), status="ok")
+    except _loop.SimulationError as e:
+        # fmi2Discard: the plant stopped because its state ran away (the loop diverged).
+        row.update({n: math.nan for n in NAMES}, stable=False,
+                   status="diverged" if e.status == 2 else f"error: {e}")
+    return index, row
+
+
+_BLOB_DIR = None
+
+
+def _materialize(blobs):
+    """On a Dask worker: write the FMUs shipped with the sweep once per process, by content."""
+    global _BLOB_DIR
+    if _BLOB_DIR is None:
+        _fmus.remove_stale("flexarm-fmus-")
+        _BLOB_DIR = pathlib.Path(tempfile.mkdtemp(prefix=f"flexarm-fmus-{os.getpid()}-"))
+        atexit.register(shutil.rmtree, _BLOB_DIR, True)
+    paths = {}
+    for role, (digest, name, data) in blobs.items():
+        path = _BLOB_DIR / digest / name
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(".part")
+            tmp.write_bytes(data)
+            tmp.rename(path)
+        paths[role] = str(path)
+    return paths
+
+
+def _batch_shipped(batch, blobs):
+    """A batch of runs on a Dask worker (one task per batch: Dask's per-task cost is a few ms)."""
+    paths = _materialize(blobs)
+    return [_one((index, paths["plant"], paths["controller"], run, stop, output_interval))
+            for index, _, _, run, stop, output_interval in batch]
+
+
+def _batches(tasks, workers, per_worker=8):
+    """About per_worker batches a worker, so the load stays even and the progress bar moves."""
+    size = max(1, math.ceil(len(tasks) / (workers * per_worker)))
+    return [tasks[i:i + size] for i in range(0, len(tasks), size)]
+
+
+def _bar(total, progress):
+    if progress is None:
+        interactive = sys.stderr.isatty() or "ipykernel" in sys.modules  # a terminal or a notebook
+        progress = total >= PROGRESS_MIN_RUNS and interactive
+    if not progress:
+        return None
+    from tqdm.auto import tqdm
+    return tqdm(total=total, desc="flexarm sweep", unit="run")
+
+
+def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, controller=None, client=None,
+          processes=None, progress=None, output_interval=None):
+    """Runs the closed loop over a grid or list of parameter sets (see runs()) and returns a
+    pandas DataFrame: one row per run, in the order of runs(), with the run's law, step and
+    parameters, then the study's metrics (flexarm.METRICS) and `status` ("ok",
+    "diverged": the plant stopped a step because its state ran away, or "error: ...").
+
+    Where it runs: `client` (a dask.distributed.Client) sends the runs to that cluster, with the
+    FMUs shipped to the workers (they need flexarm installed, not the FMUs); else `processes`
+    local processes (default: every core this process may use; 1 runs in this process).
+    progress: a tqdm bar (None: on a terminal or in a notebook, from PROGRESS_MIN_RUNS runs on)."""
+    plant = str(plant or _fmus.plant_fmu())
+    controller = str(controller or _fmus.controller_fmu())
+    todo = runs(parameters, laws, steps)
+    tasks = [(i, plant, controller, run, float(stop), output_interval) for i, run in enumerate(todo)]
+    rows = [None] * len(tasks)
+    pool, bar = None, None
+    try:
+        if client is not None:
+            from dask.distributed import as_completed
+            blobs = {role: (_fmus.digest(path), pathlib.Path(path).name, pathlib.Path(path).read_bytes())
+                     for role, path in (("plant", plant), ("controller", controller))}
+            shipped = client.scatter([blobs], broadcast=True, hash=False)[0]
+            bar = _bar(len(tasks), progress)
+            workers = max(1, sum(client.nthreads().values()))
+            futures = client.map(_batch_shipped, _batches(tasks, workers), blobs=shipped, pure=False)
+            for future in as_completed(futures):
+                for i, row in future.result():
+                    rows[i] = row
+                    if bar is not None:
+                        bar.update()
+        else:
+            if not processes:
+                processes = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+            processes = max(1, min(processes, len(tasks)))
+            if processes == 1:
+                results = map(_one, tasks)
+            else:
+                # Forked before the progress bar starts its monitor thread.
+                method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
+                pool = multiprocessing.get_context(method).Pool(processes)
+                results = pool.imap_unordered(_one, tasks, chunksize=len(_batches(tasks, processes)[0]))
+            bar = _bar(len(tasks), progress)
+            for i, row in results:
+                rows[i] = row
+                if bar is not None:
+                    bar.update()
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+        if bar is not None:
+            bar.close()
+    frame = pd.DataFrame(rows)
+    frame.attrs.update(stop=float(stop), plant=plant, controller=controller)
+    return frame
