@@ -347,13 +347,20 @@ fn model_exchange_rules_are_enforced_with_the_rule_named() {
     assert_eq!(fmu.set_real(vr::J_H, 1.0), ERROR);
     let fmu = plant_me(1, 2.0, 0.0);
     assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
-    // Knowns are states and inputs only, unknowns derivatives and outputs.
+    // Knowns are states, inputs and time; unknowns derivatives, outputs and locals.
     let mut out = [0.0];
-    let bad = [(
-        vr::TIP_X,
-        vr::J_H,
-        "known J_h must be a continuous state or an input",
-    )];
+    let bad = [
+        (
+            vr::TIP_X,
+            vr::J_H,
+            "known J_h must be a continuous state, an input or time",
+        ),
+        (
+            vr::J_H,
+            vr::TORQUE,
+            "unknown J_h must be a state derivative, an output or a local",
+        ),
+    ];
     for (unknown, known, why) in bad {
         let fmu = plant_me(1, 2.0, 0.0);
         assert_eq!(
@@ -362,16 +369,22 @@ fn model_exchange_rules_are_enforced_with_the_rule_named() {
         );
         assert!(fmu.last_message().contains(why), "{}", fmu.last_message());
     }
-    // In Co-Simulation the states are not knowns.
+    // Co-Simulation's Step Mode has the same unknowns and knowns (2.1.9: Derivatives present):
+    // the linearization at a communication point equals Model Exchange's at that state.
     let cs = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
     cs.initialize();
+    assert_eq!(cs.set_real(vr::TORQUE, 2.0), OK);
+    assert_eq!(cs.step(0.0, 0.1), OK);
+    let x = cs.reals(&X);
+    let me = plant_me(1, 2.0, 2.0);
+    assert_eq!(me.set_states(&x), OK);
+    let knowns: Vec<u32> = X.iter().copied().chain([vr::TORQUE, vr::TIME]).collect();
+    let seed = [0.3, -1.0, 2.0, 0.5, 0.1, -0.2, 1.5, 7.0];
+    let unknowns: Vec<u32> = DER.iter().chain(&OUTPUTS).copied().collect();
     assert_eq!(
-        fmi2GetDirectionalDerivative(cs.c, &vr::TIP_X, 1, &vr::THETA, 1, &1.0, out.as_mut_ptr()),
-        ERROR
+        cs.directional(&unknowns, &knowns, &seed),
+        me.directional(&unknowns, &knowns, &seed)
     );
-    assert!(cs
-        .last_message()
-        .contains("must be an input (Co-Simulation)"));
     // Event Mode and back; the event iteration ends at once.
     let fmu = plant_me(1, 2.0, 0.0);
     assert_eq!(fmi2EnterEventMode(fmu.c), OK);

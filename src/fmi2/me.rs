@@ -3,7 +3,7 @@
 //! no events: no event indicators, no time events, and event iterations that end at once.
 
 use super::instance::{Instance, Role, Status, TIME_MATCH_TOLERANCE};
-use super::state::{Func, Kind, State};
+use super::state::{Func, State};
 use crate::interface::{BaseType, Causality};
 
 /// fmi2EventInfo (3.2.2), as the boundary fills it in.
@@ -151,9 +151,10 @@ impl Instance {
         }
     }
 
-    /// fmi2GetDirectionalDerivative (2.1.9): dv_unknown = J dv_known, exact. Model Exchange:
-    /// unknowns are state derivatives and outputs, knowns are states and inputs. Co-Simulation:
-    /// outputs with respect to inputs at the communication point.
+    /// fmi2GetDirectionalDerivative (2.1.9): dv_unknown = J dv_known, exact. Unknowns are the
+    /// outputs (and locals) and, since ModelStructure has Derivatives, the state derivatives, in
+    /// Co-Simulation's Step Mode as in Model Exchange (2.1.9 says so for both); knowns are the
+    /// inputs, the continuous states and time (2.2.8; the equations do not depend on time).
     pub fn directional_derivative(
         &mut self,
         unknowns: &[u32],
@@ -162,7 +163,6 @@ impl Instance {
         dv_unknown: &mut [f64],
     ) -> Status {
         let f = Func::GetDirectionalDerivative;
-        let me = self.kind == Kind::ModelExchange;
         if let Err(why) = self.model.prepare() {
             return self.fail(f, &format!("the equations cannot be evaluated: {why}"));
         }
@@ -179,13 +179,10 @@ impl Instance {
             let input = self.interface.inputs.iter().position(|&r| r == vr);
             match (slot.role, input) {
                 (_, Some(i)) => self.scratch.seed_u[i] = dv,
-                (Role::State(i), None) if me => self.scratch.seed_x[i] = dv,
+                (Role::State(i), None) => self.scratch.seed_x[i] = dv,
+                (Role::Independent, None) => {}
                 _ => {
-                    let allowed = if me {
-                        "a continuous state or an input"
-                    } else {
-                        "an input (Co-Simulation)"
-                    };
+                    let allowed = "a continuous state, an input or time";
                     return self.fail(f, &format!("known {} must be {allowed}", slot.var.name));
                 }
             }
@@ -194,7 +191,7 @@ impl Instance {
             self.slot_quiet(vr)
                 .is_some_and(|role| matches!(role, Role::Derivative(_)))
         });
-        if me && wants_derivatives {
+        if wants_derivatives {
             let s = &mut self.scratch;
             self.model
                 .derivatives_directional(&self.x, &s.seed_x, &s.seed_u, &mut s.d_der);
@@ -206,9 +203,9 @@ impl Instance {
             };
             let output = slot.var.causality == Causality::Output;
             let value = match slot.role {
-                Role::Derivative(i) if me => Some(self.scratch.d_der[i]),
+                Role::Derivative(i) => Some(self.scratch.d_der[i]),
                 Role::State(i) if output => Some(self.scratch.seed_x[i]),
-                Role::Model if output || (me && slot.var.causality == Causality::Local) => {
+                Role::Model if output || slot.var.causality == Causality::Local => {
                     let s = &self.scratch;
                     self.model
                         .output_directional(vr, &self.x, &s.seed_x, &s.seed_u)
@@ -218,11 +215,7 @@ impl Instance {
             match value {
                 Some(v) => *out = v,
                 None => {
-                    let allowed = if me {
-                        "a state derivative or an output"
-                    } else {
-                        "an output (Co-Simulation)"
-                    };
+                    let allowed = "a state derivative, an output or a local";
                     return self.fail(f, &format!("unknown {} must be {allowed}", slot.var.name));
                 }
             }
