@@ -1,6 +1,7 @@
 //! The one-link flexible arm: mode shapes, matrices, equations of motion. Safe Rust, no FMI.
 
 pub mod dynamics;
+pub mod frequency;
 pub mod jacobian;
 pub mod matrices;
 pub mod modes;
