@@ -57,10 +57,15 @@
 //!
 //! The two tip conditions, D^2Y(1) - a^3 eta DY(1) = 0 and D^3Y(1) + a mu Y(1) = 0, each divided
 //! by (1 + its coefficient), make a 2 x 2 linear system in (t, s); its determinant F(a) is the
-//! frequency equation. Every Krylov function is divided by cosh a (an overall positive factor, so
-//! the roots and sign changes are unchanged): the entries stay bounded for any a, with no overflow
-//! and no NaN however large a is, and below a = 2 the functions are summed from their power
-//! series, so that the near-cancellations of cosh z - cos z at small z cost no digits.
+//! frequency equation. Every Krylov function is divided by cosh a (a positive factor: roots and
+//! signs unchanged), and below a = 2 they are summed from their power series, so the
+//! near-cancellation of cosh z - cos z at small z costs no digits. This form is used for a < 3.
+//!
+//! For a >= 3 it would lose digits: its terms are O(1) while F is O(1/cosh a) (1e-9 in a root at
+//! a ~ 17). There the same four conditions are written as a 4 x 4 determinant in the basis
+//! cos z, sin z, e^-z, e^-(a-z), whose entries are all O(1) and whose determinant is O(1): no
+//! cancellation, no overflow, no NaN at any a (e^-a underflows harmlessly to 0). That basis is
+//! the cosh/sinh one times a matrix of determinant e^a/2 > 0, so it has the same roots.
 //!
 //! With the hub clamped (eta_h = infinity) F(a) is, times -2 cosh^2 a, the textbook equation of
 //! a cantilever carrying a tip mass and a tip inertia:
@@ -381,7 +386,6 @@ fn bisect(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, mut f_lo: f64) -> f
 mod tests {
     use super::*;
     use crate::arm::matrices::{ArmMatrices, ModeIntegrals};
-    use crate::arm::modes::Mode;
     use crate::quadrature::UnitRule;
 
     /// The cantilever's textbook equation with tip mass and tip inertia (module documentation),
@@ -787,7 +791,7 @@ mod tests {
     /// monotonically with n and to stay above the exact ones; returns all of them, by n.
     fn check_rayleigh_ritz(p: &ArmParams, with_inertia: bool, exact: &[f64]) -> Vec<Vec<f64>> {
         let mut by_n: Vec<Vec<f64>> = Vec::new();
-        let mut last = vec![f64::INFINITY; 3];
+        let mut last = [f64::INFINITY; 3];
         for n in 1..=8 {
             let w = ritz(p, n, with_inertia).free_frequencies(false);
             assert!(w[0].abs() < 1e-6 * w[1], "rigid-body mode: {w:?}");
