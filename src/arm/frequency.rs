@@ -193,7 +193,9 @@ pub fn payload_eigenvalues(params: &ArmParams, count: usize) -> Vec<f64> {
 /// (eta_h, mu, eta) of a parameter set.
 fn ratios(p: &ArmParams) -> (f64, f64, f64) {
     assert!(
-        p.m_beam > 0.0 && p.l > 0.0 && p.ei > 0.0 && p.m_beam.is_finite() && p.l.is_finite(),
+        [p.m_beam, p.l, p.ei]
+            .iter()
+            .all(|v| v.is_finite() && *v > 0.0),
         "m_beam, L and EI must be finite and > 0"
     );
     let ml2 = p.m_beam * p.l * p.l;
@@ -211,8 +213,8 @@ const BASIS_SWITCH: f64 = 3.0;
 
 /// The scaled frequency determinant F(a) of the module documentation; its positive roots are the
 /// roots a_j. Bounded for every a > 0 and every ratio in [0, infinity]. The Krylov form serves
-/// a < 3 and the exponential form a >= 3; the two differ by a positive factor only where each is
-/// used for a whole bracketing interval, so the sign is only ever compared within one form.
+/// a < 3 and the exponential form a >= 3: they have the same roots but not necessarily the same
+/// sign, so `hub_beam_roots` compares signs within one form only (one form per interval).
 pub fn frequency_determinant(a: f64, hub_ratio: f64, mass_ratio: f64, inertia_ratio: f64) -> f64 {
     if a < BASIS_SWITCH {
         krylov_determinant(a, hub_ratio, mass_ratio, inertia_ratio)
@@ -609,12 +611,19 @@ mod tests {
                     "{heavy:?}"
                 );
             }
-            // A finite hub turns with the beam: every frequency rises (the free hub adds a
-            // node's freedom, it is a less constrained system... but the rigid mode is removed,
-            // so each nonzero frequency lies above the clamped one of the same index).
-            let paper_hub = exact_free_frequencies(&params(2.0, mp, jp), 4);
-            for j in 0..4 {
-                assert!(paper_hub[j] > clamped[j], "{paper_hub:?} vs {clamped:?}");
+            // Releasing the hub removes one constraint, so the free spectrum (with its zero
+            // rigid-body mode first) interlaces the clamped one: the j-th nonzero free frequency
+            // lies between the j-th and the (j+1)-th clamped ones, for any J_h. A root missed or
+            // found twice by the bracketing would break this.
+            for j_h in [2.0, 0.05, 0.0] {
+                let free = exact_free_frequencies(&params(j_h, mp, jp), 4);
+                let clamped = exact_clamped_frequencies(&params(j_h, mp, jp), 5);
+                for j in 0..4 {
+                    assert!(
+                        free[j] > clamped[j] && free[j] < clamped[j + 1],
+                        "J_h {j_h}: {free:?} vs {clamped:?}"
+                    );
+                }
             }
         }
         // Without payload the clamped frequencies are a_j^2 sqrt(EI/(m L^3)) at 1.8751, 4.6941.
