@@ -343,6 +343,19 @@ def html_report(out, cases, sampling, figures_written, elapsed, step_table=None,
         page.table(["J_h", "from the FMU's Jacobian [rad/s]", "SciPy model [rad/s]", "largest |real part|"],
                    [[f"{f['J_h']:g}", ", ".join(f"{w:.6f}" for w in f["jacobian"]),
                      ", ".join(f"{w:.6f}" for w in f["scipy"]), f"{f['largest_real_part']:.1e}"] for f in frequencies])
+    convergence = out / "convergence.json"
+    if convergence.exists():
+        # Written just before by `cargo run --example convergence` (scripts/study.sh).
+        page.heading("Convergence with the number of modes")
+        page.paragraph("The first three natural frequencies (hub free) of the assumed-modes model with N = 1 to 8 "
+                       "modes against the exact frequency equation of the beam with hub inertia, tip mass and tip "
+                       "inertia (src/arm/frequency.rs); the findings and every table are in convergence.md.")
+        for case in json.loads(convergence.read_text())["cases"][:2]:
+            exact = case["exact"]
+            page.paragraph(f"{case['title']}: exact " + ", ".join(f"{w:.4f}" for w in exact) + " rad/s.")
+            page.table(["N"] + [f"omega_{j + 1} [rad/s] (error)" for j in range(3)],
+                       [[row["n"]] + [f"{w:.4f} ({(w / e - 1) * 100:+.3f} %)" for w, e in zip(row["full"], exact)]
+                        + [""] * (3 - min(3, len(row["full"]))) for row in case["rows"]])
     page.heading("Communication steps")
     page.paragraph(STEPS_TEXT)
     page.table(["case", "largest stable step", "spectral radius at 0.8x / 1.25x", "FMUs: growth over 2 s at 0.8x / 1.25x",
