@@ -243,6 +243,25 @@ fn check(model: &str, d: &Description) {
         })
         .map(|(i, _)| i + 1)
         .collect();
+    // 2.2.8: each ModelStructure list in ascending index order, without duplicates.
+    let lists = [
+        (
+            "Outputs",
+            d.outputs.iter().map(|(i, _)| *i).collect::<Vec<_>>(),
+        ),
+        (
+            "Derivatives",
+            d.derivatives.iter().map(|(i, _)| *i).collect(),
+        ),
+        ("InitialUnknowns", d.initial_unknowns.clone()),
+    ];
+    for (name, list) in lists {
+        if list.windows(2).any(|w| w[0] >= w[1]) {
+            fail(format!(
+                "ModelStructure/{name} must list indices ascending, once each: {list:?}"
+            ));
+        }
+    }
     let initial: BTreeSet<usize> = d.initial_unknowns.iter().copied().collect();
     if expected != initial {
         fail(format!(

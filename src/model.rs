@@ -33,6 +33,12 @@ pub trait Model: Send {
     /// The continuous state the parameters start from (theta_start, ...).
     fn start_states(&self, x: &mut [f64]);
 
+    /// The state a parameter is the start value of (its index in x), if any: in Initialization
+    /// Mode that state's partial derivative with respect to the parameter is 1.
+    fn start_parameter(&self, _vr: u32) -> Option<usize> {
+        None
+    }
+
     /// Builds what the equations need from the present parameters (matrices, a design); cheap
     /// once built. Every evaluation below requires it to have succeeded.
     fn prepare(&mut self) -> Result<(), String>;

@@ -434,3 +434,75 @@ fn results_that_overflow_are_discarded_not_ok() {
     assert_eq!(fmu.set_states(&[0.0; NX]), OK);
     assert_eq!(fmu.get_real(vr::ENERGY), 0.0);
 }
+
+/// Review findings, each failing before its fix: fmi2SetTime past stopTime (2.1.6), a state set
+/// by fmi2SetReal in Continuous-Time Mode (3.2.3 cell 5, FMI 2.0.1), the directional derivative
+/// in Initialization Mode with its own knowns (2.1.9), and a state saved in Error that
+/// deserializes again.
+#[test]
+fn review_findings_stop_time_states_by_set_real_initialization_derivatives_error_states() {
+    // fmi2SetTime beyond a defined stop time is an error.
+    let fmu = Fmu::instantiate_me(flexible_arm::INTERFACE.guid).unwrap();
+    assert_eq!(fmu.setup(None, 0.0, Some(1.0)), OK);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), OK);
+    let mut info = Fmi2EventInfo::default();
+    assert_eq!(fmi2NewDiscreteStates(fmu.c, &mut info), OK);
+    assert_eq!(fmi2EnterContinuousTimeMode(fmu.c), OK);
+    assert_eq!(fmi2SetTime(fmu.c, 1.0), OK);
+    assert_eq!(fmi2SetTime(fmu.c, 5.0), ERROR);
+    assert!(fmu.last_message().contains("passes stopTime = 1"));
+
+    // A state set through fmi2SetReal is the state fmi2GetContinuousStates reads.
+    let fmu = plant_me(1, 2.0, 0.0);
+    let both = [vr::THETA, vr::TORQUE];
+    assert_eq!(
+        fmi2SetReal(fmu.c, both.as_ptr(), 2, [0.5, 3.0].as_ptr()),
+        OK
+    );
+    assert_eq!(fmu.states(NX)[0], 0.5);
+    assert_eq!(fmu.get_real(vr::TORQUE), 3.0);
+    assert_eq!(fmu.set_real(vr::THETA_DOT, f64::NAN), DISCARD);
+    assert_eq!(fmu.states(NX)[3], 0.0);
+
+    // Initialization Mode: d theta / d theta_start = 1, and der(theta) = theta_dot follows
+    // theta_dot_start; parameters other than the start values are refused by name.
+    let fmu = Fmu::instantiate_me(flexible_arm::INTERFACE.guid).unwrap();
+    assert_eq!(fmu.setup(None, 0.0, None), OK);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    let starts = [vr::THETA_START, vr::THETA_DOT_START];
+    let got = fmu.directional(&[vr::THETA, DER[0], vr::THETA_DOT], &starts, &[1.0, 2.0]);
+    assert_eq!(got, [1.0, 2.0, 2.0]);
+    let mut out = [0.0];
+    assert_eq!(
+        fmi2GetDirectionalDerivative(
+            fmu.c,
+            &vr::TIP_X,
+            1,
+            &vr::THETA_DOT,
+            1,
+            &1.0,
+            out.as_mut_ptr()
+        ),
+        ERROR
+    );
+    assert!(fmu.last_message().contains("the states are unknowns there"));
+
+    // An FMU state taken in the Error state serializes and reads back.
+    let cs = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
+    cs.initialize();
+    assert_eq!(cs.set_real(vr::J_H, 1.0), ERROR);
+    let mut h = std::ptr::null_mut();
+    assert_eq!(fmi2GetFMUstate(cs.c, &mut h), OK);
+    let mut size = 0;
+    assert_eq!(fmi2SerializedFMUstateSize(cs.c, h, &mut size), OK);
+    let mut bytes = vec![0 as libc::c_char; size];
+    assert_eq!(fmi2SerializeFMUstate(cs.c, h, bytes.as_mut_ptr(), size), OK);
+    let mut back = std::ptr::null_mut();
+    assert_eq!(
+        fmi2DeSerializeFMUstate(cs.c, bytes.as_ptr(), size, &mut back),
+        OK,
+        "{:?}",
+        cs.messages()
+    );
+}

@@ -143,6 +143,19 @@ impl ArmParams {
             *slot = r.f64()?;
         }
         p.a = r.f64s_exact(modes)?;
+        // The values an FMU accepted pass these checks; bytes that do not were not made by one.
+        let named = [
+            ("J_h", p.j_h),
+            ("m_beam", p.m_beam),
+            ("m_payload", p.m_payload),
+        ];
+        let more = [("J_payload", p.j_payload), ("L", p.l), ("EI", p.ei)];
+        for (name, v) in named.into_iter().chain(more) {
+            Self::check_named(name, v).map_err(|e| crate::snapshot::ReadError(e.0))?;
+        }
+        for &a in &p.a {
+            Self::check_named("a[j]", a).map_err(|e| crate::snapshot::ReadError(e.0))?;
+        }
         Ok(p)
     }
 

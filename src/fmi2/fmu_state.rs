@@ -157,6 +157,14 @@ impl Instance {
         clock.tolerance = r.f64()?;
         clock.last_successful_time = r.f64()?;
         clock.stop_time = (r.u8()? == 1).then_some(stop);
+        if clock
+            .stop_time
+            .is_some_and(|stop| !(stop.is_finite() && stop >= clock.start_time))
+        {
+            return Err(ReadError(
+                "the state's stop time is not a finite time after its start".into(),
+            ));
+        }
         clock.experiment_set = r.u8()? == 1;
         let x = r.f64s_exact(self.x.len())?;
         let h_next = r.f64()?;
@@ -178,7 +186,10 @@ impl Instance {
                 | State::Terminated
         );
         let foreign = !State::of(self.kind).contains(&state);
-        if state == State::Fatal || foreign || stepping != model.is_initialized() {
+        // In Error the model may be in either phase (an error can come before or after
+        // initialization), and fmi2GetFMUstate is allowed there.
+        let phase_ok = state == State::Error || stepping == model.is_initialized();
+        if state == State::Fatal || foreign || !phase_ok {
             return Err(ReadError(format!(
                 "machine state {} does not fit the model's state",
                 state.name()

@@ -387,8 +387,7 @@ impl Instance {
                     || (v.causality == Causality::Parameter
                         && v.variability == Variability::Tunable)
             }
-            // 3.2.3 cell 5: continuous inputs only (the states are set with
-            // fmi2SetContinuousStates; here they are outputs).
+            // 3.2.3 cell 5: continuous inputs (and the states: `set_real_with_states`).
             State::ContinuousTimeMode => {
                 v.causality == Causality::Input && v.variability == Variability::Continuous
             }
@@ -471,6 +470,7 @@ impl Instance {
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
         let f = Func::GetReal;
         let mut status = Status::Ok;
+        let mut evaluated = false;
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let found = match self.check_get(f, BaseType::Real, vr) {
                 Ok(s) => s,
@@ -479,8 +479,13 @@ impl Instance {
             let value = match found.role {
                 Role::Independent => Some(self.clock.time),
                 Role::State(i) => Some(self.x[i]),
+                // f(x, u) once per call, however many derivatives are read.
+                Role::Derivative(i) if evaluated => Some(self.scratch.dx[i]),
                 Role::Derivative(i) => match self.evaluate_derivatives(f) {
-                    Ok(()) => Some(self.scratch.dx[i]),
+                    Ok(()) => {
+                        evaluated = true;
+                        Some(self.scratch.dx[i])
+                    }
                     Err(s) => return s,
                 },
                 Role::Model => self.model.get_real(vr, &self.x),
@@ -544,6 +549,10 @@ impl Instance {
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        let is_state = |s: &Self, vr: u32| matches!(s.slot_quiet(vr), Some(Role::State(_)));
+        if self.state == State::ContinuousTimeMode && vrs.iter().any(|&vr| is_state(self, vr)) {
+            return self.set_real_with_states(vrs, values);
+        }
         self.set_values(
             Func::SetReal,
             BaseType::Real,
@@ -552,6 +561,55 @@ impl Instance {
             |m, vr, x| m.check_real(vr, x),
             |m, vr, x| m.set_real(vr, x),
         )
+    }
+
+    /// 3.2.3 cell 5 (with the FMI 2.0.1 clarification): in Continuous-Time Mode a continuous-time
+    /// state may be set with fmi2SetReal, like fmi2SetContinuousStates for one element. The same
+    /// all-or-nothing checks as `set_values`; a non-finite state is discarded and not set.
+    fn set_real_with_states(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        let f = Func::SetReal;
+        for &vr in vrs {
+            if !matches!(self.slot_quiet(vr), Some(Role::State(_))) {
+                if let Err(s) = self.check_set(f, BaseType::Real, vr) {
+                    return s;
+                }
+            }
+        }
+        for (&vr, &v) in vrs.iter().zip(values) {
+            let state = matches!(self.slot_quiet(vr), Some(Role::State(_)));
+            if !state {
+                if let Err(Rejection::Error(msg)) = self.model.check_real(vr, v) {
+                    return self.fail(f, &msg);
+                }
+            }
+        }
+        let mut worst = Status::Ok;
+        for (&vr, &v) in vrs.iter().zip(values) {
+            let var = self
+                .interface
+                .find(BaseType::Real, vr)
+                .expect("checked above");
+            let result = match self.slot_quiet(vr) {
+                Some(Role::State(i)) if v.is_finite() => {
+                    self.x[i] = v;
+                    Ok(())
+                }
+                Some(Role::State(_)) => Err(Rejection::Discard(format!(
+                    "state {} = {v} must be finite; kept {}",
+                    var.name,
+                    self.x[self.interface.states.iter().position(|&r| r == vr).unwrap()]
+                ))),
+                _ => self.model.set_real(vr, v),
+            };
+            if let Err(r) = result {
+                let s = self.rejected(f, var, r);
+                if s >= Status::Error {
+                    return s;
+                }
+                worst = worst.max(s);
+            }
+        }
+        worst
     }
 
     /// fmi2SetReal/Integer: every reference and value is checked before any is set, so a call

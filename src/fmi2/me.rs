@@ -62,6 +62,14 @@ impl Instance {
         }
         // The same allowance as fmi2DoStep's tc: a master that sums its steps lands a rounding
         // error away from the time it marked.
+        if let Some(stop) = self.clock.stop_time {
+            if t > stop + TIME_MATCH_TOLERANCE * stop.abs().max(1.0) {
+                return self.fail(
+                    f,
+                    &format!("time = {t} passes stopTime = {stop} (2.1.6: an error)"),
+                );
+            }
+        }
         if t < floor - TIME_MATCH_TOLERANCE * floor.abs().max(1.0) {
             return self.fail(
                 f,
@@ -154,7 +162,8 @@ impl Instance {
     /// fmi2GetDirectionalDerivative (2.1.9): dv_unknown = J dv_known, exact. Unknowns are the
     /// outputs (and locals) and, since ModelStructure has Derivatives, the state derivatives, in
     /// Co-Simulation's Step Mode as in Model Exchange (2.1.9 says so for both); knowns are the
-    /// inputs, the continuous states and time (2.2.8; the equations do not depend on time).
+    /// inputs, the continuous states and time (2.2.8; the equations do not depend on time); in
+    /// Initialization Mode the inputs, the start values of the states and time.
     pub fn directional_derivative(
         &mut self,
         unknowns: &[u32],
@@ -163,6 +172,8 @@ impl Instance {
         dv_unknown: &mut [f64],
     ) -> Status {
         let f = Func::GetDirectionalDerivative;
+        // 2.1.9: Initialization Mode has its own knowns (inputs, exact parameters, time).
+        let initializing = self.state == State::InitializationMode;
         if let Err(why) = self.model.prepare() {
             return self.fail(f, &format!("the equations cannot be evaluated: {why}"));
         }
@@ -177,12 +188,19 @@ impl Instance {
                 Err(s) => return s,
             };
             let input = self.interface.inputs.iter().position(|&r| r == vr);
-            match (slot.role, input) {
-                (_, Some(i)) => self.scratch.seed_u[i] = dv,
-                (Role::State(i), None) => self.scratch.seed_x[i] = dv,
-                (Role::Independent, None) => {}
+            let start = self.model.start_parameter(vr).filter(|_| initializing);
+            match (slot.role, input, start) {
+                (_, Some(i), _) => self.scratch.seed_u[i] = dv,
+                (Role::State(i), None, _) if !initializing => self.scratch.seed_x[i] = dv,
+                // In Initialization Mode x = x_start(parameters): a start parameter moves its state.
+                (_, None, Some(i)) => self.scratch.seed_x[i] = dv,
+                (Role::Independent, None, _) => {}
                 _ => {
-                    let allowed = "a continuous state, an input or time";
+                    let allowed = if initializing {
+                        "an input, a start value (theta_start, theta_dot_start) or time in Initialization Mode: other parameters' partial derivatives are not provided, and the states are unknowns there"
+                    } else {
+                        "a continuous state, an input or time"
+                    };
                     return self.fail(f, &format!("known {} must be {allowed}", slot.var.name));
                 }
             }

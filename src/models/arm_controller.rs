@@ -305,10 +305,12 @@ impl Model for ArmController {
         if !fresh.inputs.iter().all(|v| v.is_finite()) {
             return Err(ReadError("the state holds non-finite inputs".into()));
         }
-        if r.u8()? == 1 {
-            fresh
+        match r.u8()? {
+            0 => {}
+            1 => fresh
                 .exit_initialization()
-                .map_err(|e| ReadError(format!("parameters of the state: {e}")))?;
+                .map_err(|e| ReadError(format!("parameters of the state: {e}")))?,
+            other => return Err(ReadError(format!("unknown phase tag {other}"))),
         }
         *self = fresh;
         Ok(())

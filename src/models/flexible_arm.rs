@@ -155,6 +155,14 @@ impl Model for FlexibleArm {
         x[MODES + 1] = self.theta_dot_start;
     }
 
+    fn start_parameter(&self, vr: u32) -> Option<usize> {
+        match vr {
+            vr::THETA_START => Some(0),
+            vr::THETA_DOT_START => Some(MODES + 1),
+            _ => None,
+        }
+    }
+
     fn prepare(&mut self) -> Result<(), String> {
         if self.dynamics.is_none() {
             let mut d = ArmDynamics::new(&self.params, self.variant).map_err(|e| e.0)?;

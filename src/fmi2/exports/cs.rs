@@ -9,15 +9,17 @@ use libc::{c_int, size_t};
 pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: Fmi2Component,
     _vr: *const u32,
-    _n: size_t,
+    n: size_t,
     _order: *const c_int,
     _value: *const f64,
 ) -> Fmi2Status {
-    call(c, Func::SetRealInputDerivatives, |inst| {
-        inst.unsupported(
+    // No derivatives at all is a valid call that asks for nothing.
+    call(c, Func::SetRealInputDerivatives, |inst| match n {
+        0 => Status::Ok,
+        _ => inst.unsupported(
             Func::SetRealInputDerivatives,
             "canInterpolateInputs is false: inputs are held over a step",
-        )
+        ),
     })
 }
 
@@ -25,15 +27,16 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
 pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: Fmi2Component,
     _vr: *const u32,
-    _n: size_t,
+    n: size_t,
     _order: *const c_int,
     _value: *mut f64,
 ) -> Fmi2Status {
-    call(c, Func::GetRealOutputDerivatives, |inst| {
-        inst.unsupported(
+    call(c, Func::GetRealOutputDerivatives, |inst| match n {
+        0 => Status::Ok,
+        _ => inst.unsupported(
             Func::GetRealOutputDerivatives,
             "maxOutputDerivativeOrder is 0",
-        )
+        ),
     })
 }
 
