@@ -6,11 +6,19 @@
 //!   M(delta) q'' = r,   r_0 = T - g1,   r_j = theta'^2 (Mw delta)_j - (K delta)_j,
 //!   g1 = 2 theta' delta^T Mw delta'   (full model only; the paper sets g1 = 0).
 //!
+//! With `PhysicsOptions` (all off by default, when the equations above hold bit for bit):
+//!
+//!   geometric stiffening: Mw is replaced by Mw - Kg everywhere it appears (r_j, s and g1), the
+//!                         foreshortening term of the kinetic energy (see `matrices`);
+//!   modal damping:        r_j -= (C delta')_j, C of `ArmMatrices::modal_damping`;
+//!   gravity:              r -= dV_g/dq, V_g = g (mg0 sin theta + cos theta G^T delta):
+//!                         r_0 -= g (mg0 cos theta - sin theta G^T delta), r_j -= g cos theta G_j.
+//!
 //! M(delta)^-1 is a rank-one (Sherman-Morrison) update of the constant M0^-1, so one evaluation
 //! costs O(n^2) and never factorizes.
 
 use super::matrices::ArmMatrices;
-use super::params::{ArmParams, ModelVariant, ParamError};
+use super::params::{ArmParams, ModelVariant, ParamError, PhysicsOptions};
 use crate::integrator::OdeSystem;
 
 /// Everything the right-hand side needs, precomputed once per parameter set.
@@ -20,8 +28,16 @@ pub struct ArmDynamics {
     pub n: usize,
     /// M0^-1, row-major, (n+1)^2.
     pub(crate) m0_inv: Vec<f64>,
-    /// Mw, row-major, n^2.
+    /// The centrifugal matrix, row-major, n^2: Mw, or Mw - Kg with geometric stiffening (the
+    /// foreshortening term enters wherever Mw does, with the opposite sign).
     pub(crate) mw: Vec<f64>,
+    /// Whether any damping ratio is nonzero; `damping` is C, row-major, n^2 (zeros otherwise).
+    pub(crate) damped: bool,
+    pub(crate) damping: Vec<f64>,
+    /// Gravity g and its loads per unit g: mg0 = m L/2 + M_p L, G_j = m int phi_j + M_p phi_j(1).
+    pub(crate) g: f64,
+    pub(crate) gravity_theta: f64,
+    pub(crate) gravity_delta: Vec<f64>,
     /// K as integrated (full) or its diagonal (paper), row-major, n^2.
     pub(crate) k: Vec<f64>,
     /// M0 and phi_j(1), for energies and outputs.
@@ -34,8 +50,19 @@ pub struct ArmDynamics {
 }
 
 impl ArmDynamics {
+    /// The paper's or the full equations, without the options beyond them.
     pub fn new(params: &ArmParams, variant: ModelVariant) -> Result<Self, ParamError> {
+        Self::with_options(params, variant, &PhysicsOptions::default())
+    }
+
+    /// The equations with geometric stiffening, modal damping and gravity as `options` say.
+    pub fn with_options(
+        params: &ArmParams,
+        variant: ModelVariant,
+        options: &PhysicsOptions,
+    ) -> Result<Self, ParamError> {
         params.validate()?;
+        options.validate(params.modes())?;
         if params.modes() > MAX_MODES {
             return Err(ParamError(format!(
                 "{} modes exceed the supported {MAX_MODES}",
@@ -52,13 +79,31 @@ impl ArmDynamics {
             .ok_or_else(|| {
                 ParamError("the mass matrix is not positive definite for these parameters".into())
             })?;
-        let k = mats.stiffness_used(variant == ModelVariant::Paper);
+        let diagonal = variant == ModelVariant::Paper;
+        let k = mats.stiffness_used(diagonal);
         let row_major = |m: &nalgebra::DMatrix<f64>| m.transpose().as_slice().to_vec();
+        // Without the option Mw is taken as is (not Mw - 0), so the default equations keep their bits.
+        let centrifugal = if options.geometric_stiffening {
+            &mats.mw - &mats.geometric
+        } else {
+            mats.mw.clone()
+        };
+        let damped = options.damped();
+        let damping = if damped {
+            mats.modal_damping(&options.zeta, diagonal)
+        } else {
+            nalgebra::DMatrix::zeros(n, n)
+        };
         Ok(ArmDynamics {
             variant,
             n,
             m0_inv: row_major(&m0_inv),
-            mw: row_major(&mats.mw),
+            mw: row_major(&centrifugal),
+            damped,
+            damping: row_major(&damping),
+            g: options.g,
+            gravity_theta: mats.gravity_theta,
+            gravity_delta: mats.gravity_delta.clone(),
             k: row_major(&k),
             m0: row_major(&mats.mass),
             phi_tip: mats.phi_tip.clone(),
@@ -90,8 +135,75 @@ impl ArmDynamics {
         }
     }
 
-    /// Kinetic plus elastic energy of the equations integrated.
+    /// Kinetic plus elastic plus gravitational energy of the equations integrated (the full
+    /// model's first integral without torque and damping).
     pub fn energy(&self, y: &[f64]) -> f64 {
+        self.energy_without_gravity(y) + self.gravity_potential(y)
+    }
+
+    /// V_g = g (mg0 sin theta + cos theta G^T delta); zero in a horizontal plane.
+    pub fn gravity_potential(&self, y: &[f64]) -> f64 {
+        if self.g == 0.0 {
+            return 0.0;
+        }
+        let load: f64 = self
+            .gravity_delta
+            .iter()
+            .zip(&y[1..=self.n])
+            .map(|(a, b)| a * b)
+            .sum();
+        let (sn, cs) = y[0].sin_cos();
+        self.g * (self.gravity_theta * sn + cs * load)
+    }
+
+    /// The power the modal damping takes out, delta'^T C delta' (>= 0).
+    pub fn dissipated_power(&self, y: &[f64]) -> f64 {
+        if !self.damped {
+            return 0.0;
+        }
+        let d = self.n + 1;
+        let rate = &y[d + 1..2 * d];
+        self.quad(&self.damping, rate, rate)
+    }
+
+    /// Transverse velocity of the tip: the base-frame (inertial) velocity of the tip point
+    /// projected on the rotating direction e_t = (-sin theta, cos theta) normal to the undeformed
+    /// beam axis. The tip is at L e_r + w e_t, so its velocity is (L theta' + w') e_t - w theta' e_r
+    /// and the transverse component is L theta' + w'(L), w'(L) = phi_tip . delta'.
+    pub fn tip_velocity(&self, y: &[f64]) -> f64 {
+        let d = self.n + 1;
+        let rate: f64 = self
+            .phi_tip
+            .iter()
+            .zip(&y[d + 1..2 * d])
+            .map(|(p, v)| p * v)
+            .sum();
+        self.l * y[d] + rate
+    }
+
+    /// Transverse acceleration of the tip, same direction as `tip_velocity`: the e_t component of
+    /// the base-frame acceleration, L theta'' + w''(L) - theta'^2 w(L) (what a transverse
+    /// accelerometer at the tip reads, gravity aside). `dy` is `rhs(y)`: it carries the torque.
+    pub fn tip_acceleration(&self, y: &[f64], dy: &[f64]) -> f64 {
+        let d = self.n + 1;
+        let acc: f64 = self
+            .phi_tip
+            .iter()
+            .zip(&dy[d + 1..2 * d])
+            .map(|(p, v)| p * v)
+            .sum();
+        self.l * dy[d] + acc - y[d] * y[d] * self.tip_deflection(y)
+    }
+
+    /// `tip_acceleration` at the current torque, evaluating `rhs` on the stack (no allocation).
+    pub fn tip_acceleration_now(&self, y: &[f64]) -> f64 {
+        let mut dy = [0.0f64; 2 * (MAX_MODES + 1)];
+        let m = self.state_len();
+        self.rhs(&y[..m], &mut dy[..m]);
+        self.tip_acceleration(y, &dy[..m])
+    }
+
+    fn energy_without_gravity(&self, y: &[f64]) -> f64 {
         let d = self.n + 1;
         let (q, qd) = y.split_at(d);
         let delta = &q[1..];
@@ -201,6 +313,24 @@ impl ArmDynamics {
             }
             r[j + 1] = acc_j;
         }
+        // The options, each skipped entirely when off (the default equations keep their bits).
+        if self.damped {
+            let c = &self.damping[..n * n];
+            let rate = &qd[1..];
+            for j in 0..n {
+                let row = &c[j * n..(j + 1) * n];
+                r[j + 1] -= row.iter().zip(rate).map(|(a, b)| a * b).sum::<f64>();
+            }
+        }
+        if self.g != 0.0 {
+            let gd = &self.gravity_delta[..n];
+            let load: f64 = gd.iter().zip(delta).map(|(a, b)| a * b).sum();
+            let (sn, cs) = q[0].sin_cos();
+            r[0] -= self.g * (self.gravity_theta * cs - sn * load);
+            for j in 0..n {
+                r[j + 1] -= self.g * cs * gd[j];
+            }
+        }
         for i in 0..d {
             let row = &m0_inv[i * d..(i + 1) * d];
             acc[i] = row.iter().zip(r.iter()).map(|(m, v)| m * v).sum();
@@ -216,6 +346,95 @@ impl ArmDynamics {
             let factor = s * acc[0] / (1.0 + s * c0);
             for i in 0..d {
                 acc[i] -= factor * m0_inv[i * d];
+            }
+        }
+    }
+}
+
+/// The rhs of the default equations, as the code before `PhysicsOptions` computed them.
+#[cfg(test)]
+mod golden {
+    use super::*;
+
+    /// rhs bits recorded from the commit before the options existed (3b274c4), for n = 2 (the
+    /// fast path) and n = 3, both variants: default options must reproduce them exactly.
+    #[test]
+    fn default_options_leave_rhs_bit_for_bit_unchanged() {
+        let golden: [(usize, ModelVariant, &[u64]); 4] = [
+            (
+                2,
+                ModelVariant::Paper,
+                &[
+                    0xbfc0fe2728c3b12a,
+                    0xbfd2c4c18b778d19,
+                    0xbfcdac95823c0686,
+                    0x405d40cbb00319f4,
+                    0xc07bf01f7a987172,
+                    0xc0b57c063c758014,
+                ],
+            ),
+            (
+                2,
+                ModelVariant::Full,
+                &[
+                    0xbfc0fe2728c3b12a,
+                    0xbfd2c4c18b778d19,
+                    0xbfcdac95823c0686,
+                    0x405cbf324fd0e8a7,
+                    0xc07bd97b7af23941,
+                    0xc0b57c60afc81f39,
+                ],
+            ),
+            (
+                3,
+                ModelVariant::Paper,
+                &[
+                    0xbfd2c4c18b778d19,
+                    0xbfcdac95823c0686,
+                    0x3f74a9321cf3e497,
+                    0x3fce7a1293de2478,
+                    0xc060ac21b9d96714,
+                    0xc0a4dce3170a8fd2,
+                    0x40b344f0e142266d,
+                    0x40e56923c353ddca,
+                ],
+            ),
+            (
+                3,
+                ModelVariant::Full,
+                &[
+                    0xbfd2c4c18b778d19,
+                    0xbfcdac95823c0686,
+                    0x3f74a9321cf3e497,
+                    0x3fce7a1293de2478,
+                    0xc060494020eafd39,
+                    0xc0a4e62cbfa6680f,
+                    0x40b31248c7c37e39,
+                    0x40e56cffee2c9c27,
+                ],
+            ),
+        ];
+        for (n, variant, bits) in golden {
+            let a = [1.42, 4.11, 7.2];
+            let p = ArmParams {
+                a: a[..n].to_vec(),
+                ..ArmParams::paper()
+            };
+            // Zero ratios given explicitly count as no damping.
+            let explicit = PhysicsOptions {
+                zeta: vec![0.0; n],
+                ..PhysicsOptions::default()
+            };
+            for options in [PhysicsOptions::default(), explicit] {
+                let mut d = ArmDynamics::with_options(&p, variant, &options).unwrap();
+                d.torque = 1.75;
+                let y: Vec<f64> = (0..2 * (n + 1))
+                    .map(|i| ((i as f64 + 1.0) * 0.9).sin() * 0.3)
+                    .collect();
+                let mut dy = vec![0.0; y.len()];
+                d.rhs(&y, &mut dy);
+                let got: Vec<u64> = dy.iter().map(|v| v.to_bits()).collect();
+                assert_eq!(got, bits, "n={n} {variant:?}");
             }
         }
     }

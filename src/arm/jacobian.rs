@@ -9,6 +9,12 @@
 //!   dr_0 = dT - dg1,  dg1 = 2 dw delta^T Mw delta' + 2 w (d delta^T Mw delta' + delta^T Mw d delta')
 //!   dr_j = 2 w dw (Mw delta)_j + ((w^2 Mw - K) d delta)_j
 //!
+//! With the options (see `dynamics`): Mw stands for Mw - Kg under geometric stiffening (same
+//! formulas), damping adds dr_j -= (C d delta')_j, and gravity
+//!
+//!   dr_0 += g (mg0 sin theta + cos theta G^T delta) d theta + g sin theta G^T d delta,
+//!   dr_j += g sin theta G_j d theta;
+//!
 //! and M(delta)^-1 is applied with the same Sherman-Morrison update as the right-hand side. The
 //! bilinear forms are written without assuming Mw or K symmetric (they are, to round-off), so the
 //! derivative is that of the function `rhs` evaluates, whatever the matrices.
@@ -41,6 +47,12 @@ impl ArmOutput {
         ArmOutput::Energy,
         ArmOutput::AngularMomentum,
     ];
+}
+
+/// a . x over the length of a.
+#[inline(always)]
+fn tip_like(a: &[f64], x: &[f64]) -> f64 {
+    a.iter().zip(x).map(|(p, v)| p * v).sum()
 }
 
 /// x^T A z for an n x n row-major A.
@@ -121,6 +133,24 @@ impl ArmDynamics {
                 stiff += (w2 * mw_row[kk] - k_row[kk]) * d_delta[kk];
             }
             dr[j + 1] = two_w_dw * mw_delta + stiff;
+        }
+        if self.damped {
+            let c = &self.damping[..n * n];
+            for j in 0..n {
+                let row = &c[j * n..(j + 1) * n];
+                dr[j + 1] -= row.iter().zip(d_delta_dot).map(|(a, b)| a * b).sum::<f64>();
+            }
+        }
+        if self.g != 0.0 {
+            let gd = &self.gravity_delta[..n];
+            let load: f64 = gd.iter().zip(delta).map(|(a, b)| a * b).sum();
+            let d_load: f64 = gd.iter().zip(d_delta).map(|(a, b)| a * b).sum();
+            let (sn, cs) = q[0].sin_cos();
+            let dth = dq[0];
+            dr[0] += self.g * ((self.gravity_theta * sn + cs * load) * dth + sn * d_load);
+            for j in 0..n {
+                dr[j + 1] += self.g * sn * gd[j] * dth;
+            }
         }
 
         // d q'' = M(delta)^-1 dr: M0^-1 dr, then the rank-one correction exactly as in `rhs`.
@@ -218,7 +248,16 @@ impl ArmDynamics {
                 kinetic += ds * w * w + 2.0 * s * w * dqd[0];
                 let k = &self.k[..n * n];
                 let elastic = bilinear(n, k, d_delta, delta) + bilinear(n, k, delta, d_delta);
-                0.5 * kinetic + 0.5 * elastic
+                // V_g = g (mg0 sin theta + cos theta G^T delta).
+                let gravity = if self.g != 0.0 {
+                    let load = tip_like(&self.gravity_delta, delta);
+                    let d_load = tip_like(&self.gravity_delta, d_delta);
+                    let (sn, cs) = q[0].sin_cos();
+                    self.g * ((self.gravity_theta * cs - sn * load) * dq[0] + cs * d_load)
+                } else {
+                    0.0
+                };
+                0.5 * kinetic + 0.5 * elastic + gravity
             }
             ArmOutput::AngularMomentum => {
                 // L = (M0 q')_0 + s theta'.
@@ -230,10 +269,39 @@ impl ArmDynamics {
     }
 }
 
+impl ArmDynamics {
+    /// The exact directional derivative of `tip_velocity`: L d theta' + phi_tip . d delta'.
+    pub fn tip_velocity_directional(&self, y: &[f64], dy_seed: &[f64]) -> f64 {
+        let _ = y;
+        let d = self.n + 1;
+        self.l * dy_seed[d] + tip_like(&self.phi_tip, &dy_seed[d + 1..2 * d])
+    }
+
+    /// The exact directional derivative of `tip_acceleration_now` along the state seed and a
+    /// torque increment `dtorque` (the tip acceleration feeds through the torque, unlike the
+    /// other outputs): with a = L theta'' + phi_tip . delta'' - theta'^2 phi_tip . delta,
+    /// da = L d theta'' + phi_tip . d delta'' - 2 theta' d theta' w(L) - theta'^2 d w(L), the
+    /// d q'' from `rhs_directional`. Allocation-free.
+    pub fn tip_acceleration_directional(&self, y: &[f64], dy_seed: &[f64], dtorque: f64) -> f64 {
+        let m = self.state_len();
+        let d = self.n + 1;
+        let mut dacc = [0.0f64; 2 * (MAX_MODES + 1)];
+        self.rhs_directional(y, dy_seed, dtorque, &mut dacc[..m]);
+        let w = y[d];
+        let (wl, dwl) = (
+            tip_like(&self.phi_tip, &y[1..d]),
+            tip_like(&self.phi_tip, &dy_seed[1..d]),
+        );
+        self.l * dacc[d] + tip_like(&self.phi_tip, &dacc[d + 1..m])
+            - 2.0 * w * dy_seed[d] * wl
+            - w * w * dwl
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arm::{ArmMatrices, ArmParams};
+    use crate::arm::{ArmMatrices, ArmParams, PhysicsOptions};
     use crate::control::eig::eigenvalues;
 
     /// xorshift64*: deterministic, dependency-free.
@@ -264,6 +332,22 @@ mod tests {
 
     const MODES: [usize; 4] = [1, 2, 3, 5];
     const VARIANTS: [ModelVariant; 2] = [ModelVariant::Paper, ModelVariant::Full];
+    /// Both variants, each without and with every option of `options_on`.
+    const CASES: [(ModelVariant, bool); 4] = [
+        (ModelVariant::Paper, false),
+        (ModelVariant::Paper, true),
+        (ModelVariant::Full, false),
+        (ModelVariant::Full, true),
+    ];
+
+    /// Stiffening, unequal damping ratios (some large, so C is far from negligible) and gravity.
+    pub(crate) fn options_on(n: usize) -> PhysicsOptions {
+        PhysicsOptions {
+            geometric_stiffening: true,
+            zeta: [0.02, 0.3, 0.05, 0.5, 0.01][..n].to_vec(),
+            g: 9.81,
+        }
+    }
 
     /// A random state; `spin` is the scale of theta' (large values make the centrifugal and
     /// Coriolis terms dominate).
@@ -326,8 +410,13 @@ mod tests {
         })
     }
 
-    fn arm(n: usize, variant: ModelVariant, torque: f64) -> ArmDynamics {
-        let mut dynamics = ArmDynamics::new(&params(n), variant).unwrap();
+    fn arm(n: usize, variant: ModelVariant, torque: f64, on: bool) -> ArmDynamics {
+        let options = if on {
+            options_on(n)
+        } else {
+            PhysicsOptions::default()
+        };
+        let mut dynamics = ArmDynamics::with_options(&params(n), variant, &options).unwrap();
         dynamics.torque = torque;
         dynamics
     }
@@ -339,9 +428,9 @@ mod tests {
         let mut rng = Rng::new(1);
         let mut worst: f64 = 0.0;
         for n in MODES {
-            for variant in VARIANTS {
+            for (variant, on) in CASES {
                 for (case, spin) in [0.5, 2.0, 15.0, 40.0].iter().enumerate() {
-                    let dynamics = arm(n, variant, 4.0 * rng.sym() + 0.5);
+                    let dynamics = arm(n, variant, 4.0 * rng.sym() + 0.5, on);
                     let y = random_state(&mut rng, n, *spin);
                     let sc = scales(&y);
                     for _ in 0..4 {
@@ -352,7 +441,10 @@ mod tests {
                         let want = rhs_central(&dynamics, &y, &seed, dtorque, 1e-6);
                         let e = rel_err(&got, &want);
                         worst = worst.max(e);
-                        assert!(e < 1e-7, "n={n} {variant:?} case {case}: rel err {e:e}");
+                        assert!(
+                            e < 1e-7,
+                            "n={n} {variant:?} on={on} case {case}: rel err {e:e}"
+                        );
                     }
                 }
             }
@@ -367,9 +459,9 @@ mod tests {
         let mut rng = Rng::new(2);
         let mut worst: f64 = 0.0;
         for n in MODES {
-            for variant in VARIANTS {
+            for (variant, on) in CASES {
                 for spin in [1.0, 25.0] {
-                    let dynamics = arm(n, variant, -2.5);
+                    let dynamics = arm(n, variant, -2.5, on);
                     let y = random_state(&mut rng, n, spin);
                     let sc = scales(&y);
                     let m = y.len();
@@ -394,7 +486,10 @@ mod tests {
                         }
                         let e = rel_err(&got, &want);
                         worst = worst.max(e);
-                        assert!(e < 1e-7, "n={n} {variant:?} spin {spin} column {j}: {e:e}");
+                        assert!(
+                            e < 1e-7,
+                            "n={n} {variant:?} on={on} spin {spin} column {j}: {e:e}"
+                        );
                     }
                 }
             }
@@ -409,8 +504,8 @@ mod tests {
     fn jacobian_is_the_matrix_of_rhs_directional() {
         let mut rng = Rng::new(3);
         for n in MODES {
-            for variant in VARIANTS {
-                let dynamics = arm(n, variant, 1.5);
+            for (variant, on) in CASES {
+                let dynamics = arm(n, variant, 1.5, on);
                 let y = random_state(&mut rng, n, 10.0);
                 let m = y.len();
                 let (a, b) = dynamics.jacobian(&y);
@@ -437,7 +532,8 @@ mod tests {
         let mut worst: f64 = 0.0;
         for n in MODES {
             for variant in VARIANTS {
-                let dynamics = arm(n, variant, 0.0);
+                let on = false;
+                let dynamics = arm(n, variant, 0.0, on);
                 let mats = ArmMatrices::new(&params(n));
                 let omega = mats.free_frequencies(variant == ModelVariant::Paper);
                 let y = vec![0.0; 2 * (n + 1)];
@@ -450,13 +546,20 @@ mod tests {
                 for z in &lambda[n..n + 2] {
                     let e = z.norm() / top;
                     worst = worst.max(e);
-                    assert!(e < 1e-9, "n={n} {variant:?}: rigid-mode eigenvalue {z}");
+                    assert!(
+                        e < 1e-9,
+                        "n={n} {variant:?} on={on}: rigid-mode eigenvalue {z}"
+                    );
                 }
                 for j in 1..=n {
                     for (z, sign) in [(lambda[n + 1 + j], 1.0), (lambda[n - j], -1.0)] {
                         let e = (z.re.powi(2) + (z.im - sign * omega[j]).powi(2)).sqrt() / omega[j];
                         worst = worst.max(e);
-                        assert!(e < 1e-9, "n={n} {variant:?} mode {j}: {z} vs {}", omega[j]);
+                        assert!(
+                            e < 1e-9,
+                            "n={n} {variant:?} on={on} mode {j}: {z} vs {}",
+                            omega[j]
+                        );
                     }
                 }
                 // B: the velocity half is zero, the acceleration half is the first column of M0^-1.
@@ -485,9 +588,9 @@ mod tests {
         let mut rng = Rng::new(4);
         let mut worst: f64 = 0.0;
         for n in MODES {
-            for variant in VARIANTS {
+            for (variant, on) in CASES {
                 for spin in [1.0, 30.0] {
-                    let dynamics = arm(n, variant, 2.0);
+                    let dynamics = arm(n, variant, 2.0, on);
                     let y = random_state(&mut rng, n, spin);
                     let sc = scales(&y);
                     let m = y.len();
@@ -502,7 +605,7 @@ mod tests {
                         }
                         let e = rel_err(&got, &want);
                         worst = worst.max(e);
-                        assert!(e < 1e-7, "n={n} {variant:?} {which:?}: {e:e}");
+                        assert!(e < 1e-7, "n={n} {variant:?} on={on} {which:?}: {e:e}");
                         let v: Vec<f64> = (0..m).map(|_| rng.sym()).collect();
                         let dir = dynamics.output_directional(
                             which,
@@ -528,26 +631,37 @@ mod tests {
     fn energy_and_momentum_rates_along_the_flow_are_the_physical_ones() {
         let mut rng = Rng::new(5);
         for n in MODES {
-            for variant in VARIANTS {
+            for (variant, on) in CASES {
                 for spin in [1.0, 30.0] {
                     let torque = 5.0 * rng.sym();
-                    let dynamics = arm(n, variant, torque);
+                    let dynamics = arm(n, variant, torque, on);
                     let y = random_state(&mut rng, n, spin);
                     let f = rhs_at(&dynamics, &y, torque);
                     let d = n + 1;
                     let e_dot = dynamics.output_directional(ArmOutput::Energy, &y, &f);
-                    let want = torque * y[d] + dynamics.spurious_power(&y);
+                    // The hub's power, the paper truncation's, and the damping's loss (gravity is
+                    // in E itself).
+                    let want =
+                        torque * y[d] + dynamics.spurious_power(&y) - dynamics.dissipated_power(&y);
+                    assert_eq!(on, dynamics.dissipated_power(&y) > 0.0);
                     // Scale: the largest single power term, |K delta . delta'|.
                     let scale = norm(&f[d..]) * norm(&y[d..]) * dynamics.m0[0] + want.abs();
                     assert!(
                         (e_dot - want).abs() < 1e-12 * scale,
-                        "n={n} {variant:?}: dE/dt {e_dot} vs {want}"
+                        "n={n} {variant:?} on={on}: dE/dt {e_dot} vs {want}"
                     );
+                    // dL/dt is the external torque: the hub's and gravity's, -dV_g/dtheta =
+                    // -g (mg0 cos theta - sin theta G^T delta); damping is internal.
+                    let load: f64 = (0..n).map(|j| dynamics.gravity_delta[j] * y[1 + j]).sum();
+                    let weight =
+                        -dynamics.g * (dynamics.gravity_theta * y[0].cos() - y[0].sin() * load);
+                    assert_eq!(on, weight != 0.0);
                     let l_dot = dynamics.output_directional(ArmOutput::AngularMomentum, &y, &f);
-                    let scale = norm(&f[d..]) * dynamics.m0[0] + torque.abs();
+                    let scale = norm(&f[d..]) * dynamics.m0[0] + torque.abs() + weight.abs();
                     assert!(
-                        (l_dot - torque).abs() < 1e-12 * scale,
-                        "n={n} {variant:?}: dL/dt {l_dot} vs {torque}"
+                        (l_dot - torque - weight).abs() < 1e-12 * scale,
+                        "n={n} {variant:?} on={on}: dL/dt {l_dot} vs {}",
+                        torque + weight
                     );
                 }
             }

@@ -14,6 +14,32 @@
 //!   Mw_jk   = m int phi_j phi_k + M_p phi_j(1) phi_k(1)                        (A.14), (A.15)
 //!   K_jk    = EI / L^3 int phi_j'' phi_k''                                      (A.16)
 //!
+//! Options beyond the paper (`PhysicsOptions`):
+//!
+//! Geometric stiffening. The beam is inextensible, so a point at x moves inward along the axis by
+//! u(x) = -1/2 int_0^x w_s^2 ds (foreshortening). Its radius x + u enters the rotary kinetic
+//! energy 1/2 theta'^2 int rho (x + u)^2, whose second-order part theta'^2 (int rho x u + M_p L u(L))
+//! is, after exchanging the order of integration, -1/2 theta'^2 int_0^L N(x) w_x^2 dx with the
+//! axial centrifugal force per unit theta'^2, N(x) = rho (L^2 - x^2)/2 + M_p L. In the modes:
+//!
+//!   T += -1/2 theta'^2 delta^T Kg delta,
+//!   Kg_jk = int_0^L N phi_j,x phi_k,x dx = m/2 int (1 - xi^2) phi_j' phi_k' + M_p int phi_j' phi_k'
+//!
+//! (phi_j,x = phi_j'/L and dx = L dxi, so the L powers cancel: Kg is in kg, like Mw). It enters
+//! exactly where Mw does, with the opposite sign: the delta equations' centrifugal force becomes
+//! theta'^2 (Mw - Kg) delta and the full model's rotary inertia delta^T (Mw - Kg) delta, with its
+//! Coriolis term, so the full model keeps its energy integral. The remaining velocity terms of u
+//! (u_t theta' w, u theta' w_t) are of third order and dropped, as the model drops all of them.
+//!
+//! Gravity g in the plane of motion (theta from the horizontal, upward): a beam point is at height
+//! x sin theta + w cos theta, so, to first order in delta (the foreshortening u in the height,
+//! a second-order axial-gravity stiffness of relative size ~ g m L^3 / EI sin theta, is not
+//! modelled),
+//!
+//!   V_g = g (m L/2 + M_p L) sin theta + g cos theta G^T delta,   G_j = m int phi_j + M_p phi_j(1).
+//!
+//! Damping: see `modal_damping`.
+//!
 //! The paper prints M12 and M13 as (2.33741 J_p/L^2 + 0.444843 m + 1.6002 M_p): the same three
 //! integrals, each short of one factor L. That form is not dimensionally a coupling (kg m) and it is
 //! not what the paper simulated: its own printed fast gains are reproduced only with the form
@@ -37,6 +63,12 @@ pub struct ModeIntegrals {
     pub phi_tip: Vec<f64>,
     /// phi_j'(1)
     pub dphi_tip: Vec<f64>,
+    /// int_0^1 phi_j (the weight's load on mode j)
+    pub phi_int: Vec<f64>,
+    /// int_0^1 phi_j' phi_k' (the payload's share of the axial force)
+    pub dphi_dphi: DMatrix<f64>,
+    /// int_0^1 (1 - xi^2) phi_j' phi_k' (the beam's own centrifugal axial force)
+    pub taper_dphi_dphi: DMatrix<f64>,
 }
 
 impl ModeIntegrals {
@@ -54,7 +86,16 @@ impl ModeIntegrals {
         let d2phi_d2phi = DMatrix::from_fn(n, n, |j, k| {
             rule.integrate(|x| modes[j].d2phi(x) * modes[k].d2phi(x))
         });
+        let dphi_dphi = DMatrix::from_fn(n, n, |j, k| {
+            rule.integrate(|x| modes[j].dphi(x) * modes[k].dphi(x))
+        });
+        let taper_dphi_dphi = DMatrix::from_fn(n, n, |j, k| {
+            rule.integrate(|x| (1.0 - x * x) * modes[j].dphi(x) * modes[k].dphi(x))
+        });
         ModeIntegrals {
+            phi_int: modes.iter().map(|m| rule.integrate(|x| m.phi(x))).collect(),
+            dphi_dphi,
+            taper_dphi_dphi,
             xi_phi,
             phi_phi,
             d2phi_d2phi,
@@ -77,6 +118,12 @@ pub struct ArmMatrices {
     pub stiffness: DMatrix<f64>,
     /// phi_j(1): tip deflection w(L) = phi_tip . delta.
     pub phi_tip: Vec<f64>,
+    /// The geometric (centrifugal) stiffness per unit theta'^2, Kg, n x n [kg].
+    pub geometric: DMatrix<f64>,
+    /// Gravity's moment arm of the rigid arm per unit g: m L/2 + M_p L [kg m].
+    pub gravity_theta: f64,
+    /// Gravity's modal load per unit g: G_j = m int phi_j + M_p phi_j(1) [kg].
+    pub gravity_delta: Vec<f64>,
 }
 
 impl ArmMatrices {
@@ -103,12 +150,20 @@ impl ArmMatrices {
             }
         }
         let stiffness = c.d2phi_d2phi.map(|v| p.ei / l.powi(3) * v);
+        let geometric = DMatrix::from_fn(n, n, |j, k| {
+            0.5 * m * c.taper_dphi_dphi[(j, k)] + mp * c.dphi_dphi[(j, k)]
+        });
         ArmMatrices {
             n,
             mass,
             mw,
             stiffness,
             phi_tip: c.phi_tip.clone(),
+            geometric,
+            gravity_theta: m * l / 2.0 + mp * l,
+            gravity_delta: (0..n)
+                .map(|j| m * c.phi_int[j] + mp * c.phi_tip[j])
+                .collect(),
         }
     }
 
@@ -136,6 +191,56 @@ impl ArmMatrices {
         k.view_mut((1, 1), (n, n))
             .copy_from(&self.stiffness_used(diagonal_stiffness));
         generalized_frequencies(&k, &self.mass)
+    }
+
+    /// The clamped modes (hub held) of the stiffness used: frequencies ascending and the
+    /// mass-normalized eigenvectors of K x = w^2 Mee x as columns (Phi^T Mee Phi = I).
+    pub fn clamped_modes(&self, diagonal_stiffness: bool) -> (Vec<f64>, DMatrix<f64>) {
+        let k = self.stiffness_used(diagonal_stiffness);
+        let chol = self
+            .mass_ee()
+            .cholesky()
+            .expect("a mass matrix is positive definite");
+        let l_inv = chol
+            .l()
+            .try_inverse()
+            .expect("a Cholesky factor is invertible");
+        let sym = &l_inv * k * l_inv.transpose();
+        let sym = (&sym + sym.transpose()) * 0.5;
+        let eig = sym.symmetric_eigen();
+        let mut order: Vec<usize> = (0..self.n).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        let omega = order
+            .iter()
+            .map(|&i| eig.eigenvalues[i].max(0.0).sqrt())
+            .collect();
+        // x = L^-T v: then x^T Mee x = v^T v = 1.
+        let phi = DMatrix::from_fn(self.n, self.n, |r, c| {
+            (0..self.n)
+                .map(|s| l_inv[(s, r)] * eig.eigenvectors[(s, order[c])])
+                .sum()
+        });
+        (omega, phi)
+    }
+
+    /// The modal damping matrix C = Mee Phi diag(2 zeta_j omega_j) Phi^T Mee of the clamped modes
+    /// (`clamped_modes`). The assumed modes are not orthogonal, so a diagonal damping in delta
+    /// would not give each vibration mode its ratio; this C does, exactly: in the clamped modal
+    /// coordinates eta = Phi^T Mee delta the hub-held equations Mee delta'' + C delta' + K delta = 0
+    /// become eta_j'' + 2 zeta_j omega_j eta_j' + omega_j^2 eta_j = 0. zeta[j] goes with the j-th
+    /// lowest clamped frequency. C is symmetric positive semi-definite, so it only dissipates.
+    pub fn modal_damping(&self, zeta: &[f64], diagonal_stiffness: bool) -> DMatrix<f64> {
+        let (omega, phi) = self.clamped_modes(diagonal_stiffness);
+        let d = DMatrix::from_fn(self.n, self.n, |r, c| {
+            if r == c {
+                2.0 * zeta[r] * omega[r]
+            } else {
+                0.0
+            }
+        });
+        let mee_phi = self.mass_ee() * phi;
+        let c = &mee_phi * d * mee_phi.transpose();
+        (&c + c.transpose()) * 0.5
     }
 
     pub fn stiffness_used(&self, diagonal: bool) -> DMatrix<f64> {
@@ -262,6 +367,80 @@ mod tests {
             heavy.clamped_frequencies(true),
         );
         assert!((free[1] - clamped[0]).abs() < 1e-6 && (free[2] - clamped[1]).abs() < 1e-5);
+    }
+
+    /// Southwell's coefficient of a uniform cantilever's first mode is the Rayleigh quotient of
+    /// the centrifugal axial force on the non-rotating shape: int (1 - xi^2)/2 phi'^2 / int phi^2
+    /// = 1.193 (e.g. Bramwell, Helicopter Dynamics; Wright et al. 1982). An independent check of
+    /// Kg's beam term and its L powers (the ratio is dimensionless only if they are right).
+    #[test]
+    fn geometric_stiffness_gives_southwells_coefficient() {
+        let p = ArmParams {
+            m_payload: 0.0,
+            j_payload: 0.0,
+            a: vec![1.875_104_068_711_961],
+            ..ArmParams::paper()
+        };
+        let mats = ArmMatrices::new(&p);
+        let k1 = mats.geometric[(0, 0)] / mats.mw[(0, 0)];
+        assert!((k1 - 1.193).abs() < 5e-4, "K_1 = {k1}");
+        // The payload's part: a constant axial force M_p L over the beam.
+        let with_tip = ArmMatrices::new(&ArmParams {
+            m_payload: 0.3,
+            ..p.clone()
+        });
+        let c = ModeIntegrals::new(&p.a);
+        let want = mats.geometric[(0, 0)] + 0.3 * c.dphi_dphi[(0, 0)];
+        assert!((with_tip.geometric[(0, 0)] - want).abs() < 1e-14);
+    }
+
+    /// Clamped-free shape integrals in closed form: int phi = 2 / a for phi of (A.1) at a root
+    /// of 1 + cos a cosh a (integrating phi_xxxx = a^4 phi with a shear-free tip gives
+    /// int phi = -phi_xxx(0) / a^4 = 2 a^3 / a^4), and the gravity moment arm is the rigid arm's.
+    #[test]
+    fn gravity_loads_are_the_weights_moments() {
+        for a in [1.875_104_068_711_961, 4.694_091_132_974_175] {
+            let c = ModeIntegrals::new(&[a]);
+            assert!((c.phi_int[0] - 2.0 / a).abs() < 1e-10, "{}", c.phi_int[0]);
+        }
+        let p = ArmParams::paper();
+        let mats = ArmMatrices::new(&p);
+        assert!((mats.gravity_theta - (0.2 * 0.6 + 0.1 * 1.2)).abs() < 1e-15);
+        let c = ModeIntegrals::new(&p.a);
+        assert!((mats.gravity_delta[1] - (0.2 * c.phi_int[1] + 0.1 * c.phi_tip[1])).abs() < 1e-15);
+    }
+
+    /// The clamped modes are mass-normalized eigenvectors and C is diagonal in them, 2 zeta omega.
+    #[test]
+    fn modal_damping_is_diagonal_in_the_clamped_modes() {
+        let mats = ArmMatrices::new(&ArmParams {
+            a: vec![1.42, 4.11, 7.2],
+            ..ArmParams::paper()
+        });
+        for diagonal in [true, false] {
+            let (omega, phi) = mats.clamped_modes(diagonal);
+            let want = mats.clamped_frequencies(diagonal);
+            let k = mats.stiffness_used(diagonal);
+            let modal_m = phi.transpose() * mats.mass_ee() * &phi;
+            let modal_k = phi.transpose() * &k * &phi;
+            let zeta = [0.01, 0.2, 0.05];
+            let modal_c = phi.transpose() * mats.modal_damping(&zeta, diagonal) * &phi;
+            for r in 0..3 {
+                assert!((omega[r] - want[r]).abs() < 1e-9 * want[r]);
+                for c in 0..3 {
+                    let id = if r == c { 1.0 } else { 0.0 };
+                    assert!((modal_m[(r, c)] - id).abs() < 1e-12);
+                    let w2 = if r == c { omega[r] * omega[r] } else { 0.0 };
+                    assert!((modal_k[(r, c)] - w2).abs() < 1e-9 * omega[2] * omega[2]);
+                    let cw = if r == c {
+                        2.0 * zeta[r] * omega[r]
+                    } else {
+                        0.0
+                    };
+                    assert!((modal_c[(r, c)] - cw).abs() < 1e-10 * omega[2], "{r} {c}");
+                }
+            }
+        }
     }
 
     #[test]

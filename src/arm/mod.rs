@@ -8,4 +8,4 @@ pub mod params;
 
 pub use dynamics::ArmDynamics;
 pub use matrices::ArmMatrices;
-pub use params::{ArmParams, ModelVariant, ParamError};
+pub use params::{ArmParams, ModelVariant, ParamError, PhysicsOptions};

@@ -48,6 +48,56 @@ pub struct ArmParams {
     pub a: Vec<f64>,
 }
 
+/// Physics beyond the paper's equations. The default (no stiffening, no damping, no gravity)
+/// gives the paper's and the full model's equations exactly, bit for bit.
+///
+/// Kept apart from `ArmParams` (which the FMU state snapshot and the parameter-name table
+/// describe) so that adding options changes neither; `ArmDynamics::with_options` takes them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PhysicsOptions {
+    /// The foreshortening (centrifugal stiffening) term of the rotating beam,
+    /// -1/2 theta'^2 delta^T Kg delta in the kinetic energy (see `matrices`).
+    pub geometric_stiffening: bool,
+    /// Modal damping ratio of each clamped mode, ascending frequency; empty means none, else one
+    /// value per assumed mode (see `ArmMatrices::modal_damping`).
+    pub zeta: Vec<f64>,
+    /// Gravity [m/s2] in the plane of motion, theta measured from the horizontal, positive
+    /// upward; 0 is a horizontal plane.
+    pub g: f64,
+}
+
+impl PhysicsOptions {
+    /// The options for an arm of `modes` modes; names the offending option.
+    pub fn validate(&self, modes: usize) -> Result<(), ParamError> {
+        if !self.zeta.is_empty() && self.zeta.len() != modes {
+            return Err(ParamError(format!(
+                "zeta has {} entries for {modes} modes: give one per mode or none",
+                self.zeta.len()
+            )));
+        }
+        for (j, &z) in self.zeta.iter().enumerate() {
+            if !(z.is_finite() && z >= 0.0) {
+                return Err(ParamError(format!(
+                    "parameter zeta[{}] = {z} must be finite and >= 0",
+                    j + 1
+                )));
+            }
+        }
+        if !self.g.is_finite() {
+            return Err(ParamError(format!(
+                "parameter g = {} must be finite",
+                self.g
+            )));
+        }
+        Ok(())
+    }
+
+    /// Whether any damping ratio is nonzero (all zero is the undamped model, exactly).
+    pub fn damped(&self) -> bool {
+        self.zeta.iter().any(|&z| z != 0.0)
+    }
+}
+
 /// A parameter set that cannot describe an arm; names the parameter and the rule it breaks.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamError(pub String);
@@ -237,6 +287,33 @@ mod tests {
             ArmParams::check_named(name, good).unwrap();
         }
         assert!(ArmParams::check_named("k_p", 1.0).is_err());
+    }
+
+    #[test]
+    fn bad_options_are_named() {
+        PhysicsOptions::default().validate(2).unwrap();
+        let ok = PhysicsOptions {
+            geometric_stiffening: true,
+            zeta: vec![0.0, 0.3],
+            g: -9.81,
+        };
+        ok.validate(2).unwrap();
+        assert!(ok.damped() && !PhysicsOptions::default().damped());
+        let cases = [
+            ("zeta has 1", vec![0.1], 0.0),
+            ("zeta[2]", vec![0.1, -0.1], 0.0),
+            ("zeta[1]", vec![f64::NAN, 0.1], 0.0),
+            ("g", vec![], f64::INFINITY),
+        ];
+        for (name, zeta, g) in cases {
+            let o = PhysicsOptions {
+                zeta,
+                g,
+                ..PhysicsOptions::default()
+            };
+            let err = o.validate(2).unwrap_err().0;
+            assert!(err.contains(name), "{name}: {err}");
+        }
     }
 
     #[test]
