@@ -492,17 +492,41 @@ mod tests {
     /// Lagrange's equations from the energy, by finite differences of T - V, give the same forces.
     #[test]
     fn full_model_is_the_euler_lagrange_system_of_its_energy() {
+        euler_lagrange_check(&PhysicsOptions::default(), None);
+    }
+
+    /// With geometric stiffening and gravity (conservative options) the full model is still the
+    /// Euler-Lagrange system of its energy: T gains -1/2 theta'^2 delta^T Kg delta, V gains V_g.
+    #[test]
+    fn full_model_with_stiffening_and_gravity_is_euler_lagrange() {
+        euler_lagrange_check(
+            &PhysicsOptions {
+                geometric_stiffening: true,
+                zeta: vec![],
+                g: 9.81,
+            },
+            Some(15.0),
+        );
+    }
+
+    /// `spin` overrides theta' (a fast hub makes the theta'^2 Kg terms count).
+    fn euler_lagrange_check(options: &PhysicsOptions, spin: Option<f64>) {
         let p = ArmParams::paper();
-        let dynamics = ArmDynamics::new(&p, ModelVariant::Full).unwrap();
-        let y = state(2, 1.3);
+        let dynamics = ArmDynamics::with_options(&p, ModelVariant::Full, options).unwrap();
+        let mut y = state(2, 1.3);
+        if let Some(w) = spin {
+            y[3] = w;
+        }
         let mut dy = vec![0.0; 6];
         dynamics.rhs(&y, &mut dy);
         // d/dt (dL/dq') - dL/dq = 0 along the motion: check with q'' from rhs.
         let lag = |q: &[f64], qd: &[f64]| {
             let mut yy = q.to_vec();
             yy.extend_from_slice(qd);
-            let kinetic = dynamics.energy(&yy) - 0.5 * dynamics.quad(&dynamics.k, &q[1..], &q[1..]);
-            kinetic - 0.5 * dynamics.quad(&dynamics.k, &q[1..], &q[1..])
+            let potential = 0.5 * dynamics.quad(&dynamics.k, &q[1..], &q[1..])
+                + dynamics.gravity_potential(&yy);
+            let kinetic = dynamics.energy(&yy) - potential;
+            kinetic - potential
         };
         let (q, qd) = y.split_at(3);
         let qdd = &dy[3..];

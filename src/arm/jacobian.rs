@@ -667,4 +667,52 @@ mod tests {
             }
         }
     }
+
+    /// The tip's transverse velocity and acceleration (which feeds through the torque) against
+    /// central differences in the state and the torque, with and without the options.
+    #[test]
+    fn tip_velocity_and_acceleration_derivatives_match_central_differences() {
+        let mut rng = Rng::new(6);
+        let mut worst: f64 = 0.0;
+        for n in MODES {
+            for (variant, on) in CASES {
+                for spin in [1.0, 30.0] {
+                    let dynamics = arm(n, variant, 3.0 * rng.sym(), on);
+                    let y = random_state(&mut rng, n, spin);
+                    let sc = scales(&y);
+                    for _ in 0..3 {
+                        let seed: Vec<f64> = sc.iter().map(|s| s * rng.sym()).collect();
+                        let dtorque = 2.0 * rng.sym();
+                        let step = |t: f64| -> (ArmDynamics, Vec<f64>) {
+                            let mut d2 = dynamics.clone();
+                            d2.torque += t * dtorque;
+                            (d2, y.iter().zip(&seed).map(|(a, s)| a + t * s).collect())
+                        };
+                        let want_v = central(1e-6, |t| {
+                            let (d2, yt) = step(t);
+                            vec![d2.tip_velocity(&yt)]
+                        })[0];
+                        let got_v = dynamics.tip_velocity_directional(&y, &seed);
+                        // Linear in the state: exact up to round-off.
+                        assert!(
+                            (got_v - want_v).abs() < 1e-8 * want_v.abs().max(1.0),
+                            "n={n} {variant:?} on={on}: {got_v} vs {want_v}"
+                        );
+                        let want_a = central(1e-6, |t| {
+                            let (d2, yt) = step(t);
+                            vec![d2.tip_acceleration_now(&yt)]
+                        })[0];
+                        let got_a = dynamics.tip_acceleration_directional(&y, &seed, dtorque);
+                        let e = (got_a - want_a).abs() / want_a.abs().max(1.0);
+                        worst = worst.max(e);
+                        assert!(e < 1e-6, "n={n} {variant:?} on={on}: {got_a} vs {want_a}");
+                    }
+                    // The torque alone moves the acceleration: B's image under the output map.
+                    let zero = vec![0.0; y.len()];
+                    assert!(dynamics.tip_acceleration_directional(&y, &zero, 1.0).abs() > 0.0);
+                }
+            }
+        }
+        eprintln!("tip acceleration derivative: worst relative error {worst:e}");
+    }
 }
