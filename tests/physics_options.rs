@@ -71,20 +71,26 @@ fn spin_spectrum(d: &ArmDynamics, omega: f64, scale: f64) -> (Vec<f64>, Vec<f64>
     (osc, real)
 }
 
-/// The first in-plane frequency of the rotating uniform cantilever, from its own differential
-/// equation (not the assumed modes): in xi = x/L, with lambda^2 = rho Omega^2 L^4 / EI and
-/// mu = rho omega^2 L^4 / EI,
-///   W'''' = lambda^2 ((1 - xi^2)/2 W'' - xi W' + W) + mu W,
-/// W(0) = W'(0) = 0, W''(1) = W'''(1) = 0 (the axial force vanishes at the free end). Shooting:
-/// RK4 for the two solutions started with W''(0) = 1 and W'''(0) = 1, the first sign change of
-/// the tip boundary determinant in mu, then bisection. Returns omega [rad/s].
+/// The first in-plane frequency of the rotating uniform cantilever with a tip mass M_p (no tip
+/// inertia), from its own differential equation (not the assumed modes): in xi = x/L, with
+/// lambda^2 = rho Omega^2 L^4 / EI, mu = rho omega^2 L^4 / EI and beta = M_p / m, the axial force
+/// Omega^2 rho L^2 ((1 - xi^2)/2 + beta) gives
+///   W'''' = lambda^2 (((1 - xi^2)/2 + beta) W'' - xi W' + W) + mu W,
+/// W(0) = W'(0) = 0, and at the tip (the boundary terms of the energy's variation) W''(1) = 0
+/// and W'''(1) - lambda^2 beta W'(1) + (lambda^2 + mu) beta W(1) = 0: the beam's shear, the
+/// tip mass's share of the axial force turning with the slope, and the mass's inertia and
+/// centrifugal softening. Shooting: RK4 for the two solutions started with W''(0) = 1 and
+/// W'''(0) = 1, the first sign change of the tip boundary determinant in mu, then bisection.
+/// Returns omega [rad/s].
 fn rotating_cantilever_first_frequency(p: &ArmParams, omega_hub: f64) -> f64 {
     let rho = p.m_beam / p.l;
     let unit = (p.ei / (rho * p.l.powi(4))).sqrt();
     let lam2 = (omega_hub / unit).powi(2);
+    let beta = p.m_payload / p.m_beam;
+    assert_eq!(p.j_payload, 0.0, "the reference has no tip inertia");
     let det = |mu: f64| -> f64 {
         let f = |x: f64, s: [f64; 4]| -> [f64; 4] {
-            let w4 = lam2 * (0.5 * (1.0 - x * x) * s[2] - x * s[1] + s[0]) + mu * s[0];
+            let w4 = lam2 * ((0.5 * (1.0 - x * x) + beta) * s[2] - x * s[1] + s[0]) + mu * s[0];
             [s[1], s[2], s[3], w4]
         };
         let steps = 2000;
@@ -115,7 +121,8 @@ fn rotating_cantilever_first_frequency(p: &ArmParams, omega_hub: f64) -> f64 {
             }
             ends[k] = s;
         }
-        ends[0][2] * ends[1][3] - ends[1][2] * ends[0][3]
+        let shear = |e: [f64; 4]| e[3] - lam2 * beta * e[1] + (lam2 + mu) * beta * e[0];
+        ends[0][2] * shear(ends[1]) - ends[1][2] * shear(ends[0])
     };
     let (mut lo, mut step) = (1e-3, 0.25);
     let first = det(lo);
@@ -581,4 +588,37 @@ fn tip_velocity_and_acceleration_are_the_tip_motion_seen_from_the_base() {
             "{variant:?}: {worst_v:e} {worst_a:e}"
         );
     }
+}
+
+/// The payload's part of the geometric stiffness (its axial force M_p L Omega^2 along the whole
+/// beam) and of the centrifugal softening, against the shooting reference with a tip mass: the
+/// paper's payload ratio M_p / m = 0.5, six clamped-free modes (their shear-free tip makes the
+/// series converge more slowly with a tip mass).
+#[test]
+fn with_a_tip_mass_the_stiffened_frequency_follows_the_rotating_beam() {
+    let p = ArmParams {
+        m_payload: 0.1,
+        ..spinning_beam(6)
+    };
+    let d = ArmDynamics::with_options(&p, ModelVariant::Full, &stiffening(true)).unwrap();
+    let w0 = rotating_cantilever_first_frequency(&p, 0.0);
+    let mut worst: f64 = 0.0;
+    for ratio in [0.0, 0.5, 1.0, 2.0, 3.0] {
+        let big_omega = ratio * w0;
+        let w = spin_spectrum(&d, big_omega, w0).0[0];
+        let exact = rotating_cantilever_first_frequency(&p, big_omega);
+        let e = w / exact - 1.0;
+        worst = worst.max(e.abs());
+        eprintln!("tip mass, Omega = {ratio} omega_0: model/exact - 1 = {e:+.2e}");
+        assert!(
+            w >= exact * (1.0 - 1e-9) && e < 5e-3,
+            "{ratio}: {w} vs {exact}"
+        );
+    }
+    // Without the term the model misses it badly at speed: the payload's stiffening matters.
+    let soft = ArmDynamics::with_options(&p, ModelVariant::Full, &stiffening(false)).unwrap();
+    let (osc, real) = spin_spectrum(&soft, 0.9 * w0, w0);
+    let exact = rotating_cantilever_first_frequency(&p, 0.9 * w0);
+    assert!(!real.is_empty() || osc[0] < 0.7 * exact);
+    eprintln!("tip mass: worst {worst:e}");
 }
