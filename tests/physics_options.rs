@@ -622,3 +622,76 @@ fn with_a_tip_mass_the_stiffened_frequency_follows_the_rotating_beam() {
     assert!(!real.is_empty() || osc[0] < 0.7 * exact);
     eprintln!("tip mass: worst {worst:e}");
 }
+
+/// The test on the simulated motion itself (not the linearization): the hub spinning at
+/// Omega = 2 omega_0, the beam released bent in its first clamped shape, the period from the
+/// zero crossings of the tip deflection over ten cycles; the frequency is the rotating beam's
+/// (the shooting reference) with stiffening, and without it the beam leaves the small-deflection
+/// range (it buckles) instead of vibrating.
+#[test]
+fn simulated_vibration_of_the_spinning_beam_has_the_stiffened_frequency() {
+    let n = 5;
+    let p = spinning_beam(n);
+    let w0 = ArmMatrices::new(&p).clamped_frequencies(true)[0];
+    let big_omega = 2.0 * w0;
+    let exact = rotating_cantilever_first_frequency(&p, big_omega);
+    // The first mode of the spinning beam, by inverse iteration on
+    // (K + Omega^2 (Kg - Mw)) x = w^2 Mee x, so the release excites it alone.
+    let mats = ArmMatrices::new(&p);
+    let a = &mats.stiffness + (&mats.geometric - &mats.mw) * big_omega.powi(2);
+    let lu = a.lu();
+    let mut shape = nalgebra::DVector::from_element(n, 1.0);
+    for _ in 0..60 {
+        shape = lu.solve(&(mats.mass_ee() * &shape)).unwrap();
+        shape /= shape.norm();
+    }
+    let tip: f64 = (0..n).map(|j| mats.phi_tip[j] * shape[j]).sum();
+    for variant in VARIANTS {
+        let d = ArmDynamics::with_options(&p, variant, &stiffening(true)).unwrap();
+        let mut y = vec![0.0; d.state_len()];
+        for j in 0..n {
+            // delta_start: a 0.1 mm tip deflection in that shape.
+            y[1 + j] = 1e-4 * shape[j] / tip;
+        }
+        y[n + 1] = big_omega;
+        let period_guess = 2.0 * std::f64::consts::PI / exact;
+        let h = period_guess / 200.0;
+        let mut crossings = Vec::new();
+        let mut prev = d.tip_deflection(&y);
+        let mut solver = Dopri5::new(y.len());
+        let mut i = 0;
+        while crossings.len() < 21 {
+            let (t0, t1) = (i as f64 * h, (i + 1) as f64 * h);
+            solver
+                .advance(&d, &mut y, t0, t1, Tolerance::from_rtol(1e-12))
+                .unwrap();
+            let now = d.tip_deflection(&y);
+            if prev > 0.0 && now <= 0.0 || prev < 0.0 && now >= 0.0 {
+                crossings.push(t0 + h * prev / (prev - now));
+            }
+            prev = now;
+            i += 1;
+        }
+        // Ten periods between the 1st and the 21st crossing.
+        let w = 2.0 * std::f64::consts::PI * 10.0 / (crossings[20] - crossings[0]);
+        eprintln!("{variant:?} simulated at Omega = 2 omega_0: omega = {w:.4} rad/s, rotating beam {exact:.4}, rel {:+.1e}", w / exact - 1.0);
+        assert!(
+            (w / exact - 1.0).abs() < 5e-3,
+            "{variant:?}: {w} vs {exact}"
+        );
+        // Without the term: the same start diverges past 1 % of the length within a second.
+        let soft = ArmDynamics::with_options(&p, variant, &stiffening(false)).unwrap();
+        let mut y = vec![0.0; soft.state_len()];
+        y[1] = 1e-4;
+        y[n + 1] = big_omega;
+        let mut solver = Dopri5::new(y.len());
+        let mut t = 0.0;
+        while soft.tip_deflection(&y).abs() < 0.01 * p.l {
+            solver
+                .advance(&soft, &mut y, t, t + 0.01, Tolerance::from_rtol(1e-10))
+                .unwrap();
+            t += 0.01;
+            assert!(t < 1.0, "{variant:?}: no divergence");
+        }
+    }
+}
