@@ -674,11 +674,18 @@ fn simulated_vibration_of_the_spinning_beam_has_the_stiffened_frequency() {
         }
         // Ten periods between the 1st and the 21st crossing.
         let w = 2.0 * std::f64::consts::PI * 10.0 / (crossings[20] - crossings[0]);
-        eprintln!("{variant:?} simulated at Omega = 2 omega_0: omega = {w:.4} rad/s, rotating beam {exact:.4}, rel {:+.1e}", w / exact - 1.0);
+        eprintln!(
+            "{variant:?} simulated at Omega = 2 omega_0: omega = {w:.4} rad/s, \
+             rotating beam {exact:.4}, rel {:+.1e}",
+            w / exact - 1.0
+        );
         assert!(
             (w / exact - 1.0).abs() < 5e-3,
             "{variant:?}: {w} vs {exact}"
         );
+        // And the motion is the linearization's: the Jacobian at the steady spin is exact.
+        let lin = spin_spectrum(&d, big_omega, w0).0[0];
+        assert!((w / lin - 1.0).abs() < 1e-5, "{variant:?}: {w} vs {lin}");
         // Without the term: the same start diverges past 1 % of the length within a second.
         let soft = ArmDynamics::with_options(&p, variant, &stiffening(false)).unwrap();
         let mut y = vec![0.0; soft.state_len()];
