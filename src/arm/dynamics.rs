@@ -217,7 +217,8 @@ impl ArmDynamics {
         0.5 * kinetic + 0.5 * self.quad(&self.k, delta, delta)
     }
 
-    /// Angular momentum about the hub, dL/dt = T in both variants.
+    /// Angular momentum about the hub: dL/dt = T - dV_g/dtheta in both variants (damping is
+    /// internal and leaves it alone).
     pub fn angular_momentum(&self, y: &[f64]) -> f64 {
         let d = self.n + 1;
         let (q, qd) = y.split_at(d);
@@ -225,8 +226,9 @@ impl ArmDynamics {
         row0 + self.rotary_increment(&q[1..]) * qd[0]
     }
 
-    /// Power the paper's truncated equations inject with zero torque: dE/dt = theta'^2 delta'^T Mw delta.
-    /// (Zero for the full model, whose g1 cancels it.)
+    /// Power the paper's truncated equations inject with zero torque: dE/dt = theta'^2 delta'^T Mw delta
+    /// (Mw - Kg with geometric stiffening; damping's loss is `dissipated_power`, apart). Zero for
+    /// the full model, whose g1 cancels it.
     pub fn spurious_power(&self, y: &[f64]) -> f64 {
         let d = self.n + 1;
         match self.variant {
