@@ -702,3 +702,89 @@ fn simulated_vibration_of_the_spinning_beam_has_the_stiffened_frequency() {
         }
     }
 }
+
+/// The critical g of the held arm pointing straight up (theta = pi/2, delta = 0: an equilibrium),
+/// where the weight's axial compression (the stiffening option's gravity part) makes the first
+/// bending mode diverge: by bisection on the exact Jacobian's spectrum (fewer than n bending
+/// pairs left).
+fn critical_g(p: &ArmParams, variant: ModelVariant) -> f64 {
+    let n = p.modes();
+    let buckled = |g: f64| -> bool {
+        let options = PhysicsOptions {
+            geometric_stiffening: true,
+            g,
+            ..PhysicsOptions::default()
+        };
+        let d = ArmDynamics::with_options(p, variant, &options).unwrap();
+        let mut y = vec![0.0; d.state_len()];
+        y[0] = std::f64::consts::FRAC_PI_2;
+        let (a, _) = d.jacobian(&y);
+        // The hub's pair is real (an inverted pendulum on a huge inertia), the beam's imaginary.
+        let bending = eigenvalues(&a)
+            .unwrap()
+            .iter()
+            .filter(|z| z.im > 1e-2)
+            .count();
+        bending < n
+    };
+    let (mut lo, mut hi) = (1.0, 1e5);
+    assert!(!buckled(lo) && buckled(hi));
+    while hi / lo - 1.0 > 1e-9 {
+        let mid = (lo * hi).sqrt();
+        if buckled(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
+
+/// The standing column: it buckles under its own weight at Greenhill's q_cr L^3 / EI = 7.837
+/// (q = m g / L), and under a tip weight on a (nearly) massless beam at Euler's
+/// P_cr = pi^2 EI / (4 L^2) (P = M_p g). Rayleigh-Ritz finds both from above; the clamped-free
+/// modes carry no tip shear, so the tip load converges more slowly (8 modes: 1.2e-4, of which
+/// the 1e-6 kg beam's own weight is ~3e-6).
+#[test]
+fn the_standing_arm_buckles_at_greenhills_and_eulers_loads() {
+    for variant in VARIANTS {
+        // The hub held by its inertia: near buckling the bending frequency goes to zero and the
+        // weight's moment couples it to the hub (G g theta), negligible only while
+        // omega^2 J_h >> (g G)^2 / K; J_h = 1e15 keeps that down to the 1e-2 rad/s threshold of
+        // `critical_g` (1e9 shifts the load by 1.5e-3).
+        let own = ArmParams {
+            j_h: 1e15,
+            m_payload: 0.0,
+            j_payload: 0.0,
+            a: CLAMPED_FREE.to_vec(),
+            ..ArmParams::paper()
+        };
+        // (3/2 j)^2 with j = 1.86635, the first zero of J_{-1/3} (Timoshenko & Gere 2.9).
+        let greenhill = 7.83735 * own.ei / (own.m_beam * own.l * own.l);
+        let g = critical_g(&own, variant);
+        eprintln!(
+            "{variant:?} own weight: g_cr = {g:.2} m/s2, Greenhill {greenhill:.2}, rel {:+.1e}",
+            g / greenhill - 1.0
+        );
+        assert!(
+            g / greenhill - 1.0 > -1e-6 && g / greenhill - 1.0 < 2e-5,
+            "{g} vs {greenhill}"
+        );
+        for n in [4, 8] {
+            let tip = ArmParams {
+                m_beam: 1e-6,
+                m_payload: 0.1,
+                a: CLAMPED_FREE[..n].to_vec(),
+                ..own.clone()
+            };
+            let euler =
+                std::f64::consts::PI.powi(2) * tip.ei / (4.0 * tip.l * tip.l * tip.m_payload);
+            let g = critical_g(&tip, variant);
+            eprintln!("{variant:?} tip weight, {n} modes: g_cr = {g:.2} m/s2, Euler {euler:.2}, rel {:+.1e}", g / euler - 1.0);
+            assert!(
+                g / euler - 1.0 > -1e-6 && g / euler - 1.0 < if n == 8 { 3e-4 } else { 2e-3 },
+                "{g} vs {euler}"
+            );
+        }
+    }
+}

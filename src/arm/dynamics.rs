@@ -12,7 +12,9 @@
 //!                         foreshortening term of the kinetic energy (see `matrices`);
 //!   modal damping:        r_j -= (C delta')_j, C of `ArmMatrices::modal_damping`;
 //!   gravity:              r -= dV_g/dq, V_g = g (mg0 sin theta + cos theta G^T delta):
-//!                         r_0 -= g (mg0 cos theta - sin theta G^T delta), r_j -= g cos theta G_j.
+//!                         r_0 -= g (mg0 cos theta - sin theta G^T delta), r_j -= g cos theta G_j;
+//!                         with stiffening also V_g -= 1/2 g sin theta delta^T Gg delta:
+//!                         r_0 += 1/2 g cos theta delta^T Gg delta, r_j += g sin theta (Gg delta)_j.
 //!
 //! M(delta)^-1 is a rank-one (Sherman-Morrison) update of the constant M0^-1, so one evaluation
 //! costs O(n^2) and never factorizes.
@@ -38,6 +40,9 @@ pub struct ArmDynamics {
     pub(crate) g: f64,
     pub(crate) gravity_theta: f64,
     pub(crate) gravity_delta: Vec<f64>,
+    /// With stiffening and gravity both on: Gg, row-major, n^2 (`gravity_stiffening` says which).
+    pub(crate) gravity_stiffening: bool,
+    pub(crate) gravity_geometric: Vec<f64>,
     /// K as integrated (full) or its diagonal (paper), row-major, n^2.
     pub(crate) k: Vec<f64>,
     /// M0 and phi_j(1), for energies and outputs.
@@ -104,6 +109,8 @@ impl ArmDynamics {
             g: options.g,
             gravity_theta: mats.gravity_theta,
             gravity_delta: mats.gravity_delta.clone(),
+            gravity_stiffening: options.geometric_stiffening && options.g != 0.0,
+            gravity_geometric: row_major(&mats.gravity_geometric),
             k: row_major(&k),
             m0: row_major(&mats.mass),
             phi_tip: mats.phi_tip.clone(),
@@ -153,7 +160,12 @@ impl ArmDynamics {
             .map(|(a, b)| a * b)
             .sum();
         let (sn, cs) = y[0].sin_cos();
-        self.g * (self.gravity_theta * sn + cs * load)
+        let mut v = self.g * (self.gravity_theta * sn + cs * load);
+        if self.gravity_stiffening {
+            let delta = &y[1..=self.n];
+            v -= 0.5 * self.g * sn * self.quad(&self.gravity_geometric, delta, delta);
+        }
+        v
     }
 
     /// The power the modal damping takes out, delta'^T C delta' (>= 0).
@@ -331,6 +343,17 @@ impl ArmDynamics {
             r[0] -= self.g * (self.gravity_theta * cs - sn * load);
             for j in 0..n {
                 r[j + 1] -= self.g * cs * gd[j];
+            }
+            if self.gravity_stiffening {
+                let gg = &self.gravity_geometric[..n * n];
+                let mut s2 = 0.0;
+                for j in 0..n {
+                    let row = &gg[j * n..(j + 1) * n];
+                    let gg_delta: f64 = row.iter().zip(delta).map(|(a, b)| a * b).sum();
+                    s2 += delta[j] * gg_delta;
+                    r[j + 1] += self.g * sn * gg_delta;
+                }
+                r[0] += 0.5 * self.g * cs * s2;
             }
         }
         for i in 0..d {

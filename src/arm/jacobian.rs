@@ -15,6 +15,11 @@
 //!   dr_0 += g (mg0 sin theta + cos theta G^T delta) d theta + g sin theta G^T d delta,
 //!   dr_j += g sin theta G_j d theta;
 //!
+//! and with stiffening under gravity (s2 = delta^T Gg delta)
+//!
+//!   dr_0 += 1/2 g (-sin theta s2 d theta + cos theta ds2),
+//!   dr_j += g (cos theta (Gg delta)_j d theta + sin theta (Gg d delta)_j);
+//!
 //! and M(delta)^-1 is applied with the same Sherman-Morrison update as the right-hand side. The
 //! bilinear forms are written without assuming Mw or K symmetric (they are, to round-off), so the
 //! derivative is that of the function `rhs` evaluates, whatever the matrices.
@@ -151,6 +156,19 @@ impl ArmDynamics {
             for j in 0..n {
                 dr[j + 1] += self.g * sn * gd[j] * dth;
             }
+            if self.gravity_stiffening {
+                let gg = &self.gravity_geometric[..n * n];
+                let (mut s2, mut ds2) = (0.0, 0.0);
+                for j in 0..n {
+                    let row = &gg[j * n..(j + 1) * n];
+                    let gg_delta: f64 = row.iter().zip(delta).map(|(a, b)| a * b).sum();
+                    let gg_d_delta: f64 = row.iter().zip(d_delta).map(|(a, b)| a * b).sum();
+                    s2 += delta[j] * gg_delta;
+                    ds2 += d_delta[j] * gg_delta + delta[j] * gg_d_delta;
+                    dr[j + 1] += self.g * (cs * gg_delta * dth + sn * gg_d_delta);
+                }
+                dr[0] += 0.5 * self.g * (cs * ds2 - sn * s2 * dth);
+            }
         }
 
         // d q'' = M(delta)^-1 dr: M0^-1 dr, then the rank-one correction exactly as in `rhs`.
@@ -253,7 +271,16 @@ impl ArmDynamics {
                     let load = tip_like(&self.gravity_delta, delta);
                     let d_load = tip_like(&self.gravity_delta, d_delta);
                     let (sn, cs) = q[0].sin_cos();
-                    self.g * ((self.gravity_theta * cs - sn * load) * dq[0] + cs * d_load)
+                    let mut dv =
+                        self.g * ((self.gravity_theta * cs - sn * load) * dq[0] + cs * d_load);
+                    if self.gravity_stiffening {
+                        // -1/2 g sin theta delta^T Gg delta.
+                        let gg = &self.gravity_geometric[..n * n];
+                        let s2 = bilinear(n, gg, delta, delta);
+                        let ds2 = bilinear(n, gg, d_delta, delta) + bilinear(n, gg, delta, d_delta);
+                        dv -= 0.5 * self.g * (cs * s2 * dq[0] + sn * ds2);
+                    }
+                    dv
                 } else {
                     0.0
                 };
@@ -651,10 +678,17 @@ mod tests {
                         "n={n} {variant:?} on={on}: dE/dt {e_dot} vs {want}"
                     );
                     // dL/dt is the external torque: the hub's and gravity's, -dV_g/dtheta =
-                    // -g (mg0 cos theta - sin theta G^T delta); damping is internal.
+                    // -g (mg0 cos theta - sin theta G^T delta) (+ the stiffening part); damping
+                    // is internal.
                     let load: f64 = (0..n).map(|j| dynamics.gravity_delta[j] * y[1 + j]).sum();
-                    let weight =
+                    let mut weight =
                         -dynamics.g * (dynamics.gravity_theta * y[0].cos() - y[0].sin() * load);
+                    if dynamics.gravity_stiffening {
+                        // + 1/2 g cos theta delta^T Gg delta, the axial weight's share.
+                        let gg = &dynamics.gravity_geometric;
+                        let s2 = bilinear(n, gg, &y[1..d], &y[1..d]);
+                        weight += 0.5 * dynamics.g * y[0].cos() * s2;
+                    }
                     assert_eq!(on, weight != 0.0);
                     let l_dot = dynamics.output_directional(ArmOutput::AngularMomentum, &y, &f);
                     let scale = norm(&f[d..]) * dynamics.m0[0] + torque.abs() + weight.abs();

@@ -32,11 +32,16 @@
 //! (u_t theta' w, u theta' w_t) are of third order and dropped, as the model drops all of them.
 //!
 //! Gravity g in the plane of motion (theta from the horizontal, upward): a beam point is at height
-//! x sin theta + w cos theta, so, to first order in delta (the foreshortening u in the height,
-//! a second-order axial-gravity stiffness of relative size ~ g m L^3 / EI sin theta, is not
-//! modelled),
+//! (x + u) sin theta + w cos theta, so
 //!
-//!   V_g = g (m L/2 + M_p L) sin theta + g cos theta G^T delta,   G_j = m int phi_j + M_p phi_j(1).
+//!   V_g = g (m L/2 + M_p L) sin theta + g cos theta G^T delta - 1/2 g sin theta delta^T Gg delta,
+//!   G_j   = m int phi_j + M_p phi_j(1),
+//!   Gg_jk = int_0^L (rho (L - x) + M_p) phi_j,x phi_k,x dx = (m int (1 - xi) phi_j' phi_k'
+//!           + M_p int phi_j' phi_k') / L,
+//!
+//! the last term the foreshortening in the weight's axial force (compressive when the arm points
+//! up: the column that buckles under its own weight). It is second order like Kg and comes with
+//! it: with `geometric_stiffening` off V_g stops at the first-order terms.
 //!
 //! Damping: see `modal_damping`.
 //!
@@ -69,6 +74,8 @@ pub struct ModeIntegrals {
     pub dphi_dphi: DMatrix<f64>,
     /// int_0^1 (1 - xi^2) phi_j' phi_k' (the beam's own centrifugal axial force)
     pub taper_dphi_dphi: DMatrix<f64>,
+    /// int_0^1 (1 - xi) phi_j' phi_k' (the beam's own weight along its axis)
+    pub tail_dphi_dphi: DMatrix<f64>,
 }
 
 impl ModeIntegrals {
@@ -92,7 +99,11 @@ impl ModeIntegrals {
         let taper_dphi_dphi = DMatrix::from_fn(n, n, |j, k| {
             rule.integrate(|x| (1.0 - x * x) * modes[j].dphi(x) * modes[k].dphi(x))
         });
+        let tail_dphi_dphi = DMatrix::from_fn(n, n, |j, k| {
+            rule.integrate(|x| (1.0 - x) * modes[j].dphi(x) * modes[k].dphi(x))
+        });
         ModeIntegrals {
+            tail_dphi_dphi,
             phi_int: modes.iter().map(|m| rule.integrate(|x| m.phi(x))).collect(),
             dphi_dphi,
             taper_dphi_dphi,
@@ -124,6 +135,8 @@ pub struct ArmMatrices {
     pub gravity_theta: f64,
     /// Gravity's modal load per unit g: G_j = m int phi_j + M_p phi_j(1) [kg].
     pub gravity_delta: Vec<f64>,
+    /// Gravity's geometric stiffness per unit g sin theta, Gg, n x n [kg/m].
+    pub gravity_geometric: DMatrix<f64>,
 }
 
 impl ArmMatrices {
@@ -164,6 +177,9 @@ impl ArmMatrices {
             gravity_delta: (0..n)
                 .map(|j| m * c.phi_int[j] + mp * c.phi_tip[j])
                 .collect(),
+            gravity_geometric: DMatrix::from_fn(n, n, |j, k| {
+                (m * c.tail_dphi_dphi[(j, k)] + mp * c.dphi_dphi[(j, k)]) / l
+            }),
         }
     }
 

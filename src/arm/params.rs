@@ -55,8 +55,9 @@ pub struct ArmParams {
 /// describe) so that adding options changes neither; `ArmDynamics::with_options` takes them.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PhysicsOptions {
-    /// The foreshortening (centrifugal stiffening) term of the rotating beam,
-    /// -1/2 theta'^2 delta^T Kg delta in the kinetic energy (see `matrices`).
+    /// The foreshortening terms of the axial forces (see `matrices`): the centrifugal stiffening
+    /// of the rotating beam, -1/2 theta'^2 delta^T Kg delta in the kinetic energy, and with
+    /// gravity the weight's, -1/2 g sin theta delta^T Gg delta in the potential.
     pub geometric_stiffening: bool,
     /// Modal damping ratio of each clamped mode, ascending frequency; empty means none, else one
     /// value per assumed mode (see `ArmMatrices::modal_damping`).
