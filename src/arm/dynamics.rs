@@ -35,6 +35,8 @@ pub struct ArmDynamics {
     pub(crate) mw: Vec<f64>,
     /// Whether any damping ratio is nonzero; `damping` is C, row-major, n^2 (zeros otherwise).
     pub(crate) damped: bool,
+    /// Damping or gravity on: `rhs` runs its copy with their forces.
+    pub(crate) option_forces: bool,
     pub(crate) damping: Vec<f64>,
     /// Gravity g and its loads per unit g: mg0 = m L/2 + M_p L, G_j = m int phi_j + M_p phi_j(1).
     pub(crate) g: f64,
@@ -105,6 +107,7 @@ impl ArmDynamics {
             m0_inv: row_major(&m0_inv),
             mw: row_major(&centrifugal),
             damped,
+            option_forces: damped || options.g != 0.0,
             damping: row_major(&damping),
             g: options.g,
             gravity_theta: mats.gravity_theta,
@@ -274,9 +277,13 @@ impl OdeSystem for ArmDynamics {
     fn rhs(&self, y: &[f64], dy: &mut [f64]) {
         // The FMU's two modes get their own copy with the sizes known at compile time: the same
         // operations in the same order (so the same bits), unrolled and without bounds checks.
-        match self.n {
-            2 => self.rhs_n(2, y, dy),
-            n => self.rhs_n(n, y, dy),
+        // The options' forces (damping, gravity) get copies of their own, so the default
+        // equations run exactly the operations they ran before the options existed.
+        match (self.n, self.option_forces) {
+            (2, false) => self.rhs_n::<false>(2, y, dy),
+            (n, false) => self.rhs_n::<false>(n, y, dy),
+            (2, true) => self.rhs_n::<true>(2, y, dy),
+            (n, true) => self.rhs_n::<true>(n, y, dy),
         }
     }
 }
@@ -294,7 +301,7 @@ impl ArmDynamics {
     }
 
     #[inline(always)]
-    fn rhs_n(&self, n: usize, y: &[f64], dy: &mut [f64]) {
+    fn rhs_n<const OPTIONS: bool>(&self, n: usize, y: &[f64], dy: &mut [f64]) {
         let d = n + 1;
         let y = &y[..2 * d];
         let dy = &mut dy[..2 * d];
@@ -327,8 +334,8 @@ impl ArmDynamics {
             }
             r[j + 1] = acc_j;
         }
-        // The options, each skipped entirely when off (the default equations keep their bits).
-        if self.damped {
+        // The options, compiled out of the default copies (OPTIONS = false).
+        if OPTIONS && self.damped {
             let c = &self.damping[..n * n];
             let rate = &qd[1..];
             for j in 0..n {
@@ -336,7 +343,7 @@ impl ArmDynamics {
                 r[j + 1] -= row.iter().zip(rate).map(|(a, b)| a * b).sum::<f64>();
             }
         }
-        if self.g != 0.0 {
+        if OPTIONS && self.g != 0.0 {
             let gd = &self.gravity_delta[..n];
             let load: f64 = gd.iter().zip(delta).map(|(a, b)| a * b).sum();
             let (sn, cs) = q[0].sin_cos();
