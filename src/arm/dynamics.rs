@@ -151,7 +151,8 @@ impl ArmDynamics {
         self.energy_without_gravity(y) + self.gravity_potential(y)
     }
 
-    /// V_g = g (mg0 sin theta + cos theta G^T delta); zero in a horizontal plane.
+    /// V_g = g (mg0 sin theta + cos theta G^T delta), with geometric stiffening also
+    /// - 1/2 g sin theta delta^T Gg delta; zero in a horizontal plane.
     pub fn gravity_potential(&self, y: &[f64]) -> f64 {
         if self.g == 0.0 {
             return 0.0;
@@ -197,8 +198,9 @@ impl ArmDynamics {
     }
 
     /// Transverse acceleration of the tip, same direction as `tip_velocity`: the e_t component of
-    /// the base-frame acceleration, L theta'' + w''(L) - theta'^2 w(L) (what a transverse
-    /// accelerometer at the tip reads, gravity aside). `dy` is `rhs(y)`: it carries the torque.
+    /// the base-frame acceleration, L theta'' + w''(L) - theta'^2 w(L) (what an accelerometer at
+    /// the tip with its axis along e_t reads, gravity aside and the tip slope w_x(L) neglected, as
+    /// the model neglects it in the kinematics). `dy` is `rhs(y)`: it carries the torque.
     pub fn tip_acceleration(&self, y: &[f64], dy: &[f64]) -> f64 {
         let d = self.n + 1;
         let acc: f64 = self
