@@ -435,13 +435,16 @@ fn results_that_overflow_are_discarded_not_ok() {
     assert_eq!(fmu.get_real(vr::ENERGY), 0.0);
 }
 
-/// Review findings, each failing before its fix: fmi2SetTime past stopTime (2.1.6), a state set
+/// Review findings, each failing before its fix: fmi2SetTime past stopTime (2.1.6, relaxed for
+/// fmpy), a state set
 /// by fmi2SetReal in Continuous-Time Mode (3.2.3 cell 5, FMI 2.0.1), the directional derivative
 /// in Initialization Mode with its own knowns (2.1.9), and a state saved in Error that
 /// deserializes again.
 #[test]
 fn review_findings_stop_time_states_by_set_real_initialization_derivatives_error_states() {
-    // fmi2SetTime beyond a defined stop time is an error.
+    // fmi2SetTime beyond a defined stop time: 2.1.6 calls it an error, but fmpy's CVode steps past
+    // the end and interpolates back (a CI run of tests/python/test_model_exchange.py failed on
+    // exactly this), so it is accepted with a warning in the logStatusWarning category.
     let fmu = Fmu::instantiate_me(flexible_arm::INTERFACE.guid).unwrap();
     assert_eq!(fmu.setup(None, 0.0, Some(1.0)), OK);
     assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
@@ -450,8 +453,14 @@ fn review_findings_stop_time_states_by_set_real_initialization_derivatives_error
     assert_eq!(fmi2NewDiscreteStates(fmu.c, &mut info), OK);
     assert_eq!(fmi2EnterContinuousTimeMode(fmu.c), OK);
     assert_eq!(fmi2SetTime(fmu.c, 1.0), OK);
-    assert_eq!(fmi2SetTime(fmu.c, 5.0), ERROR);
-    assert!(fmu.last_message().contains("passes stopTime = 1"));
+    let warnings = c"logStatusWarning";
+    assert_eq!(
+        fmi2SetDebugLogging(fmu.c, 1, 1, [warnings.as_ptr()].as_ptr()),
+        OK
+    );
+    assert_eq!(fmi2SetTime(fmu.c, 1.0001), OK);
+    assert!(fmu.last_message().contains("is past stopTime = 1"));
+    assert_eq!(fmu.derivatives(NX).len(), NX);
 
     // A state set through fmi2SetReal is the state fmi2GetContinuousStates reads.
     let fmu = plant_me(1, 2.0, 0.0);

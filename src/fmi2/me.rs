@@ -62,11 +62,14 @@ impl Instance {
         }
         // The same allowance as fmi2DoStep's tc: a master that sums its steps lands a rounding
         // error away from the time it marked.
+        // 2.1.6 makes computing past a defined stopTime an error; fmpy's CVode (and variable-step
+        // solvers generally) step past the stop time and interpolate back, so refusing it takes
+        // the FMU out of the most used importer. The equations hold past it: say so, go on.
         if let Some(stop) = self.clock.stop_time {
             if t > stop + TIME_MATCH_TOLERANCE * stop.abs().max(1.0) {
-                return self.fail(
-                    f,
-                    &format!("time = {t} passes stopTime = {stop} (2.1.6: an error)"),
+                self.log(
+                    Status::Warning,
+                    &format!("{}: time = {t} is past stopTime = {stop}; evaluated all the same (a solver's step beyond the end)", f.name()),
                 );
             }
         }
