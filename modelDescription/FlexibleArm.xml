@@ -125,6 +125,26 @@
       <Real unit="m/s2" derivative="7"/></ScalarVariable>
     <!-- 30 --><ScalarVariable name="der(delta_dot[2])" valueReference="45" causality="local" variability="continuous" initial="calculated" description="Acceleration of delta[2], from the equations of motion">
       <Real unit="m/s2" derivative="8"/></ScalarVariable>
+    <!-- 31 --><ScalarVariable name="tip_velocity" valueReference="19" causality="output" variability="continuous" initial="calculated" description="Transverse tip velocity in the base frame: the tip's inertial velocity along e_t = (-sin theta, cos theta), L theta_dot + sum_j phi_j(1) delta_dot_j">
+      <Real unit="m/s"/></ScalarVariable>
+    <!-- 32 --><ScalarVariable name="tip_acceleration" valueReference="20" causality="output" variability="continuous" initial="calculated" description="Transverse tip acceleration in the base frame (what an accelerometer on the tip, across the beam, reads without gravity): L theta_ddot + w_tt(L) - theta_dot^2 w(L); depends on the torque directly">
+      <Real unit="m/s2"/></ScalarVariable>
+    <!-- 33 --><ScalarVariable name="g" valueReference="111" causality="parameter" variability="fixed" description="Gravity in the plane of motion; 0: a horizontal plane (the paper's); nonzero: a vertical plane, theta measured from the horizontal, positive upward">
+      <Real unit="m/s2" start="0"/></ScalarVariable>
+    <!-- 34 --><ScalarVariable name="geometric_stiffening" valueReference="112" causality="parameter" variability="fixed" description="The foreshortening (centrifugal stiffening) term of the rotating beam, both models">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- 35 --><ScalarVariable name="zeta[1]" valueReference="113" causality="parameter" variability="fixed" description="Modal damping ratio of the first clamped mode (hub held), >= 0">
+      <Real start="0" min="0"/></ScalarVariable>
+    <!-- 36 --><ScalarVariable name="zeta[2]" valueReference="114" causality="parameter" variability="fixed" description="Modal damping ratio of the second clamped mode, >= 0">
+      <Real start="0" min="0"/></ScalarVariable>
+    <!-- 37 --><ScalarVariable name="delta_start[1]" valueReference="115" causality="parameter" variability="fixed" description="Initial first modal deflection">
+      <Real unit="m" start="0"/></ScalarVariable>
+    <!-- 38 --><ScalarVariable name="delta_start[2]" valueReference="116" causality="parameter" variability="fixed" description="Initial second modal deflection">
+      <Real unit="m" start="0"/></ScalarVariable>
+    <!-- 39 --><ScalarVariable name="delta_dot_start[1]" valueReference="117" causality="parameter" variability="fixed" description="Initial rate of the first modal deflection">
+      <Real unit="m/s" start="0"/></ScalarVariable>
+    <!-- 40 --><ScalarVariable name="delta_dot_start[2]" valueReference="118" causality="parameter" variability="fixed" description="Initial rate of the second modal deflection">
+      <Real unit="m/s" start="0"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -138,14 +158,16 @@
       <Unknown index="9" dependencies="3 5 6"/>
       <Unknown index="10" dependencies="3 5 6"/>
       <Unknown index="11" dependencies="5 6"/>
+      <Unknown index="31" dependencies="4 7 8"/>
+      <Unknown index="32" dependencies="2 3 4 5 6 7 8"/>
     </Outputs>
     <Derivatives>
       <Unknown index="25" dependencies="4"/>
       <Unknown index="26" dependencies="7"/>
       <Unknown index="27" dependencies="8"/>
-      <Unknown index="28" dependencies="2 4 5 6 7 8"/>
-      <Unknown index="29" dependencies="2 4 5 6 7 8"/>
-      <Unknown index="30" dependencies="2 4 5 6 7 8"/>
+      <Unknown index="28" dependencies="2 3 4 5 6 7 8"/>
+      <Unknown index="29" dependencies="2 3 4 5 6 7 8"/>
+      <Unknown index="30" dependencies="2 3 4 5 6 7 8"/>
     </Derivatives>
     <InitialUnknowns>
       <Unknown index="3"/>
@@ -163,6 +185,8 @@
       <Unknown index="28"/>
       <Unknown index="29"/>
       <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -29,6 +29,15 @@ pub trait Model: Send {
     fn get_integer(&mut self, vr: u32) -> Option<i32>;
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection>;
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection>;
+    /// Boolean variables (none unless a model has them).
+    fn get_boolean(&mut self, _vr: u32) -> Option<bool> {
+        None
+    }
+    fn set_boolean(&mut self, vr: u32, _value: bool) -> Result<(), Rejection> {
+        Err(Rejection::Error(format!(
+            "value reference {vr} is not settable"
+        )))
+    }
 
     /// The continuous state the parameters start from (theta_start, ...).
     fn start_states(&self, x: &mut [f64]);
@@ -74,7 +83,8 @@ pub fn with_start_values(mut model: Box<dyn Model>) -> Box<dyn Model> {
             let applied = match v.ty {
                 VarType::Real => model.set_real(v.vr, x),
                 VarType::Integer | VarType::Enumeration => model.set_integer(v.vr, x as i32),
-                VarType::Boolean | VarType::String => Ok(()),
+                VarType::Boolean => model.set_boolean(v.vr, x != 0.0),
+                VarType::String => Ok(()),
             };
             if let Err(e) = applied {
                 panic!("start value of {} rejected by its own model: {e:?}", v.name);

@@ -297,6 +297,7 @@ fn the_interface_and_the_model_cannot_drift_apart() {
                         _ => unreachable!(),
                     },
                 ),
+                VarType::Boolean => fmi2SetBoolean(fmu.c, &v.vr, 1, &1),
                 _ => fmu.set_integer(v.vr, 1),
             };
             assert_eq!(s, OK, "{} is not settable: {:?}", v.name, fmu.messages());
@@ -308,7 +309,8 @@ fn the_interface_and_the_model_cannot_drift_apart() {
         let status = match v.ty.base() {
             BaseType::Real => fmi2GetReal(fmu.c, &v.vr, 1, &mut 0.0),
             BaseType::Integer => fmi2GetInteger(fmu.c, &v.vr, 1, &mut 0),
-            _ => unreachable!("FlexibleArm has no Boolean or String variables"),
+            BaseType::Boolean => fmi2GetBoolean(fmu.c, &v.vr, 1, &mut 0),
+            BaseType::String => unreachable!("FlexibleArm has no String variables"),
         };
         assert_eq!(
             status,
@@ -613,4 +615,95 @@ fn a_failed_step_is_reported_by_default_and_named_by_later_errors() {
     assert_eq!(fmi2Reset(fmu.c), OK);
     assert_eq!(fmu.set_real(vr::THETA, 0.0), ERROR);
     assert!(!fmu.last_message().contains("stopped at"));
+}
+
+/// The physics options reach the equations through the FMU's parameters: gravity gives the
+/// textbook static deflection of a cantilever under its weight and the payload's, geometric
+/// stiffening keeps a fast-spinning arm from the softening the plain equations show, the
+/// initial modal state is the one set.
+#[test]
+fn gravity_stiffening_and_initial_deflection_reach_the_equations() {
+    // Hub held (huge J_h), damped to settle: w(L) = -(q L^4 / 8EI + P L^3 / 3EI) = -16.481 mm.
+    let fmu = plant();
+    for (r, v) in [
+        (vr::J_H, 1e12),
+        (vr::G, 9.81),
+        (vr::ZETA_1, 0.5),
+        (vr::ZETA_2, 0.5),
+    ] {
+        assert_eq!(fmu.set_real(r, v), OK);
+    }
+    fmu.initialize();
+    run(&fmu, 0.0, 1e-2, 300, |_| 0.0);
+    let (q, p, l, ei) = (0.2 * 9.81 / 1.2, 0.1 * 9.81, 1.2f64, 60.0);
+    let textbook = -(q * l.powi(4) / (8.0 * ei) + p * l.powi(3) / (3.0 * ei));
+    let w = fmu.get_real(vr::TIP_DEFLECTION);
+    assert!((w / textbook - 1.0).abs() < 1e-3, "{w} vs {textbook}");
+    assert!(fmu.get_real(vr::TIP_VELOCITY).abs() < 1e-6);
+
+    // 5 N m held for 12 s on J_h = 2 spins the hub past the first clamped frequency.
+    let peak = |stiffening: i32| {
+        let fmu = plant();
+        assert_eq!(
+            fmi2SetBoolean(fmu.c, &vr::GEOMETRIC_STIFFENING, 1, &stiffening),
+            OK
+        );
+        fmu.initialize();
+        let mut peak: f64 = 0.0;
+        for i in 0..1200 {
+            assert_eq!(fmu.set_real(vr::TORQUE, 5.0), OK);
+            assert_eq!(fmu.step(i as f64 * 1e-2, 1e-2), OK);
+            peak = peak.max(fmu.get_real(vr::TIP_DEFLECTION).abs());
+        }
+        let mut on = 0;
+        assert_eq!(
+            fmi2GetBoolean(fmu.c, &vr::GEOMETRIC_STIFFENING, 1, &mut on),
+            OK
+        );
+        assert_eq!(on, stiffening);
+        peak
+    };
+    let (plain, stiffened) = (peak(0), peak(1));
+    assert!(plain > 0.1, "without the term the beam softens: {plain}");
+    assert!(
+        stiffened < 0.02,
+        "with it the beam stays stiff: {stiffened}"
+    );
+
+    // The initial modal state is the one set.
+    let fmu = plant();
+    assert_eq!(fmu.set_real(vr::DELTA_START_2, 1e-4), OK);
+    assert_eq!(fmu.set_real(vr::DELTA_DOT_START_1, -0.01), OK);
+    fmu.initialize();
+    assert_eq!(fmu.reals(&STATE), [0.0, 0.0, 1e-4, 0.0, -0.01, 0.0]);
+}
+
+/// zeta[j] is the damping ratio of clamped mode j: with the hub held, the eigenvalues of the
+/// Model Exchange Jacobian are -zeta omega +- i omega sqrt(1 - zeta^2).
+#[test]
+fn modal_damping_ratios_are_the_jacobians() {
+    let fmu = Fmu::instantiate_me(INTERFACE.guid).unwrap();
+    for (r, v) in [(vr::J_H, 1e12), (vr::ZETA_1, 0.05), (vr::ZETA_2, 0.1)] {
+        assert_eq!(fmu.set_real(r, v), OK);
+    }
+    fmu.start_continuous_time();
+    let states = flexarm_fmu::interface::flexible_arm::STATES;
+    let ders = flexarm_fmu::interface::flexible_arm::DERIVATIVES;
+    let mut a = nalgebra::DMatrix::zeros(6, 6);
+    for k in 0..6 {
+        let col = fmu.directional(&ders, &[states[k]], &[1.0]);
+        for i in 0..6 {
+            a[(i, k)] = col[i];
+        }
+    }
+    let lambda = flexarm_fmu::control::eig::eigenvalues(&a).unwrap();
+    let mut ratios: Vec<(f64, f64)> = lambda
+        .iter()
+        .filter(|z| z.im > 1.0)
+        .map(|z| (z.norm(), -z.re / z.norm()))
+        .collect();
+    ratios.sort_by(|p, q| p.0.total_cmp(&q.0));
+    assert_eq!(ratios.len(), 2, "{lambda:?}");
+    assert!((ratios[0].1 - 0.05).abs() < 1e-6, "{ratios:?}");
+    assert!((ratios[1].1 - 0.1).abs() < 1e-6, "{ratios:?}");
 }

@@ -16,12 +16,14 @@ use nalgebra::DMatrix;
 const NX: usize = 6;
 const X: [u32; NX] = flexible_arm::STATES;
 const DER: [u32; NX] = flexible_arm::DERIVATIVES;
-const OUTPUTS: [u32; 5] = [
+const OUTPUTS: [u32; 7] = [
     vr::TIP_X,
     vr::TIP_Y,
     vr::TIP_DEFLECTION,
     vr::ENERGY,
     vr::ANGULAR_MOMENTUM,
+    vr::TIP_VELOCITY,
+    vr::TIP_ACCELERATION,
 ];
 
 /// An ME plant in Continuous-Time Mode with these parameters.
@@ -149,9 +151,17 @@ fn directional_derivatives_match_central_differences() {
     let mut worst: f64 = 0.0;
     let unknowns: Vec<u32> = DER.iter().chain(&OUTPUTS).copied().collect();
     let knowns: Vec<u32> = X.iter().copied().chain([vr::TORQUE]).collect();
-    for model in [1, 2] {
+    for (model, options) in [(1, false), (2, false), (1, true), (2, true)] {
         for j_h in [2.0, 0.0] {
-            let fmu = plant_me(model, j_h, 0.0);
+            let fmu = Fmu::instantiate_me(flexible_arm::INTERFACE.guid).unwrap();
+            assert_eq!(fmu.set_integer(vr::MODEL, model), OK);
+            assert_eq!(fmu.set_real(vr::J_H, j_h), OK);
+            if options {
+                assert_eq!(fmu.set_real(vr::G, 9.81), OK);
+                assert_eq!(fmu.set_real(vr::ZETA_2, 0.05), OK);
+                assert_eq!(fmi2SetBoolean(fmu.c, &vr::GEOMETRIC_STIFFENING, 1, &1), OK);
+            }
+            fmu.start_continuous_time();
             for _ in 0..20 {
                 let x = random_state(&mut rng);
                 let torque = rng.sym(10.0);
@@ -161,7 +171,9 @@ fn directional_derivatives_match_central_differences() {
                 assert_eq!(fmu.set_states(&x), OK);
                 assert_eq!(fmu.set_real(vr::TORQUE, torque), OK);
                 let exact = fmu.directional(&unknowns, &knowns, &seed);
-                let eps = 1e-6;
+                // Round-off, not truncation, limits the differences here (the tip acceleration
+                // carries theta_dot^2 w(L) of a fast spin): 1e-5 of each variable's scale.
+                let eps = 1e-5;
                 let shifted = |s: f64| {
                     let xs: Vec<f64> = x.iter().zip(&seed).map(|(a, d)| a + s * d).collect();
                     evaluate(&fmu, &xs, torque + s * seed[6])
@@ -173,7 +185,12 @@ fn directional_derivatives_match_central_differences() {
                     .map(|(p, m)| (p - m) / (2.0 * eps))
                     .collect();
                 // Derivatives and outputs compared as one vector, each at its own scale.
-                for (a, b) in [(0..NX, 0..NX), (NX..NX + 5, NX..NX + 5)] {
+                let groups = [
+                    (0..NX, 0..NX),
+                    (NX..NX + 5, NX..NX + 5),
+                    (NX + 5..NX + 7, NX + 5..NX + 7),
+                ];
+                for (a, b) in groups {
                     let diff: Vec<f64> = exact[a.clone()]
                         .iter()
                         .zip(&fd[b])
@@ -181,7 +198,10 @@ fn directional_derivatives_match_central_differences() {
                         .collect();
                     let e = norm(&diff) / norm(&exact[a]).max(1e-300);
                     worst = worst.max(e);
-                    assert!(e < 1e-7, "model {model}, J_h {j_h}: relative error {e:e}");
+                    assert!(
+                        e < 1e-7,
+                        "model {model}, options {options}, J_h {j_h}: relative error {e:e}"
+                    );
                 }
             }
         }
@@ -235,7 +255,7 @@ fn the_jacobian_at_rest_has_the_natural_frequencies_as_eigenvalues() {
 }
 
 /// Every partial derivative that is not zero somewhere is listed in ModelStructure, and every
-/// listed one is non-zero somewhere (for one of the two `model` values).
+/// listed one is non-zero somewhere (for one of the `model` values and options).
 #[test]
 fn model_structure_dependencies_are_exact() {
     let mut rng = Rng(7);
@@ -245,8 +265,18 @@ fn model_structure_dependencies_are_exact() {
         .chain(&flexible_arm::DERIVATIVE_DEPENDENCIES);
     for &(unknown, listed) in rows {
         let mut seen = vec![false; knowns.len()];
-        for model in [1, 2] {
-            let fmu = plant_me(model, 2.0, 1.0);
+        for (model, options) in [(1, false), (2, false), (1, true), (2, true)] {
+            // The options (gravity, stiffening, damping) are fixed parameters too: theta enters
+            // the accelerations only through gravity.
+            let fmu = Fmu::instantiate_me(flexible_arm::INTERFACE.guid).unwrap();
+            assert_eq!(fmu.set_integer(vr::MODEL, model), OK);
+            if options {
+                assert_eq!(fmu.set_real(vr::G, 9.81), OK);
+                assert_eq!(fmu.set_real(vr::ZETA_1, 0.02), OK);
+                assert_eq!(fmi2SetBoolean(fmu.c, &vr::GEOMETRIC_STIFFENING, 1, &1), OK);
+            }
+            fmu.start_continuous_time();
+            assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
             for _ in 0..5 {
                 assert_eq!(fmu.set_states(&random_state(&mut rng)), OK);
                 for (k, &known) in knowns.iter().enumerate() {

@@ -662,7 +662,35 @@ impl Instance {
         )
     }
 
-    /// Boolean and String variables: the models have none, but references are still checked.
+    /// fmi2GetBoolean: fmi2True is 1, fmi2False 0.
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
+        let f = Func::GetBoolean;
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let found = match self.check_get(f, BaseType::Boolean, vr) {
+                Ok(s) => s,
+                Err(s) => return s,
+            };
+            match self.model.get_boolean(vr) {
+                Some(v) => *slot = v as i32,
+                None => return self.unavailable(f, found.var),
+            }
+        }
+        Status::Ok
+    }
+
+    /// fmi2SetBoolean: any nonzero value is fmi2True (2.1.2: fmi2Boolean is an int).
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Status {
+        self.set_values(
+            Func::SetBoolean,
+            BaseType::Boolean,
+            vrs,
+            values,
+            |_, _, _| Ok(()),
+            |m, vr, x| m.set_boolean(vr, x != 0),
+        )
+    }
+
+    /// String variables: the models have none, but references are still checked.
     pub fn check_untyped(&mut self, f: Func, base: BaseType, vrs: &[u32]) -> Status {
         for &vr in vrs {
             let checked = match f {

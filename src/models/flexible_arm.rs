@@ -3,7 +3,7 @@
 //! (`arm::jacobian`) to the FMI layer, which owns the state and integrates it.
 
 use crate::arm::jacobian::ArmOutput;
-use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
+use crate::arm::{ArmDynamics, ArmParams, ModelVariant, PhysicsOptions};
 use crate::interface::flexible_arm::{vr, INTERFACE, MODES};
 use crate::interface::{BaseType, Interface};
 use crate::model::{option_item, Model, Rejection};
@@ -13,8 +13,12 @@ use crate::snapshot::{ReadError, Reader, Writer};
 pub struct FlexibleArm {
     params: ArmParams,
     variant: ModelVariant,
+    /// Geometric stiffening, modal damping and gravity (`zeta` always one per mode).
+    options: PhysicsOptions,
     theta_start: f64,
     theta_dot_start: f64,
+    delta_start: [f64; MODES],
+    delta_dot_start: [f64; MODES],
     torque: f64,
     /// The equations for the present parameters, built by `prepare` (dropped when one changes).
     dynamics: Option<ArmDynamics>,
@@ -30,8 +34,14 @@ impl FlexibleArm {
                 ..ArmParams::paper()
             },
             variant: ModelVariant::Paper,
+            options: PhysicsOptions {
+                zeta: vec![0.0; MODES],
+                ..PhysicsOptions::default()
+            },
             theta_start: 0.0,
             theta_dot_start: 0.0,
+            delta_start: [0.0; MODES],
+            delta_dot_start: [0.0; MODES],
             torque: 0.0,
             dynamics: None,
             initialized: false,
@@ -49,12 +59,26 @@ impl FlexibleArm {
     }
 
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
+        let name = INTERFACE.find(BaseType::Real, vr)?.name;
+        let indexed = |prefix: &str| -> Option<usize> {
+            let j: usize = name.strip_prefix(prefix)?.strip_suffix(']')?.parse().ok()?;
+            j.checked_sub(1).filter(|&j| j < MODES)
+        };
         match vr {
             vr::THETA_START => Some(&mut self.theta_start),
             vr::THETA_DOT_START => Some(&mut self.theta_dot_start),
-            _ => self
-                .params
-                .named_mut(INTERFACE.find(BaseType::Real, vr)?.name),
+            vr::G => Some(&mut self.options.g),
+            _ => {
+                if let Some(j) = indexed("zeta[") {
+                    Some(&mut self.options.zeta[j])
+                } else if let Some(j) = indexed("delta_start[") {
+                    Some(&mut self.delta_start[j])
+                } else if let Some(j) = indexed("delta_dot_start[") {
+                    Some(&mut self.delta_dot_start[j])
+                } else {
+                    self.params.named_mut(name)
+                }
+            }
         }
     }
 
@@ -84,6 +108,14 @@ impl Model for FlexibleArm {
         if vr == vr::TORQUE {
             return Some(self.torque);
         }
+        if matches!(vr, vr::TIP_VELOCITY | vr::TIP_ACCELERATION) {
+            self.prepare().ok()?;
+            let d = self.dynamics();
+            return Some(match vr {
+                vr::TIP_VELOCITY => d.tip_velocity(x),
+                _ => d.tip_acceleration_now(x),
+            });
+        }
         if let Some(which) = self.output(vr) {
             self.prepare().ok()?;
             let d = self.dynamics();
@@ -109,11 +141,22 @@ impl Model for FlexibleArm {
             };
         }
         let name = INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name);
+        let free = name.starts_with("delta_start[") || name.starts_with("delta_dot_start[");
         match vr {
-            vr::THETA_START | vr::THETA_DOT_START if value.is_finite() => Ok(()),
-            vr::THETA_START | vr::THETA_DOT_START => Err(Rejection::Error(format!(
-                "parameter {name} = {value} must be finite"
-            ))),
+            _ if (free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START | vr::G))
+                && value.is_finite() =>
+            {
+                Ok(())
+            }
+            _ if free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START | vr::G) => Err(
+                Rejection::Error(format!("parameter {name} = {value} must be finite")),
+            ),
+            _ if name.starts_with("zeta[") => match value.is_finite() && value >= 0.0 {
+                true => Ok(()),
+                false => Err(Rejection::Error(format!(
+                    "parameter {name} = {value} must be finite and >= 0"
+                ))),
+            },
             _ => ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0)),
         }
     }
@@ -139,6 +182,21 @@ impl Model for FlexibleArm {
         (vr == vr::MODEL).then(|| self.variant.to_fmi())
     }
 
+    fn get_boolean(&mut self, vr: u32) -> Option<bool> {
+        (vr == vr::GEOMETRIC_STIFFENING).then_some(self.options.geometric_stiffening)
+    }
+
+    fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), Rejection> {
+        if vr != vr::GEOMETRIC_STIFFENING {
+            return Err(Rejection::Error(format!(
+                "value reference {vr} is not settable"
+            )));
+        }
+        self.options.geometric_stiffening = value;
+        self.dynamics = None;
+        Ok(())
+    }
+
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
         variant_item(vr, value).map(|_| ())
     }
@@ -150,22 +208,29 @@ impl Model for FlexibleArm {
     }
 
     fn start_states(&self, x: &mut [f64]) {
-        x.fill(0.0);
         x[0] = self.theta_start;
+        x[1..=MODES].copy_from_slice(&self.delta_start);
         x[MODES + 1] = self.theta_dot_start;
+        x[MODES + 2..].copy_from_slice(&self.delta_dot_start);
     }
 
     fn start_parameter(&self, vr: u32) -> Option<usize> {
+        let name = INTERFACE.find(BaseType::Real, vr)?.name;
+        let index = |prefix: &str| -> Option<usize> {
+            let j: usize = name.strip_prefix(prefix)?.strip_suffix(']')?.parse().ok()?;
+            (1..=MODES).contains(&j).then_some(j)
+        };
         match vr {
             vr::THETA_START => Some(0),
             vr::THETA_DOT_START => Some(MODES + 1),
-            _ => None,
+            _ => index("delta_start[").or_else(|| index("delta_dot_start[").map(|j| MODES + 1 + j)),
         }
     }
 
     fn prepare(&mut self) -> Result<(), String> {
         if self.dynamics.is_none() {
-            let mut d = ArmDynamics::new(&self.params, self.variant).map_err(|e| e.0)?;
+            let mut d = ArmDynamics::with_options(&self.params, self.variant, &self.options)
+                .map_err(|e| e.0)?;
             d.torque = self.torque;
             self.dynamics = Some(d);
         }
@@ -191,10 +256,14 @@ impl Model for FlexibleArm {
         self.dynamics().rhs_directional(x, dx, du[0], out);
     }
 
-    fn output_directional(&self, vr: u32, x: &[f64], dx: &[f64], _du: &[f64]) -> Option<f64> {
-        // No output depends on the torque directly: the arm has no feedthrough.
-        let which = self.output(vr)?;
-        Some(self.dynamics.as_ref()?.output_directional(which, x, dx))
+    fn output_directional(&self, vr: u32, x: &[f64], dx: &[f64], du: &[f64]) -> Option<f64> {
+        let d = self.dynamics.as_ref()?;
+        match vr {
+            vr::TIP_VELOCITY => Some(d.tip_velocity_directional(x, dx)),
+            // The one output the torque reaches directly: the tip's acceleration.
+            vr::TIP_ACCELERATION => Some(d.tip_acceleration_directional(x, dx, du[0])),
+            _ => Some(d.output_directional(self.output(vr)?, x, dx)),
+        }
     }
 
     fn clone_box(&self) -> Box<dyn Model> {
@@ -207,6 +276,11 @@ impl Model for FlexibleArm {
             w.f64(v);
         }
         w.i32(self.variant.to_fmi());
+        w.u8(self.options.geometric_stiffening as u8);
+        w.f64(self.options.g);
+        w.f64s(&self.options.zeta);
+        w.f64s(&self.delta_start);
+        w.f64s(&self.delta_dot_start);
         w.u8(self.initialized as u8);
     }
 
@@ -218,8 +292,22 @@ impl Model for FlexibleArm {
         fresh.torque = r.f64()?;
         fresh.variant = ModelVariant::from_fmi(r.i32()?)
             .ok_or_else(|| ReadError("unknown model variant".into()))?;
+        fresh.options.geometric_stiffening = match r.u8()? {
+            0 => false,
+            1 => true,
+            other => return Err(ReadError(format!("geometric_stiffening tag {other}"))),
+        };
+        fresh.options.g = r.f64()?;
+        fresh.options.zeta = r.f64s_exact(MODES)?;
+        fresh.delta_start.copy_from_slice(&r.f64s_exact(MODES)?);
+        fresh.delta_dot_start.copy_from_slice(&r.f64s_exact(MODES)?);
+        fresh
+            .options
+            .validate(MODES)
+            .map_err(|e| ReadError(format!("options of the state: {}", e.0)))?;
+        let starts = fresh.delta_start.iter().chain(&fresh.delta_dot_start);
         let values = [fresh.theta_start, fresh.theta_dot_start, fresh.torque];
-        if !values.iter().all(|v| v.is_finite()) {
+        if !values.iter().chain(starts).all(|v| v.is_finite()) {
             return Err(ReadError("the state holds non-finite values".into()));
         }
         match r.u8()? {

@@ -33,11 +33,14 @@ def test_model_description_declares_the_interface(plant):
     assert variables["theta"].displayUnit == "deg"
     for name, start in dict(J_h=2, m_beam=0.2, m_payload=0.1, J_payload=0.001, L=1.2, EI=60).items():
         assert float(variables[name].start) == start
-    # No direct feedthrough: no output depends on the torque, only on the continuous states.
+    # Only the tip acceleration depends on the torque directly; every other output on the states.
     states = {d.variable.derivative.name for d in md.derivatives}
     assert states == set(STATE)
     for out in md.outputs:
-        assert out.dependencies and {d.name for d in out.dependencies} <= states, out.variable.name
+        knowns = {d.name for d in out.dependencies}
+        allowed = states | ({"torque"} if out.variable.name == "tip_acceleration" else set())
+        assert out.dependencies and knowns <= allowed, out.variable.name
+    assert "torque" in {d.name for o in md.outputs if o.variable.name == "tip_acceleration" for d in o.dependencies}
     # Model Exchange and Co-Simulation from one binary, both with directional derivatives.
     assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "FlexibleArm"
     assert md.modelExchange.providesDirectionalDerivative and md.coSimulation.providesDirectionalDerivative

@@ -371,7 +371,7 @@ pub unsafe extern "C" fn fmi2GetBoolean(
 ) -> Fmi2Status {
     call(c, Func::GetBoolean, |inst| {
         match (slice(vr, n), slice_mut(value, n)) {
-            (Some(vr), Some(_)) => inst.check_untyped(Func::GetBoolean, BaseType::Boolean, vr),
+            (Some(vr), Some(value)) => inst.get_boolean(vr, value),
             (None, _) => null_argument(inst, Func::GetBoolean, "vr"),
             (_, None) => null_argument(inst, Func::GetBoolean, "value"),
         }
@@ -435,7 +435,7 @@ pub unsafe extern "C" fn fmi2SetBoolean(
 ) -> Fmi2Status {
     call(c, Func::SetBoolean, |inst| {
         match (slice(vr, n), slice(value, n)) {
-            (Some(vr), Some(_)) => inst.check_untyped(Func::SetBoolean, BaseType::Boolean, vr),
+            (Some(vr), Some(value)) => inst.set_boolean(vr, value),
             (None, _) => null_argument(inst, Func::SetBoolean, "vr"),
             (_, None) => null_argument(inst, Func::SetBoolean, "value"),
         }
