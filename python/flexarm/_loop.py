@@ -87,7 +87,8 @@ def _write_container(config, directory):
 
 
 def _container_type(variable):
-    return "Real" if variable.type == "Real" else "Integer" if variable.type in ("Integer", "Enumeration") else None
+    kinds = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
+    return kinds.get(variable.type)
 
 
 def _as_float64(variable):
@@ -245,7 +246,10 @@ class Loop:
             for vr, v in reals:
                 slave.setReal([vr], [v])
             for vr, v in ints:
-                slave.setInteger([vr], [v])
+                if isinstance(v, bool):
+                    slave.setBoolean([vr], [v])
+                else:
+                    slave.setInteger([vr], [v])
             call = "initialization"
             slave.enterInitializationMode()
             slave.exitInitializationMode()
@@ -298,6 +302,10 @@ class Loop:
             if base not in _ITEMS or value not in _ITEMS[base]:
                 raise ValueError(f"{name}: {value!r} is not one of {sorted(_ITEMS.get(base, {}))}")
             value = _ITEMS[base][value]
+        if e.type == "Boolean":
+            if value not in (True, False, 0, 1):
+                raise ValueError(f"{name} is a Boolean parameter, got {value!r}")
+            return bool(value)
         if e.type == "Integer":
             if float(value) != int(value):
                 raise ValueError(f"{name} is an integer parameter, got {value!r}")
@@ -335,7 +343,8 @@ class Loop:
             raise ValueError(f"unknown outputs {missing}; the loop's are {sorted(self.outputs)}")
         vrs = [self.outputs[o].vr for o in names]
         reals = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type == "Real"]
-        ints = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type == "Integer"]
+        # Booleans travel with the Integers (the setter tells them apart by their Python type).
+        ints = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type in ("Integer", "Boolean")]
         times = np.arange(n + 1) * interval
         try:
             data, calculated = self._execute(reals, ints, n, interval, vrs)

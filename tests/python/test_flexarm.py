@@ -261,3 +261,16 @@ def test_pip_installs_the_package_with_its_fmus(tmp_path):
                            if line.startswith("version"))
     assert guid == fmpy.read_model_description(str(ROOT / "fmus" / "FlexibleArm.fmu")).guid
     assert abs(float(rise) - 0.812) < 0.002  # the study's J_h = 2 composite rise time
+
+
+def test_boolean_parameters_reach_the_plant():
+    """geometric_stiffening (the plant's one Boolean) is settable like any other parameter: on,
+    the spinning beam is stiffer, so the first mode's peak deflection is smaller."""
+    peak = {}
+    for on in (False, True):
+        r = flexarm.closed_loop(parameters={"geometric_stiffening": on, "law": "computed_torque"}, step=1e-3, stop=1.0)
+        assert r.attrs["parameters"]["geometric_stiffening"] is on
+        peak[on] = r["delta[1]"].abs().max()
+    assert peak[True] < peak[False] * (1 - 1e-4)
+    with pytest.raises(ValueError, match="Boolean"):
+        flexarm.closed_loop(parameters={"geometric_stiffening": 2}, step=1e-3, stop=0.01)
