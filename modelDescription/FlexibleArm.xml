@@ -145,6 +145,20 @@
       <Real unit="m/s" start="0"/></ScalarVariable>
     <!-- 40 --><ScalarVariable name="delta_dot_start[2]" valueReference="118" causality="parameter" variability="fixed" description="Initial rate of the second modal deflection">
       <Real unit="m/s" start="0"/></ScalarVariable>
+    <!-- 41 --><ScalarVariable name="mode_shapes" valueReference="119" causality="parameter" variability="fixed" description="Mode eigenvalues in use: 1 = given (a[j] as set); 2 = payload (the roots of the clamped-free beam's frequency equation with this arm's tip mass and tip inertia; a[j] is then not used). An Integer, like model and law">
+      <Integer start="1" min="1" max="2"/></ScalarVariable>
+    <!-- 42 --><ScalarVariable name="mode_eigenvalue[1]" valueReference="120" causality="calculatedParameter" variability="fixed" initial="calculated" description="The eigenvalue a_1 of (A.1) in use">
+      <Real/></ScalarVariable>
+    <!-- 43 --><ScalarVariable name="mode_eigenvalue[2]" valueReference="121" causality="calculatedParameter" variability="fixed" initial="calculated" description="The eigenvalue a_2 of (A.1) in use">
+      <Real/></ScalarVariable>
+    <!-- 44 --><ScalarVariable name="omega_clamped[1]" valueReference="122" causality="calculatedParameter" variability="fixed" initial="calculated" description="First natural frequency of the model with the hub held">
+      <Real unit="rad/s"/></ScalarVariable>
+    <!-- 45 --><ScalarVariable name="omega_clamped[2]" valueReference="123" causality="calculatedParameter" variability="fixed" initial="calculated" description="Second natural frequency of the model with the hub held">
+      <Real unit="rad/s"/></ScalarVariable>
+    <!-- 46 --><ScalarVariable name="omega_free[1]" valueReference="124" causality="calculatedParameter" variability="fixed" initial="calculated" description="First flexible natural frequency of the model with the hub free (inertia J_h), about rest">
+      <Real unit="rad/s"/></ScalarVariable>
+    <!-- 47 --><ScalarVariable name="omega_free[2]" valueReference="125" causality="calculatedParameter" variability="fixed" initial="calculated" description="Second flexible natural frequency of the model with the hub free, about rest">
+      <Real unit="rad/s"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -187,6 +201,12 @@
       <Unknown index="30"/>
       <Unknown index="31"/>
       <Unknown index="32"/>
+      <Unknown index="42"/>
+      <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

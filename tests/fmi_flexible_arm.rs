@@ -707,3 +707,55 @@ fn modal_damping_ratios_are_the_jacobians() {
     assert!((ratios[0].1 - 0.05).abs() < 1e-6, "{ratios:?}");
     assert!((ratios[1].1 - 0.1).abs() < 1e-6, "{ratios:?}");
 }
+
+/// mode_shapes = payload takes the a_j from the clamped-free frequency equation with the tip
+/// mass and inertia set; the calculated parameters show the a_j in use and the model's
+/// frequencies (hub held, hub free) before any step.
+#[test]
+fn payload_mode_shapes_and_the_calculated_frequencies() {
+    let calculated = |setup: &dyn Fn(&Fmu)| {
+        let fmu = plant();
+        setup(&fmu);
+        assert_eq!(fmu.setup(None, 0.0, None), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+        fmu.reals(&[
+            vr::MODE_EIGENVALUE_1,
+            vr::MODE_EIGENVALUE_2,
+            vr::OMEGA_CLAMPED_1,
+            vr::OMEGA_CLAMPED_2,
+            vr::OMEGA_FREE_1,
+            vr::OMEGA_FREE_2,
+        ])
+    };
+    // Given: the paper's a_j and its frequencies (26.435, 206.656 held; 27.9486, 206.871 free).
+    let given = calculated(&|_| {});
+    assert_eq!(&given[..2], &[1.42, 4.11]);
+    for (got, want) in given[2..].iter().zip([26.435, 206.656, 27.9486, 206.871]) {
+        assert!((got - want).abs() < 1e-3 * want, "{given:?}");
+    }
+    // Payload without tip inertia: the paper's 1.42 and 4.11 are these roots, rounded.
+    let paper_ratio = calculated(&|f| {
+        assert_eq!(f.set_integer(vr::MODE_SHAPES, 2), OK);
+        assert_eq!(f.set_real(vr::J_PAYLOAD, 0.0), OK);
+    });
+    assert!((paper_ratio[0] - 1.42).abs() < 5e-3 && (paper_ratio[1] - 4.11).abs() < 5e-3);
+    // No payload: the textbook clamped-free roots.
+    let bare = calculated(&|f| {
+        assert_eq!(f.set_integer(vr::MODE_SHAPES, 2), OK);
+        assert_eq!(f.set_real(vr::J_PAYLOAD, 0.0), OK);
+        assert_eq!(f.set_real(vr::M_PAYLOAD, 0.0), OK);
+    });
+    assert!((bare[0] - 1.875_104_068_7).abs() < 1e-9 && (bare[1] - 4.694_091_133).abs() < 1e-9);
+    // With exact clamped-free shapes the hub-held frequencies are the beam's: a^2 sqrt(EI / m L^3).
+    let scale = (60.0f64 / (0.2 * 1.2f64.powi(3))).sqrt();
+    assert!(
+        (bare[2] / (bare[0].powi(2) * scale) - 1.0).abs() < 1e-8,
+        "{bare:?}"
+    );
+    // The hub-free frequencies are the Model Exchange Jacobian's (its eigenvalues +-i omega).
+    let fmu = Fmu::instantiate_me(INTERFACE.guid).unwrap();
+    fmu.start_continuous_time();
+    let omega = fmu.reals(&[vr::OMEGA_FREE_1, vr::OMEGA_FREE_2]);
+    assert!((omega[0] - given[4]).abs() < 1e-12 * omega[0]);
+    assert_eq!(fmu.set_integer(vr::MODE_SHAPES, 3), ERROR);
+}

@@ -2,8 +2,9 @@
 //! and exposes the equations of motion (`arm::dynamics`) and their exact Jacobian
 //! (`arm::jacobian`) to the FMI layer, which owns the state and integrates it.
 
+use crate::arm::frequency::payload_eigenvalues;
 use crate::arm::jacobian::ArmOutput;
-use crate::arm::{ArmDynamics, ArmParams, ModelVariant, PhysicsOptions};
+use crate::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
 use crate::interface::flexible_arm::{vr, INTERFACE, MODES};
 use crate::interface::{BaseType, Interface};
 use crate::model::{option_item, Model, Rejection};
@@ -20,8 +21,12 @@ pub struct FlexibleArm {
     delta_start: [f64; MODES],
     delta_dot_start: [f64; MODES],
     torque: f64,
+    /// `mode_shapes` = payload: the a_j from the frequency equation, not `params.a`.
+    payload_modes: bool,
     /// The equations for the present parameters, built by `prepare` (dropped when one changes).
     dynamics: Option<ArmDynamics>,
+    /// What `prepare` found beside them: (the a_j in use, omega_clamped, omega_free).
+    frequencies: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
     initialized: bool,
 }
 
@@ -43,7 +48,9 @@ impl FlexibleArm {
             delta_start: [0.0; MODES],
             delta_dot_start: [0.0; MODES],
             torque: 0.0,
+            payload_modes: false,
             dynamics: None,
+            frequencies: None,
             initialized: false,
         }
     }
@@ -82,6 +89,17 @@ impl FlexibleArm {
         }
     }
 
+    /// A calculated parameter: (0 = mode_eigenvalue, 1 = omega_clamped, 2 = omega_free, mode).
+    fn calculated(&self, vr: u32) -> Option<(usize, usize)> {
+        let name = INTERFACE.find(BaseType::Real, vr)?.name;
+        let (head, rest) = name.split_once('[')?;
+        let j: usize = rest.strip_suffix(']')?.parse().ok()?;
+        let table = ["mode_eigenvalue", "omega_clamped", "omega_free"]
+            .iter()
+            .position(|h| *h == head)?;
+        Some((table, j.checked_sub(1)?))
+    }
+
     fn output(&self, vr: u32) -> Option<ArmOutput> {
         Some(match vr {
             vr::TIP_X => ArmOutput::TipX,
@@ -92,6 +110,23 @@ impl FlexibleArm {
             _ => return None,
         })
     }
+}
+
+/// `mode_shapes`: 1 = given, 2 = payload (true).
+fn shapes_item(vr: u32, value: i32) -> Result<bool, Rejection> {
+    let parse = |v: i32| match v {
+        1 => Some(false),
+        2 => Some(true),
+        _ => None,
+    };
+    option_item(
+        vr,
+        vr::MODE_SHAPES,
+        value,
+        parse,
+        "mode_shapes",
+        "1 = given, 2 = payload",
+    )
 }
 
 fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
@@ -107,6 +142,11 @@ impl Model for FlexibleArm {
     fn get_real(&mut self, vr: u32, x: &[f64]) -> Option<f64> {
         if vr == vr::TORQUE {
             return Some(self.torque);
+        }
+        if let Some((table, j)) = self.calculated(vr) {
+            self.prepare().ok()?;
+            let (a, clamped, free) = self.frequencies.as_ref()?;
+            return [a, clamped, free][table].get(j).copied();
         }
         if matches!(vr, vr::TIP_VELOCITY | vr::TIP_ACCELERATION) {
             self.prepare().ok()?;
@@ -179,7 +219,11 @@ impl Model for FlexibleArm {
     }
 
     fn get_integer(&mut self, vr: u32) -> Option<i32> {
-        (vr == vr::MODEL).then(|| self.variant.to_fmi())
+        match vr {
+            vr::MODEL => Some(self.variant.to_fmi()),
+            vr::MODE_SHAPES => Some(1 + self.payload_modes as i32),
+            _ => None,
+        }
     }
 
     fn get_boolean(&mut self, vr: u32) -> Option<bool> {
@@ -198,11 +242,17 @@ impl Model for FlexibleArm {
     }
 
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
-        variant_item(vr, value).map(|_| ())
+        match vr {
+            vr::MODE_SHAPES => shapes_item(vr, value).map(|_| ()),
+            _ => variant_item(vr, value).map(|_| ()),
+        }
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
-        self.variant = variant_item(vr, value)?;
+        match vr {
+            vr::MODE_SHAPES => self.payload_modes = shapes_item(vr, value)?,
+            _ => self.variant = variant_item(vr, value)?,
+        }
         self.dynamics = None;
         Ok(())
     }
@@ -229,8 +279,18 @@ impl Model for FlexibleArm {
 
     fn prepare(&mut self) -> Result<(), String> {
         if self.dynamics.is_none() {
-            let mut d = ArmDynamics::with_options(&self.params, self.variant, &self.options)
-                .map_err(|e| e.0)?;
+            self.params.validate().map_err(|e| e.0)?;
+            let mut params = self.params.clone();
+            if self.payload_modes {
+                params.a = payload_eigenvalues(&params, MODES);
+            }
+            let mats = ArmMatrices::new(&params);
+            let diagonal = self.variant == ModelVariant::Paper;
+            let free = mats.free_frequencies(diagonal)[1..].to_vec();
+            let clamped = mats.clamped_frequencies(diagonal);
+            let mut d =
+                ArmDynamics::with_options(&params, self.variant, &self.options).map_err(|e| e.0)?;
+            self.frequencies = Some((params.a, clamped, free));
             d.torque = self.torque;
             self.dynamics = Some(d);
         }
@@ -281,6 +341,7 @@ impl Model for FlexibleArm {
         w.f64s(&self.options.zeta);
         w.f64s(&self.delta_start);
         w.f64s(&self.delta_dot_start);
+        w.u8(self.payload_modes as u8);
         w.u8(self.initialized as u8);
     }
 
@@ -301,6 +362,11 @@ impl Model for FlexibleArm {
         fresh.options.zeta = r.f64s_exact(MODES)?;
         fresh.delta_start.copy_from_slice(&r.f64s_exact(MODES)?);
         fresh.delta_dot_start.copy_from_slice(&r.f64s_exact(MODES)?);
+        fresh.payload_modes = match r.u8()? {
+            0 => false,
+            1 => true,
+            other => return Err(ReadError(format!("mode_shapes tag {other}"))),
+        };
         fresh
             .options
             .validate(MODES)
