@@ -213,7 +213,15 @@ def test_linearize_the_plant_at_rest_is_the_analytic_model(plant, J_h):
     np.testing.assert_allclose(C["tip_y"], [1.2, *phi1, 0, 0, 0], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(C["tip_deflection"], [0, *phi1, 0, 0, 0], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(C["tip_x"], np.zeros(6), atol=1e-12)
-    assert np.all(lin.D == 0)
+    # tip_velocity = L theta_dot + phi(1) . delta_dot; tip_acceleration = L theta_ddot + phi(1) .
+    # delta_ddot at rest, so its row is that combination of A's and its D the same of B: the only
+    # output the torque reaches directly.
+    np.testing.assert_allclose(C["tip_velocity"], [0, 0, 0, 1.2, *phi1], rtol=1e-9, atol=1e-12)
+    mix = np.array([1.2, *phi1])
+    np.testing.assert_allclose(C["tip_acceleration"], mix @ A[3:, :], rtol=1e-6, atol=1e-6 * np.max(np.abs(A)))
+    D = {n: lin.D[lin.outputs.index(n)][lin.inputs.index("torque")] for n in lin.outputs}
+    assert D.pop("tip_acceleration") == pytest.approx(mix @ B[3:], rel=1e-6)
+    assert all(d == 0 for d in D.values()), D
 
 
 def test_linearize_away_from_rest_takes_the_operating_point(plant):
