@@ -52,6 +52,12 @@ pub trait Model: Send {
     /// once built. Every evaluation below requires it to have succeeded.
     fn prepare(&mut self) -> Result<(), String>;
 
+    /// Why the state `x` lies outside the range the model is valid in (with the numbers), or
+    /// `None` inside it. The FMI layer warns once on entering such a state.
+    fn outside_validity(&self, _x: &[f64]) -> Option<String> {
+        None
+    }
+
     /// Whether exit_initialization has run (a restored FMU state must agree with its phase).
     fn is_initialized(&self) -> bool;
 

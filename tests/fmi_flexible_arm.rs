@@ -553,7 +553,7 @@ fn the_model_parameter_selects_the_equations() {
         let mut d = ArmDynamics::new(&ArmParams::paper(), variant).unwrap();
         d.torque = 10.0;
         let mut y = vec![0.0; 6];
-        y[3] = 25.0;
+        y[3] = 15.0;
         let mut solver = Dopri5::new(6);
         for i in 0..500 {
             let t = i as f64 * 1e-3;
@@ -567,7 +567,7 @@ fn the_model_parameter_selects_the_equations() {
     for (model, want, other) in [(2, &full, &paper), (1, &paper, &full)] {
         let fmu = plant();
         assert_eq!(fmu.set_integer(vr::MODEL, model), OK);
-        assert_eq!(fmu.set_real(vr::THETA_DOT_START, 25.0), OK);
+        assert_eq!(fmu.set_real(vr::THETA_DOT_START, 15.0), OK);
         assert_eq!(fmu.setup(Some(1e-10), 0.0, None), OK);
         assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
         assert_eq!(fmi2ExitInitializationMode(fmu.c), OK);
@@ -578,9 +578,10 @@ fn the_model_parameter_selects_the_equations() {
             (got[1] - want[1]).abs() < 1e-7 * d1,
             "model {model}: {got:?} vs {want:?}"
         );
+        // 100 times the agreement above, at least: the two equations are told apart.
         assert!(
-            (got[1] - other[1]).abs() > 1e-3 * d1,
-            "model {model} is not the other one"
+            (got[1] - other[1]).abs() > 1e-5 * d1,
+            "model {model} is not the other one: {got:?} vs {other:?}"
         );
     }
 }
@@ -649,10 +650,15 @@ fn gravity_stiffening_and_initial_deflection_reach_the_equations() {
             OK
         );
         fmu.initialize();
-        let mut peak: f64 = 0.0;
+        let (mut peak, mut warnings): (f64, Vec<(f64, String)>) = (0.0, vec![]);
         for i in 0..1200 {
+            let t = i as f64 * 1e-2;
             assert_eq!(fmu.set_real(vr::TORQUE, 5.0), OK);
-            assert_eq!(fmu.step(i as f64 * 1e-2, 1e-2), OK);
+            match fmu.step(t, 1e-2) {
+                OK => {}
+                WARNING => warnings.push((t, fmu.last_message())),
+                other => panic!("fmi2DoStep: {other} {:?}", fmu.messages()),
+            }
             peak = peak.max(fmu.get_real(vr::TIP_DEFLECTION).abs());
         }
         let mut on = 0;
@@ -661,9 +667,19 @@ fn gravity_stiffening_and_initial_deflection_reach_the_equations() {
             OK
         );
         assert_eq!(on, stiffening);
-        peak
+        (peak, warnings)
     };
-    let (plain, stiffened) = (peak(0), peak(1));
+    let ((plain, warned), (stiffened, quiet)) = (peak(0), peak(1));
+    // Trust: leaving the model's validity is a warning at the default logging settings, once
+    // per excursion, with the numbers; the stiffened arm never leaves it.
+    assert!(quiet.is_empty(), "{quiet:?}");
+    assert!(!warned.is_empty() && warned.len() <= 2, "{warned:?}");
+    assert!(
+        warned[0]
+            .1
+            .contains("passes 0.8 x the first clamped frequency 26.4"),
+        "{warned:?}"
+    );
     assert!(plain > 0.1, "without the term the beam softens: {plain}");
     assert!(
         stiffened < 0.02,

@@ -69,7 +69,7 @@ impl Instance {
                 // Assigned, not accumulated: the master's tc is the time.
                 self.clock.time = end;
                 self.clock.last_successful_time = end;
-                Status::Ok
+                self.check_validity(f)
             }
             Err(stopped) => {
                 let reached = stopped.reached();

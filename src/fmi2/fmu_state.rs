@@ -68,6 +68,7 @@ impl Instance {
                 self.x.copy_from_slice(&s.x);
                 self.solver.h_next = s.h_next;
                 self.stopped = None;
+                self.outside = false;
                 Status::Ok
             }
             None => self.fail(

@@ -126,6 +126,8 @@ pub struct Instance {
     pub(super) scratch: Scratch,
     /// Why the last fmi2DoStep stopped short, if it did: every later error names it.
     pub(super) stopped: Option<String>,
+    /// Whether the state was outside the model's validity at the last check (warned once).
+    pub(super) outside: bool,
     pub state: State,
     logger: Logger,
     categories: Vec<bool>,
@@ -164,6 +166,7 @@ impl Instance {
             solver: Dopri5::new(interface.states.len()),
             scratch: Scratch::new(interface),
             stopped: None,
+            outside: false,
             state: State::Instantiated,
             logger,
             categories: vec![logging_on; interface.log_categories.len()],
@@ -212,6 +215,24 @@ impl Instance {
             _ => return self.log(status, message),
         };
         (self.logger)(status, category, message);
+    }
+
+    /// After an accepted step: a state that has just left the model's validity is fmi2Warning,
+    /// logged at any setting with the reason; the warning is not repeated until it comes back.
+    pub(super) fn check_validity(&mut self, f: Func) -> Status {
+        match self.model.outside_validity(&self.x) {
+            Some(why) if !self.outside => {
+                self.outside = true;
+                let t = self.clock.time;
+                self.report(Status::Warning, &format!("{}: at t = {t}, {why}", f.name()));
+                Status::Warning
+            }
+            Some(_) => Status::Ok,
+            None => {
+                self.outside = false;
+                Status::Ok
+            }
+        }
     }
 
     /// The logCalls category: every call that reached the instance, with its status.
@@ -365,6 +386,7 @@ impl Instance {
         self.model.start_states(&mut self.x);
         self.solver.h_next = 0.0;
         self.stopped = None;
+        self.outside = false;
         self.state = State::Instantiated;
         Status::Ok
     }

@@ -51,7 +51,11 @@ impl Instance {
     /// fmi2SetTime may no longer go (3.2.2).
     pub fn completed_integrator_step(&mut self) -> (Status, bool, bool) {
         self.clock.last_successful_time = self.clock.time;
-        (Status::Ok, false, false)
+        (
+            self.check_validity(Func::CompletedIntegratorStep),
+            false,
+            false,
+        )
     }
 
     pub fn set_time(&mut self, t: f64) -> Status {

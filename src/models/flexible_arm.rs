@@ -297,6 +297,29 @@ impl Model for FlexibleArm {
         Ok(())
     }
 
+    fn outside_validity(&self, x: &[f64]) -> Option<String> {
+        let d = self.dynamics.as_ref()?;
+        let (_, clamped, _) = self.frequencies.as_ref()?;
+        let w = d.tip_deflection(x);
+        let l = self.params.l;
+        // The assumed-modes model is linear in the deflection (small slopes, no axial strain).
+        if w.abs() > 0.1 * l {
+            return Some(format!(
+                "the tip deflection |w(L)| = {:.4} m exceeds 0.1 L = {:.4} m: beyond the small-deflection range the equations are derived for",
+                w.abs(),
+                0.1 * l
+            ));
+        }
+        let spin = x[MODES + 1].abs();
+        if !self.options.geometric_stiffening && spin > 0.8 * clamped[0] {
+            return Some(format!(
+                "the hub speed |theta_dot| = {spin:.3} rad/s passes 0.8 x the first clamped frequency {:.3} rad/s: without geometric_stiffening the rotating beam softens (omega^2 = omega_0^2 - theta_dot^2) and buckles at omega_0; set geometric_stiffening = true",
+                clamped[0]
+            ));
+        }
+        None
+    }
+
     fn is_initialized(&self) -> bool {
         self.initialized
     }
