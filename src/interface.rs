@@ -125,4 +125,12 @@ impl Interface {
     }
 }
 
+/// The head and zero-based index of a structured array name `head[j]` (j from 1, 2.2.9), so
+/// `indexed("zeta[2]") == Some(("zeta", 1))`; `None` for a scalar name.
+pub fn indexed(name: &str) -> Option<(&str, usize)> {
+    let (head, rest) = name.split_once('[')?;
+    let j: usize = rest.strip_suffix(']')?.parse().ok()?;
+    Some((head, j.checked_sub(1)?))
+}
+
 include!(concat!(env!("OUT_DIR"), "/interfaces.rs"));

@@ -83,7 +83,7 @@ pub trait Model: Send {
 /// A fresh model with every start value of its modelDescription applied: the XML holds the
 /// defaults, the Rust code none of its own.
 pub fn with_start_values(mut model: Box<dyn Model>) -> Box<dyn Model> {
-    use crate::interface::{Causality, Start, VarType};
+    use crate::interface::{Start, VarType};
     for v in model.interface().variables {
         if let Some(Start::Number(x)) = v.start {
             let applied = match v.ty {
@@ -96,7 +96,6 @@ pub fn with_start_values(mut model: Box<dyn Model>) -> Box<dyn Model> {
                 panic!("start value of {} rejected by its own model: {e:?}", v.name);
             }
         }
-        debug_assert!(v.causality != Causality::Input || v.start.is_some());
     }
     model
 }

@@ -212,17 +212,7 @@ impl ArmMatrices {
     /// The clamped modes (hub held) of the stiffness used: frequencies ascending and the
     /// mass-normalized eigenvectors of K x = w^2 Mee x as columns (Phi^T Mee Phi = I).
     pub fn clamped_modes(&self, diagonal_stiffness: bool) -> (Vec<f64>, DMatrix<f64>) {
-        let k = self.stiffness_used(diagonal_stiffness);
-        let chol = self
-            .mass_ee()
-            .cholesky()
-            .expect("a mass matrix is positive definite");
-        let l_inv = chol
-            .l()
-            .try_inverse()
-            .expect("a Cholesky factor is invertible");
-        let sym = &l_inv * k * l_inv.transpose();
-        let sym = (&sym + sym.transpose()) * 0.5;
+        let (l_inv, sym) = reduced(&self.stiffness_used(diagonal_stiffness), &self.mass_ee());
         let eig = sym.symmetric_eigen();
         let mut order: Vec<usize> = (0..self.n).collect();
         order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
@@ -268,8 +258,8 @@ impl ArmMatrices {
     }
 }
 
-/// sqrt of the eigenvalues of K x = w^2 M x, ascending, via the Cholesky factor of M.
-pub fn generalized_frequencies(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Vec<f64> {
+/// K x = w^2 M x as the symmetric L^-1 K L^-T (M = L L^T): (L^-1, that matrix).
+fn reduced(k: &DMatrix<f64>, m: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
     let chol = m
         .clone()
         .cholesky()
@@ -280,6 +270,12 @@ pub fn generalized_frequencies(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Vec<f64> {
         .expect("a Cholesky factor is invertible");
     let sym = &l_inv * k * l_inv.transpose();
     let sym = (&sym + sym.transpose()) * 0.5;
+    (l_inv, sym)
+}
+
+/// sqrt of the eigenvalues of K x = w^2 M x, ascending, via the Cholesky factor of M.
+pub fn generalized_frequencies(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Vec<f64> {
+    let (_, sym) = reduced(k, m);
     let mut w2: Vec<f64> = sym.symmetric_eigenvalues().iter().copied().collect();
     w2.sort_by(f64::total_cmp);
     w2.into_iter().map(|v| v.max(0.0).sqrt()).collect()

@@ -139,10 +139,10 @@ impl ArmParams {
             "J_payload" => &mut self.j_payload,
             "L" => &mut self.l,
             "EI" => &mut self.ei,
-            _ => {
-                let j: usize = name.strip_prefix("a[")?.strip_suffix(']')?.parse().ok()?;
-                self.a.get_mut(j.checked_sub(1)?)?
-            }
+            _ => match crate::interface::indexed(name)? {
+                ("a", j) => self.a.get_mut(j)?,
+                _ => return None,
+            },
         })
     }
 

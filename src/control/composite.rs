@@ -53,6 +53,23 @@ pub struct ArmMeasurement<'a> {
     pub delta_dot: &'a [f64],
 }
 
+/// The controller's inputs in their FMI order, (theta_ref, theta_ref_dot, theta_ref_ddot, theta,
+/// theta_dot, delta_1..n, delta_dot_1..n): the layout `CompositeDesign::torque_gradients` uses.
+pub fn split_inputs(x: &[f64], n: usize) -> (Reference, ArmMeasurement<'_>) {
+    let reference = Reference {
+        theta: x[0],
+        theta_dot: x[1],
+        theta_ddot: x[2],
+    };
+    let measured = ArmMeasurement {
+        theta: x[3],
+        theta_dot: x[4],
+        delta: &x[5..5 + n],
+        delta_dot: &x[5 + n..5 + 2 * n],
+    };
+    (reference, measured)
+}
+
 /// Why a controller cannot be designed from these parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DesignError {

@@ -60,7 +60,7 @@ impl CompositeDesign {
 #[cfg(test)]
 mod tests {
     use crate::arm::{ArmMatrices, ArmParams};
-    use crate::control::composite::{ArmMeasurement, CompositeDesign, ControlParams, Reference};
+    use crate::control::composite::{split_inputs, CompositeDesign, ControlParams};
 
     fn design(a: &[f64]) -> CompositeDesign {
         let params = ArmParams {
@@ -72,18 +72,7 @@ mod tests {
 
     /// (T_slow, T_fast) at the input vector x, by the laws themselves.
     fn torques(d: &CompositeDesign, x: &[f64]) -> (f64, f64) {
-        let n = d.n;
-        let reference = Reference {
-            theta: x[0],
-            theta_dot: x[1],
-            theta_ddot: x[2],
-        };
-        let state = ArmMeasurement {
-            theta: x[3],
-            theta_dot: x[4],
-            delta: &x[5..5 + n],
-            delta_dot: &x[5 + n..5 + 2 * n],
-        };
+        let (reference, state) = split_inputs(x, d.n);
         let slow = d.computed_torque(reference, &state);
         let fast = d.fast_torque(slow, &state);
         assert!((d.composite(reference, &state) - (slow + fast)).abs() <= 1e-12 * slow.abs());

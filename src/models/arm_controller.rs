@@ -4,7 +4,7 @@
 //! gradient (`control::jacobian`) is the exact directional derivative.
 
 use crate::arm::{ArmMatrices, ArmParams};
-use crate::control::composite::{ArmMeasurement, CompositeDesign, ControlParams, Reference};
+use crate::control::composite::{split_inputs, CompositeDesign, ControlParams};
 use crate::interface::arm_controller::{vr, INTERFACE, MODES};
 use crate::interface::{BaseType, Interface};
 use crate::model::{option_item, Model, Rejection};
@@ -109,17 +109,7 @@ impl ArmController {
         let law = self.law;
         let inputs = self.inputs;
         let design = &self.design().ok()?.design;
-        let reference = Reference {
-            theta: inputs[0],
-            theta_dot: inputs[1],
-            theta_ddot: inputs[2],
-        };
-        let measured = ArmMeasurement {
-            theta: inputs[3],
-            theta_dot: inputs[4],
-            delta: &inputs[5..5 + MODES],
-            delta_dot: &inputs[5 + MODES..],
-        };
+        let (reference, measured) = split_inputs(&inputs, MODES);
         let slow = design.computed_torque(reference, &measured);
         let fast = match law {
             Law::ComputedTorque => 0.0,
@@ -144,10 +134,7 @@ impl ArmController {
     fn calculated(&mut self, vr: u32) -> Option<f64> {
         let d = self.design().ok()?;
         let name = INTERFACE.find(BaseType::Real, vr)?.name;
-        let (head, j) = match name.split_once('[') {
-            Some((head, rest)) => (head, rest.strip_suffix(']')?.parse::<usize>().ok()? - 1),
-            None => (name, 0),
-        };
+        let (head, j) = crate::interface::indexed(name).unwrap_or((name, 0));
         match head {
             "k_pf" => d.design.k_pf.get(j).copied(),
             "k_vf" => d.design.k_vf.get(j).copied(),

@@ -6,7 +6,7 @@ use crate::arm::frequency::payload_eigenvalues;
 use crate::arm::jacobian::ArmOutput;
 use crate::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
 use crate::interface::flexible_arm::{vr, INTERFACE, MODES};
-use crate::interface::{BaseType, Interface};
+use crate::interface::{indexed, BaseType, Interface};
 use crate::model::{option_item, Model, Rejection};
 use crate::snapshot::{ReadError, Reader, Writer};
 
@@ -67,37 +67,26 @@ impl FlexibleArm {
 
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
         let name = INTERFACE.find(BaseType::Real, vr)?.name;
-        let indexed = |prefix: &str| -> Option<usize> {
-            let j: usize = name.strip_prefix(prefix)?.strip_suffix(']')?.parse().ok()?;
-            j.checked_sub(1).filter(|&j| j < MODES)
-        };
         match vr {
             vr::THETA_START => Some(&mut self.theta_start),
             vr::THETA_DOT_START => Some(&mut self.theta_dot_start),
             vr::G => Some(&mut self.options.g),
-            _ => {
-                if let Some(j) = indexed("zeta[") {
-                    Some(&mut self.options.zeta[j])
-                } else if let Some(j) = indexed("delta_start[") {
-                    Some(&mut self.delta_start[j])
-                } else if let Some(j) = indexed("delta_dot_start[") {
-                    Some(&mut self.delta_dot_start[j])
-                } else {
-                    self.params.named_mut(name)
-                }
-            }
+            _ => match indexed(name) {
+                Some(("zeta", j)) => self.options.zeta.get_mut(j),
+                Some(("delta_start", j)) => self.delta_start.get_mut(j),
+                Some(("delta_dot_start", j)) => self.delta_dot_start.get_mut(j),
+                _ => self.params.named_mut(name),
+            },
         }
     }
 
     /// A calculated parameter: (0 = mode_eigenvalue, 1 = omega_clamped, 2 = omega_free, mode).
     fn calculated(&self, vr: u32) -> Option<(usize, usize)> {
-        let name = INTERFACE.find(BaseType::Real, vr)?.name;
-        let (head, rest) = name.split_once('[')?;
-        let j: usize = rest.strip_suffix(']')?.parse().ok()?;
+        let (head, j) = indexed(INTERFACE.find(BaseType::Real, vr)?.name)?;
         let table = ["mode_eigenvalue", "omega_clamped", "omega_free"]
             .iter()
             .position(|h| *h == head)?;
-        Some((table, j.checked_sub(1)?))
+        Some((table, j))
     }
 
     fn output(&self, vr: u32) -> Option<ArmOutput> {
@@ -265,15 +254,14 @@ impl Model for FlexibleArm {
     }
 
     fn start_parameter(&self, vr: u32) -> Option<usize> {
-        let name = INTERFACE.find(BaseType::Real, vr)?.name;
-        let index = |prefix: &str| -> Option<usize> {
-            let j: usize = name.strip_prefix(prefix)?.strip_suffix(']')?.parse().ok()?;
-            (1..=MODES).contains(&j).then_some(j)
-        };
         match vr {
             vr::THETA_START => Some(0),
             vr::THETA_DOT_START => Some(MODES + 1),
-            _ => index("delta_start[").or_else(|| index("delta_dot_start[").map(|j| MODES + 1 + j)),
+            _ => match indexed(INTERFACE.find(BaseType::Real, vr)?.name)? {
+                ("delta_start", j) if j < MODES => Some(1 + j),
+                ("delta_dot_start", j) if j < MODES => Some(MODES + 2 + j),
+                _ => None,
+            },
         }
     }
 
