@@ -14,6 +14,9 @@ use std::collections::{BTreeSet, HashMap};
 use std::fmt::Write as _;
 use std::path::Path;
 
+#[path = "modelDescription/modes.rs"]
+mod modes;
+
 const GUID_PLACEHOLDER: &str = "@GUID@";
 
 #[derive(Debug, Default)]
@@ -314,6 +317,203 @@ fn variant(kind: &str, value: &str) -> String {
     format!("{kind}::{head}{}", c.as_str())
 }
 
+/// Checks one description, writes it (GUID filled in) to OUT_DIR and its Rust module to `rust`.
+fn emit(model: &str, text: &str, out_dir: &str, rust: &mut String) {
+    let d = parse(text);
+    assert_eq!(
+        d.model_identifier, model,
+        "{model}.xml: modelIdentifier must match the file name"
+    );
+    assert_eq!(
+        d.me_identifier, model,
+        "{model}.xml: the ModelExchange modelIdentifier must be the CoSimulation one (one binary)"
+    );
+    check(model, &d);
+    let guid = guid_of(text);
+    std::fs::write(
+        Path::new(&out_dir).join(format!("{model}.xml")),
+        text.replace(GUID_PLACEHOLDER, &guid),
+    )
+    .unwrap();
+
+    let m = snake(model);
+    writeln!(
+        rust,
+        "\n/// The interface of {model}, from modelDescription/{model}.xml.\npub mod {m} {{"
+    )
+    .unwrap();
+    writeln!(rust, "    use crate::interface::*;").unwrap();
+    writeln!(
+        rust,
+        "    /// Value references, named after the variables.\n    pub mod vr {{"
+    )
+    .unwrap();
+    for v in &d.vars {
+        writeln!(
+            rust,
+            "        /// `{}` ({}).\n        pub const {}: u32 = {};",
+            v.name,
+            v.ty,
+            ident(&v.name),
+            v.vr
+        )
+        .unwrap();
+    }
+    writeln!(rust, "    }}").unwrap();
+    writeln!(
+        rust,
+        "    #[allow(clippy::approx_constant)] // start values keep the XML digits (pi/2)\n    pub static VARIABLES: [Variable; {}] = [",
+        d.vars.len()
+    )
+    .unwrap();
+    for v in &d.vars {
+        let start = match (&v.start, v.ty.as_str()) {
+            (None, _) => "None".to_string(),
+            (Some(s), "String") => format!("Some(Start::String({s:?}))"),
+            (Some(s), "Boolean") => format!(
+                "Some(Start::Number({}.0))",
+                if s == "true" || s == "1" { 1 } else { 0 }
+            ),
+            (Some(s), _) => format!(
+                "Some(Start::Number({:?}))",
+                s.parse::<f64>().expect("numeric start")
+            ),
+        };
+        writeln!(
+            rust,
+            "        Variable {{ name: {:?}, vr: {}, ty: VarType::{}, causality: {}, variability: {}, initial: {}, start: {start} }},",
+            v.name,
+            v.vr,
+            v.ty,
+            variant("Causality", &v.causality),
+            variant("Variability", &v.variability),
+            variant("Initial", &v.initial),
+        )
+        .unwrap();
+    }
+    writeln!(rust, "    ];").unwrap();
+    let unknowns: Vec<String> = d
+        .initial_unknowns
+        .iter()
+        .map(|i| d.vars[i - 1].vr.to_string())
+        .collect();
+    writeln!(
+        rust,
+        "    pub static INITIAL_UNKNOWNS: [u32; {}] = [{}];",
+        unknowns.len(),
+        unknowns.join(", ")
+    )
+    .unwrap();
+    let vr_of = |i: &usize| d.vars[i - 1].vr;
+    let list = |xs: &[u32]| {
+        xs.iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let derivatives: Vec<u32> = d.derivatives.iter().map(|(i, _)| vr_of(i)).collect();
+    let states: Vec<u32> = d
+        .derivatives
+        .iter()
+        .map(|(i, _)| d.vars[d.vars[i - 1].derivative.unwrap() - 1].vr)
+        .collect();
+    let nominals: Vec<String> = d
+        .derivatives
+        .iter()
+        .map(|(i, _)| {
+            let s = &d.vars[d.vars[i - 1].derivative.unwrap() - 1];
+            format!(
+                "{:?}",
+                s.nominal
+                    .as_deref()
+                    .unwrap_or("1")
+                    .parse::<f64>()
+                    .expect("nominal")
+            )
+        })
+        .collect();
+    let inputs: Vec<u32> = d
+        .vars
+        .iter()
+        .filter(|v| v.causality == "input" && v.ty == "Real")
+        .map(|v| v.vr)
+        .collect();
+    let modes = d.vars.iter().filter(|v| v.name.starts_with("a[")).count();
+    writeln!(rust, "    /// Number of assumed modes (the `a[j]` parameters).\n    pub const MODES: usize = {modes};").unwrap();
+    writeln!(
+        rust,
+        "    pub static STATES: [u32; {}] = [{}];",
+        states.len(),
+        list(&states)
+    )
+    .unwrap();
+    writeln!(
+        rust,
+        "    pub static DERIVATIVES: [u32; {}] = [{}];",
+        derivatives.len(),
+        list(&derivatives)
+    )
+    .unwrap();
+    writeln!(
+        rust,
+        "    pub static NOMINALS: [f64; {}] = [{}];",
+        nominals.len(),
+        nominals.join(", ")
+    )
+    .unwrap();
+    writeln!(
+        rust,
+        "    pub static INPUTS: [u32; {}] = [{}];",
+        inputs.len(),
+        list(&inputs)
+    )
+    .unwrap();
+    for (name, unknowns) in [
+        ("OUTPUT_DEPENDENCIES", &d.outputs),
+        ("DERIVATIVE_DEPENDENCIES", &d.derivatives),
+    ] {
+        let rows: Vec<String> = unknowns
+            .iter()
+            .map(|(i, deps)| {
+                let known: Vec<u32> = deps
+                    .as_deref()
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .map(|k| vr_of(&k.parse().unwrap()))
+                    .collect();
+                format!("({}, &[{}])", vr_of(i), list(&known))
+            })
+            .collect();
+        writeln!(
+            rust,
+            "    pub static {name}: [(u32, &[u32]); {}] = [{}];",
+            rows.len(),
+            rows.join(", ")
+        )
+        .unwrap();
+    }
+    let cats: Vec<String> = d.log_categories.iter().map(|c| format!("{c:?}")).collect();
+    writeln!(
+        rust,
+        "    pub static LOG_CATEGORIES: [&str; {}] = [{}];",
+        cats.len(),
+        cats.join(", ")
+    )
+    .unwrap();
+    let tol = d
+        .tolerance
+        .as_deref()
+        .unwrap_or("1e-6")
+        .parse::<f64>()
+        .unwrap();
+    writeln!(
+        rust,
+        "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n        states: &STATES,\n        derivatives: &DERIVATIVES,\n        nominals: &NOMINALS,\n        inputs: &INPUTS,\n        output_dependencies: &OUTPUT_DEPENDENCIES,\n        derivative_dependencies: &DERIVATIVE_DEPENDENCIES,\n        modes: MODES,\n    }};"
+    )
+    .unwrap();
+    writeln!(rust, "}}").unwrap();
+}
+
 fn main() {
     let out_dir = std::env::var("OUT_DIR").unwrap();
     let dir = Path::new("modelDescription");
@@ -335,199 +535,27 @@ fn main() {
             1,
             "{model}.xml needs guid=\"{GUID_PLACEHOLDER}\" once"
         );
-        let d = parse(&text);
-        assert_eq!(
-            d.model_identifier, model,
-            "{model}.xml: modelIdentifier must match the file name"
-        );
-        assert_eq!(
-            d.me_identifier, model,
-            "{model}.xml: the ModelExchange modelIdentifier must be the CoSimulation one (one binary)"
-        );
-        check(&model, &d);
-        let guid = guid_of(&text);
-        std::fs::write(
-            Path::new(&out_dir).join(format!("{model}.xml")),
-            text.replace(GUID_PLACEHOLDER, &guid),
-        )
-        .unwrap();
-
-        let m = snake(&model);
-        writeln!(
-            rust,
-            "\n/// The interface of {model}, from modelDescription/{model}.xml.\npub mod {m} {{"
-        )
-        .unwrap();
-        writeln!(rust, "    use crate::interface::*;").unwrap();
-        writeln!(
-            rust,
-            "    /// Value references, named after the variables.\n    pub mod vr {{"
-        )
-        .unwrap();
-        for v in &d.vars {
-            writeln!(
-                rust,
-                "        /// `{}` ({}).\n        pub const {}: u32 = {};",
-                v.name,
-                v.ty,
-                ident(&v.name),
-                v.vr
-            )
-            .unwrap();
-        }
-        writeln!(rust, "    }}").unwrap();
-        writeln!(
-            rust,
-            "    #[allow(clippy::approx_constant)] // start values keep the XML digits (pi/2)\n    pub static VARIABLES: [Variable; {}] = [",
-            d.vars.len()
-        )
-        .unwrap();
-        for v in &d.vars {
-            let start = match (&v.start, v.ty.as_str()) {
-                (None, _) => "None".to_string(),
-                (Some(s), "String") => format!("Some(Start::String({s:?}))"),
-                (Some(s), "Boolean") => format!(
-                    "Some(Start::Number({}.0))",
-                    if s == "true" || s == "1" { 1 } else { 0 }
-                ),
-                (Some(s), _) => format!(
-                    "Some(Start::Number({:?}))",
-                    s.parse::<f64>().expect("numeric start")
-                ),
-            };
-            writeln!(
-                rust,
-                "        Variable {{ name: {:?}, vr: {}, ty: VarType::{}, causality: {}, variability: {}, initial: {}, start: {start} }},",
-                v.name,
-                v.vr,
-                v.ty,
-                variant("Causality", &v.causality),
-                variant("Variability", &v.variability),
-                variant("Initial", &v.initial),
-            )
-            .unwrap();
-        }
-        writeln!(rust, "    ];").unwrap();
-        let unknowns: Vec<String> = d
-            .initial_unknowns
-            .iter()
-            .map(|i| d.vars[i - 1].vr.to_string())
-            .collect();
-        writeln!(
-            rust,
-            "    pub static INITIAL_UNKNOWNS: [u32; {}] = [{}];",
-            unknowns.len(),
-            unknowns.join(", ")
-        )
-        .unwrap();
-        let vr_of = |i: &usize| d.vars[i - 1].vr;
-        let list = |xs: &[u32]| {
-            xs.iter()
-                .map(|x| x.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        let derivatives: Vec<u32> = d.derivatives.iter().map(|(i, _)| vr_of(i)).collect();
-        let states: Vec<u32> = d
-            .derivatives
-            .iter()
-            .map(|(i, _)| d.vars[d.vars[i - 1].derivative.unwrap() - 1].vr)
-            .collect();
-        let nominals: Vec<String> = d
-            .derivatives
-            .iter()
-            .map(|(i, _)| {
-                let s = &d.vars[d.vars[i - 1].derivative.unwrap() - 1];
-                format!(
-                    "{:?}",
-                    s.nominal
-                        .as_deref()
-                        .unwrap_or("1")
-                        .parse::<f64>()
-                        .expect("nominal")
-                )
+        emit(&model, &text, &out_dir, &mut rust);
+        let variants: Vec<String> = modes::COUNTS
+            .map(|n| {
+                let variant = format!("{model}_{n}modes");
+                emit(
+                    &variant,
+                    &modes::expand(&model, &text, n),
+                    &out_dir,
+                    &mut rust,
+                );
+                format!("&{}::INTERFACE", snake(&variant))
             })
             .collect();
-        let inputs: Vec<u32> = d
-            .vars
-            .iter()
-            .filter(|v| v.causality == "input" && v.ty == "Real")
-            .map(|v| v.vr)
-            .collect();
-        let modes = d.vars.iter().filter(|v| v.name.starts_with("a[")).count();
-        writeln!(rust, "    /// Number of assumed modes (the `a[j]` parameters).\n    pub const MODES: usize = {modes};").unwrap();
         writeln!(
             rust,
-            "    pub static STATES: [u32; {}] = [{}];",
-            states.len(),
-            list(&states)
+            "\n/// {model} with 1 to 8 modes (`{model}_<N>modes`), generated from modelDescription/{model}.xml.\npub static {}_MODES: [&Interface; {}] = [{}];",
+            snake(&model).to_uppercase(),
+            variants.len(),
+            variants.join(", ")
         )
         .unwrap();
-        writeln!(
-            rust,
-            "    pub static DERIVATIVES: [u32; {}] = [{}];",
-            derivatives.len(),
-            list(&derivatives)
-        )
-        .unwrap();
-        writeln!(
-            rust,
-            "    pub static NOMINALS: [f64; {}] = [{}];",
-            nominals.len(),
-            nominals.join(", ")
-        )
-        .unwrap();
-        writeln!(
-            rust,
-            "    pub static INPUTS: [u32; {}] = [{}];",
-            inputs.len(),
-            list(&inputs)
-        )
-        .unwrap();
-        for (name, unknowns) in [
-            ("OUTPUT_DEPENDENCIES", &d.outputs),
-            ("DERIVATIVE_DEPENDENCIES", &d.derivatives),
-        ] {
-            let rows: Vec<String> = unknowns
-                .iter()
-                .map(|(i, deps)| {
-                    let known: Vec<u32> = deps
-                        .as_deref()
-                        .unwrap_or("")
-                        .split_whitespace()
-                        .map(|k| vr_of(&k.parse().unwrap()))
-                        .collect();
-                    format!("({}, &[{}])", vr_of(i), list(&known))
-                })
-                .collect();
-            writeln!(
-                rust,
-                "    pub static {name}: [(u32, &[u32]); {}] = [{}];",
-                rows.len(),
-                rows.join(", ")
-            )
-            .unwrap();
-        }
-        let cats: Vec<String> = d.log_categories.iter().map(|c| format!("{c:?}")).collect();
-        writeln!(
-            rust,
-            "    pub static LOG_CATEGORIES: [&str; {}] = [{}];",
-            cats.len(),
-            cats.join(", ")
-        )
-        .unwrap();
-        let tol = d
-            .tolerance
-            .as_deref()
-            .unwrap_or("1e-6")
-            .parse::<f64>()
-            .unwrap();
-        writeln!(
-            rust,
-            "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n        states: &STATES,\n        derivatives: &DERIVATIVES,\n        nominals: &NOMINALS,\n        inputs: &INPUTS,\n        output_dependencies: &OUTPUT_DEPENDENCIES,\n        derivative_dependencies: &DERIVATIVE_DEPENDENCIES,\n        modes: MODES,\n    }};"
-        )
-        .unwrap();
-        writeln!(rust, "}}").unwrap();
     }
     std::fs::write(Path::new(&out_dir).join("interfaces.rs"), rust).unwrap();
 }

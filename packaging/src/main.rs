@@ -5,7 +5,11 @@
 //! build.rs cannot do this (it runs before the cdylib exists), so this binary first has cargo
 //! build the cdylib in the same profile, then zips it.
 //!
-//! Usage: cargo run --release --bin package [-- OUT_DIR]   (default OUT_DIR: fmus)
+//! Usage: cargo run --release --bin package [-- [OUT_DIR] [--modes N]]   (default OUT_DIR: fmus)
+//!
+//! Without `--modes`: the two-mode FlexibleArm.fmu and ArmController.fmu and the SSP system.
+//! With `--modes N` (1 to 8): FlexibleArm_<N>modes.fmu and ArmController_<N>modes.fmu, the same
+//! binary and models with N assumed modes (their variables `delta[1]` ... `delta[N]` and so on).
 
 use flexarm_fmu::interface::{Causality, Interface, Start, Variable};
 use flexarm_fmu::models::REGISTRY;
@@ -76,9 +80,12 @@ fn causality(v: &Variable) -> &'static str {
 
 /// documentation/index.html: the model's hand-written page with the variable table appended.
 fn documentation(interface: &Interface) -> String {
-    let page = root()
-        .join("docs")
-        .join(format!("{}.html", interface.model_identifier));
+    // A variant (`FlexibleArm_3modes`) shares its model's page; its variable table is its own.
+    let model = interface
+        .model_identifier
+        .split_once('_')
+        .map_or(interface.model_identifier, |(model, _)| model);
+    let page = root().join("docs").join(format!("{model}.html"));
     let body = std::fs::read_to_string(&page).unwrap_or_else(|e| panic!("{}: {e}", page.display()));
     let xml = interface.model_description;
     let mut rows = String::new();
@@ -112,8 +119,9 @@ fn documentation(interface: &Interface) -> String {
         ));
     }
     format!(
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{id}</title>\n<style>body{{font-family:sans-serif;max-width:60em;margin:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px}}</style></head><body>\n{body}\n<h2>Variables</h2>\n<p>GUID <code>{guid}</code></p>\n<table><tr><th>name</th><th>value reference</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>\n{rows}</table>\n</body></html>\n",
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{id}</title>\n<style>body{{font-family:sans-serif;max-width:60em;margin:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px}}</style></head><body>\n{body}\n<h2>Variables</h2>\n<p>{id}: {modes} assumed modes. GUID <code>{guid}</code></p>\n<table><tr><th>name</th><th>value reference</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>\n{rows}</table>\n</body></html>\n",
         id = interface.model_identifier,
+        modes = interface.modes,
         guid = interface.guid,
     )
 }
@@ -148,12 +156,55 @@ fn package(interface: &Interface, library: &[u8], out_dir: &Path) -> PathBuf {
     path
 }
 
+/// OUT_DIR and the mode count of `--modes N`, if given.
+fn arguments() -> Result<(PathBuf, Option<usize>), String> {
+    let mut out_dir = None;
+    let mut modes = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(arg) = args.next() {
+        if arg == "--modes" {
+            let value = args
+                .next()
+                .ok_or("--modes needs a number of modes, 1 to 8")?;
+            let n: usize = value
+                .parse()
+                .map_err(|_| format!("--modes {value}: not a number of modes (1 to 8)"))?;
+            if flexarm_fmu::models::with_modes(n).is_none() {
+                return Err(format!("--modes {n}: the FMUs are built with 1 to 8 modes"));
+            }
+            modes = Some(n);
+        } else if out_dir.is_none() && !arg.starts_with("--") {
+            out_dir = Some(PathBuf::from(arg));
+        } else {
+            return Err(format!(
+                "unexpected argument {arg}; usage: package [OUT_DIR] [--modes N]"
+            ));
+        }
+    }
+    Ok((out_dir.unwrap_or_else(|| "fmus".into()), modes))
+}
+
 fn main() {
-    let out_dir = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "fmus".into()));
+    let (out_dir, modes) = arguments().unwrap_or_else(|e| {
+        eprintln!("package: {e}");
+        std::process::exit(2)
+    });
     std::fs::create_dir_all(&out_dir).unwrap();
     let library_path = build_cdylib(!cfg!(debug_assertions));
     let library =
         std::fs::read(&library_path).unwrap_or_else(|e| panic!("{}: {e}", library_path.display()));
+    if let Some(n) = modes {
+        for model in flexarm_fmu::models::with_modes(n).expect("checked above") {
+            let path = package(model.interface, &library, &out_dir);
+            println!(
+                "wrote {} ({} {})",
+                path.display(),
+                model.interface.model_identifier,
+                model.interface.guid
+            );
+        }
+        return;
+    }
     let mut packaged = Vec::new();
     for model in REGISTRY {
         let path = package(model.interface, &library, &out_dir);

@@ -169,7 +169,7 @@ impl Instance {
         clock.experiment_set = r.u8()? == 1;
         let x = r.f64s_exact(self.x.len())?;
         let h_next = r.f64()?;
-        let mut model = (self.create)();
+        let mut model = (self.create)(self.interface);
         model.load(&mut r)?;
         if r.remaining() != 0 {
             return Err(ReadError(format!(

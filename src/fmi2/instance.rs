@@ -116,7 +116,7 @@ pub struct Instance {
     pub name: String,
     pub kind: Kind,
     pub(super) interface: &'static Interface,
-    pub(super) create: fn() -> Box<dyn Model>,
+    pub(super) create: fn(&'static Interface) -> Box<dyn Model>,
     pub(super) model: Box<dyn Model>,
     pub(super) clock: Clock,
     /// The continuous states, in the order of `Interface::states`.
@@ -148,11 +148,11 @@ impl Instance {
         name: &str,
         kind: Kind,
         interface: &'static Interface,
-        create: fn() -> Box<dyn Model>,
+        create: fn(&'static Interface) -> Box<dyn Model>,
         logger: Logger,
         logging_on: bool,
     ) -> Self {
-        let model = create();
+        let model = create(interface);
         let mut x = vec![0.0; interface.states.len()];
         model.start_states(&mut x);
         Instance {
@@ -381,7 +381,7 @@ impl Instance {
     }
 
     pub fn reset(&mut self) -> Status {
-        self.model = (self.create)();
+        self.model = (self.create)(self.interface);
         self.clock = Clock::new(self.interface);
         self.model.start_states(&mut self.x);
         self.solver.h_next = 0.0;

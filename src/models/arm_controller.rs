@@ -5,7 +5,7 @@
 
 use crate::arm::{ArmMatrices, ArmParams};
 use crate::control::composite::{split_inputs, CompositeDesign, ControlParams};
-use crate::interface::arm_controller::{vr, INTERFACE, MODES};
+use crate::interface::arm_controller::vr;
 use crate::interface::{BaseType, Interface};
 use crate::model::{option_item, Model, Rejection};
 use crate::snapshot::{ReadError, Reader, Writer};
@@ -43,45 +43,55 @@ struct Designed {
 
 #[derive(Debug, Clone)]
 pub struct ArmController {
+    /// This FMU's description: which of the variants (1 to 8 modes, or the two-mode default).
+    interface: &'static Interface,
     law: Law,
     gains: ControlParams,
     plant: ArmParams,
     /// theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..], delta_dot[1..]:
     /// `Interface::inputs` in order.
-    inputs: [f64; N_INPUTS],
+    inputs: Vec<f64>,
     designed: Option<Designed>,
     initialized: bool,
 }
 
-const N_INPUTS: usize = 5 + 2 * MODES;
-const INPUTS: &[u32; N_INPUTS] = &crate::interface::arm_controller::INPUTS;
+/// The longest input vector of any variant: 5 + 2 x the most modes.
+const MAX_INPUTS: usize = 5 + 2 * crate::arm::dynamics::MAX_MODES;
 
 fn law_item(vr: u32, value: i32) -> Result<Law, Rejection> {
     let items = "1 = computed_torque, 2 = composite";
     option_item(vr, vr::LAW, value, Law::from_fmi, "law", items)
 }
 
-/// The slot of an input in `inputs`: the references are consecutive in INPUTS' order (a test checks).
+/// The slot of an input in `inputs` (the order of `Interface::inputs`). The two-mode FMU numbers
+/// its inputs consecutively, which makes this one comparison; the variants' are found by search.
 #[inline]
-fn input_index(vr: u32) -> Option<usize> {
-    let i = vr.wrapping_sub(INPUTS[0]) as usize;
-    (i < INPUTS.len() && INPUTS[i] == vr).then_some(i)
+fn input_index(inputs: &[u32], vr: u32) -> Option<usize> {
+    let i = vr.wrapping_sub(inputs[0]) as usize;
+    match inputs.get(i) {
+        Some(&r) if r == vr => Some(i),
+        _ => inputs.iter().position(|&r| r == vr),
+    }
 }
 
 impl ArmController {
-    pub fn blank() -> Self {
+    pub fn blank(interface: &'static Interface) -> Self {
         ArmController {
+            interface,
             law: Law::Composite,
             gains: ControlParams::paper(),
-            plant: ArmParams::paper(),
-            inputs: [0.0; N_INPUTS],
+            plant: ArmParams {
+                a: vec![0.0; interface.modes],
+                ..ArmParams::paper()
+            },
+            inputs: vec![0.0; interface.inputs.len()],
             designed: None,
             initialized: false,
         }
     }
 
-    pub fn create() -> Box<dyn Model> {
-        crate::model::with_start_values(Box::new(Self::blank()))
+    pub fn create(interface: &'static Interface) -> Box<dyn Model> {
+        crate::model::with_start_values(Box::new(Self::blank(interface)))
     }
 
     fn design(&mut self) -> Result<&Designed, String> {
@@ -107,9 +117,9 @@ impl ArmController {
     /// (torque, slow part, fast part) for the current inputs.
     fn torques(&mut self) -> Option<(f64, f64, f64)> {
         let law = self.law;
-        let inputs = self.inputs;
-        let design = &self.design().ok()?.design;
-        let (reference, measured) = split_inputs(&inputs, MODES);
+        self.design().ok()?;
+        let design = &self.designed.as_ref()?.design;
+        let (reference, measured) = split_inputs(&self.inputs, self.interface.modes);
         let slow = design.computed_torque(reference, &measured);
         let fast = match law {
             Law::ComputedTorque => 0.0,
@@ -127,13 +137,13 @@ impl ArmController {
             vr::R => Some(&mut g.r),
             _ => self
                 .plant
-                .named_mut(INTERFACE.find(BaseType::Real, vr)?.name),
+                .named_mut(self.interface.find(BaseType::Real, vr)?.name),
         }
     }
 
     fn calculated(&mut self, vr: u32) -> Option<f64> {
+        let name = self.interface.find(BaseType::Real, vr)?.name;
         let d = self.design().ok()?;
-        let name = INTERFACE.find(BaseType::Real, vr)?.name;
         let (head, j) = crate::interface::indexed(name).unwrap_or((name, 0));
         match head {
             "k_pf" => d.design.k_pf.get(j).copied(),
@@ -148,11 +158,11 @@ impl ArmController {
 
 impl Model for ArmController {
     fn interface(&self) -> &'static Interface {
-        &INTERFACE
+        self.interface
     }
 
     fn get_real(&mut self, vr: u32, _x: &[f64]) -> Option<f64> {
-        if let Some(i) = input_index(vr) {
+        if let Some(i) = input_index(self.interface.inputs, vr) {
             return Some(self.inputs[i]);
         }
         match vr {
@@ -167,18 +177,23 @@ impl Model for ArmController {
     }
 
     fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection> {
-        if let Some(i) = input_index(vr) {
+        if let Some(i) = input_index(self.interface.inputs, vr) {
             // The hot path (every input, every step): one comparison.
             return match value.is_finite() {
                 true => Ok(()),
                 false => Err(Rejection::Discard(format!(
                     "input {} = {value} must be finite; kept {}",
-                    INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name),
+                    self.interface
+                        .find(BaseType::Real, vr)
+                        .map_or("?", |v| v.name),
                     self.inputs[i]
                 ))),
             };
         }
-        let name = INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name);
+        let name = self
+            .interface
+            .find(BaseType::Real, vr)
+            .map_or("?", |v| v.name);
         match vr {
             // The gains' signs and the weights are the design's to judge (it names the rule).
             vr::K_P | vr::K_V | vr::Q | vr::R if value.is_finite() => Ok(()),
@@ -192,7 +207,7 @@ impl Model for ArmController {
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
         self.check_real(vr, value)?;
-        if let Some(i) = input_index(vr) {
+        if let Some(i) = input_index(self.interface.inputs, vr) {
             self.inputs[i] = value;
             return Ok(());
         }
@@ -248,7 +263,7 @@ impl Model for ArmController {
 
     fn output_directional(&self, vr: u32, _x: &[f64], _dx: &[f64], du: &[f64]) -> Option<f64> {
         let design = &self.designed.as_ref()?.design;
-        let (mut slow, mut fast) = ([0.0; N_INPUTS], [0.0; N_INPUTS]);
+        let (mut slow, mut fast) = ([0.0; MAX_INPUTS], [0.0; MAX_INPUTS]);
         design.torque_gradients(&mut slow, &mut fast);
         let along = |g: &[f64]| g.iter().zip(du).map(|(g, d)| g * d).sum::<f64>();
         let fast_part = match self.law {
@@ -279,15 +294,15 @@ impl Model for ArmController {
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), ReadError> {
-        let mut fresh = ArmController::blank();
+        let mut fresh = ArmController::blank(self.interface);
         fresh.law =
             Law::from_fmi(r.i32()?).ok_or_else(|| ReadError("unknown control law".into()))?;
         let g = &mut fresh.gains;
         for slot in [&mut g.k_p, &mut g.k_v, &mut g.q, &mut g.r] {
             *slot = r.f64()?;
         }
-        fresh.plant = ArmParams::load(r, MODES)?;
-        let inputs = r.f64s_exact(N_INPUTS)?;
+        fresh.plant = ArmParams::load(r, self.interface.modes)?;
+        let inputs = r.f64s_exact(self.interface.inputs.len())?;
         fresh.inputs.copy_from_slice(&inputs);
         if !fresh.inputs.iter().all(|v| v.is_finite()) {
             return Err(ReadError("the state holds non-finite inputs".into()));
@@ -307,16 +322,22 @@ impl Model for ArmController {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::interface::{arm_controller, ARM_CONTROLLER_MODES};
 
     #[test]
     fn input_index_finds_every_input_and_nothing_else() {
-        for (i, &vr) in INPUTS.iter().enumerate() {
-            assert_eq!(input_index(vr), Some(i));
+        let variants = std::iter::once(&arm_controller::INTERFACE).chain(ARM_CONTROLLER_MODES);
+        for interface in variants {
+            let inputs = interface.inputs;
+            assert_eq!(inputs.len(), 5 + 2 * interface.modes);
+            for (i, &vr) in inputs.iter().enumerate() {
+                assert_eq!(input_index(inputs, vr), Some(i));
+            }
+            for v in interface.variables {
+                let expected = inputs.iter().position(|&r| r == v.vr);
+                assert_eq!(input_index(inputs, v.vr), expected, "{}", v.name);
+            }
+            assert_eq!(input_index(inputs, u32::MAX), None);
         }
-        for v in INTERFACE.variables {
-            assert_eq!(input_index(v.vr), INPUTS.iter().position(|&r| r == v.vr));
-        }
-        assert_eq!(input_index(u32::MAX), None);
-        assert_eq!(input_index(0), None);
     }
 }

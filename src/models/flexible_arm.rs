@@ -5,21 +5,23 @@
 use crate::arm::frequency::payload_eigenvalues;
 use crate::arm::jacobian::ArmOutput;
 use crate::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
-use crate::interface::flexible_arm::{vr, INTERFACE, MODES};
+use crate::interface::flexible_arm::vr;
 use crate::interface::{indexed, BaseType, Interface};
 use crate::model::{option_item, Model, Rejection};
 use crate::snapshot::{ReadError, Reader, Writer};
 
 #[derive(Debug, Clone)]
 pub struct FlexibleArm {
+    /// This FMU's description: which of the variants (1 to 8 modes, or the two-mode default).
+    interface: &'static Interface,
     params: ArmParams,
     variant: ModelVariant,
     /// Geometric stiffening, modal damping and gravity (`zeta` always one per mode).
     options: PhysicsOptions,
     theta_start: f64,
     theta_dot_start: f64,
-    delta_start: [f64; MODES],
-    delta_dot_start: [f64; MODES],
+    delta_start: Vec<f64>,
+    delta_dot_start: Vec<f64>,
     torque: f64,
     /// `mode_shapes` = payload: the a_j from the frequency equation, not `params.a`.
     payload_modes: bool,
@@ -32,21 +34,23 @@ pub struct FlexibleArm {
 
 impl FlexibleArm {
     /// The model before start values; `model::with_start_values` gives the FMU's defaults.
-    pub fn blank() -> Self {
+    pub fn blank(interface: &'static Interface) -> Self {
+        let n = interface.modes;
         FlexibleArm {
+            interface,
             params: ArmParams {
-                a: vec![0.0; MODES],
+                a: vec![0.0; n],
                 ..ArmParams::paper()
             },
             variant: ModelVariant::Paper,
             options: PhysicsOptions {
-                zeta: vec![0.0; MODES],
+                zeta: vec![0.0; n],
                 ..PhysicsOptions::default()
             },
             theta_start: 0.0,
             theta_dot_start: 0.0,
-            delta_start: [0.0; MODES],
-            delta_dot_start: [0.0; MODES],
+            delta_start: vec![0.0; n],
+            delta_dot_start: vec![0.0; n],
             torque: 0.0,
             payload_modes: false,
             dynamics: None,
@@ -55,8 +59,13 @@ impl FlexibleArm {
         }
     }
 
-    pub fn create() -> Box<dyn Model> {
-        crate::model::with_start_values(Box::new(Self::blank()))
+    pub fn create(interface: &'static Interface) -> Box<dyn Model> {
+        crate::model::with_start_values(Box::new(Self::blank(interface)))
+    }
+
+    /// The number of assumed modes.
+    fn n(&self) -> usize {
+        self.interface.modes
     }
 
     fn dynamics(&self) -> &ArmDynamics {
@@ -66,7 +75,7 @@ impl FlexibleArm {
     }
 
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
-        let name = INTERFACE.find(BaseType::Real, vr)?.name;
+        let name = self.interface.find(BaseType::Real, vr)?.name;
         match vr {
             vr::THETA_START => Some(&mut self.theta_start),
             vr::THETA_DOT_START => Some(&mut self.theta_dot_start),
@@ -82,7 +91,7 @@ impl FlexibleArm {
 
     /// A calculated parameter: (0 = mode_eigenvalue, 1 = omega_clamped, 2 = omega_free, mode).
     fn calculated(&self, vr: u32) -> Option<(usize, usize)> {
-        let (head, j) = indexed(INTERFACE.find(BaseType::Real, vr)?.name)?;
+        let (head, j) = indexed(self.interface.find(BaseType::Real, vr)?.name)?;
         let table = ["mode_eigenvalue", "omega_clamped", "omega_free"]
             .iter()
             .position(|h| *h == head)?;
@@ -125,7 +134,7 @@ fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
 
 impl Model for FlexibleArm {
     fn interface(&self) -> &'static Interface {
-        &INTERFACE
+        self.interface
     }
 
     fn get_real(&mut self, vr: u32, x: &[f64]) -> Option<f64> {
@@ -169,7 +178,10 @@ impl Model for FlexibleArm {
                 ))),
             };
         }
-        let name = INTERFACE.find(BaseType::Real, vr).map_or("?", |v| v.name);
+        let name = self
+            .interface
+            .find(BaseType::Real, vr)
+            .map_or("?", |v| v.name);
         let free = name.starts_with("delta_start[") || name.starts_with("delta_dot_start[");
         match vr {
             _ if (free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START | vr::G))
@@ -248,18 +260,18 @@ impl Model for FlexibleArm {
 
     fn start_states(&self, x: &mut [f64]) {
         x[0] = self.theta_start;
-        x[1..=MODES].copy_from_slice(&self.delta_start);
-        x[MODES + 1] = self.theta_dot_start;
-        x[MODES + 2..].copy_from_slice(&self.delta_dot_start);
+        x[1..=self.n()].copy_from_slice(&self.delta_start);
+        x[self.n() + 1] = self.theta_dot_start;
+        x[self.n() + 2..].copy_from_slice(&self.delta_dot_start);
     }
 
     fn start_parameter(&self, vr: u32) -> Option<usize> {
         match vr {
             vr::THETA_START => Some(0),
-            vr::THETA_DOT_START => Some(MODES + 1),
-            _ => match indexed(INTERFACE.find(BaseType::Real, vr)?.name)? {
-                ("delta_start", j) if j < MODES => Some(1 + j),
-                ("delta_dot_start", j) if j < MODES => Some(MODES + 2 + j),
+            vr::THETA_DOT_START => Some(self.n() + 1),
+            _ => match indexed(self.interface.find(BaseType::Real, vr)?.name)? {
+                ("delta_start", j) if j < self.n() => Some(1 + j),
+                ("delta_dot_start", j) if j < self.n() => Some(self.n() + 2 + j),
                 _ => None,
             },
         }
@@ -270,7 +282,7 @@ impl Model for FlexibleArm {
             self.params.validate().map_err(|e| e.0)?;
             let mut params = self.params.clone();
             if self.payload_modes {
-                params.a = payload_eigenvalues(&params, MODES);
+                params.a = payload_eigenvalues(&params, self.n());
             }
             let mats = ArmMatrices::new(&params);
             let diagonal = self.variant == ModelVariant::Paper;
@@ -298,7 +310,7 @@ impl Model for FlexibleArm {
                 0.1 * l
             ));
         }
-        let spin = x[MODES + 1].abs();
+        let spin = x[self.n() + 1].abs();
         if !self.options.geometric_stiffening && spin > 0.8 * clamped[0] {
             return Some(format!(
                 "the hub speed |theta_dot| = {spin:.3} rad/s passes 0.8 x the first clamped frequency {:.3} rad/s: without geometric_stiffening the rotating beam softens (omega^2 = omega_0^2 - theta_dot^2) and buckles at omega_0; set geometric_stiffening = true",
@@ -357,8 +369,8 @@ impl Model for FlexibleArm {
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), ReadError> {
-        let mut fresh = FlexibleArm::blank();
-        fresh.params = ArmParams::load(r, MODES)?;
+        let mut fresh = FlexibleArm::blank(self.interface);
+        fresh.params = ArmParams::load(r, self.n())?;
         fresh.theta_start = r.f64()?;
         fresh.theta_dot_start = r.f64()?;
         fresh.torque = r.f64()?;
@@ -370,9 +382,11 @@ impl Model for FlexibleArm {
             other => return Err(ReadError(format!("geometric_stiffening tag {other}"))),
         };
         fresh.options.g = r.f64()?;
-        fresh.options.zeta = r.f64s_exact(MODES)?;
-        fresh.delta_start.copy_from_slice(&r.f64s_exact(MODES)?);
-        fresh.delta_dot_start.copy_from_slice(&r.f64s_exact(MODES)?);
+        fresh.options.zeta = r.f64s_exact(self.n())?;
+        fresh.delta_start.copy_from_slice(&r.f64s_exact(self.n())?);
+        fresh
+            .delta_dot_start
+            .copy_from_slice(&r.f64s_exact(self.n())?);
         fresh.payload_modes = match r.u8()? {
             0 => false,
             1 => true,
@@ -380,7 +394,7 @@ impl Model for FlexibleArm {
         };
         fresh
             .options
-            .validate(MODES)
+            .validate(self.n())
             .map_err(|e| ReadError(format!("options of the state: {}", e.0)))?;
         let starts = fresh.delta_start.iter().chain(&fresh.delta_dot_start);
         let values = [fresh.theta_start, fresh.theta_dot_start, fresh.torque];

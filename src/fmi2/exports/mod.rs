@@ -230,8 +230,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             return refuse("fmuGUID must not be NULL");
         };
         let Some(model) = crate::models::by_guid(guid) else {
-            let known: Vec<String> = crate::models::REGISTRY
-                .iter()
+            let known: Vec<String> = crate::models::all()
                 .map(|r| format!("{} {}", r.interface.model_identifier, r.interface.guid))
                 .collect();
             return refuse(&format!(
