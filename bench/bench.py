@@ -57,6 +57,7 @@ def fmpy_python_loop(J_h, law, h, t_end):
     plant, pv = out["plant"]
     ctrl, cv = out["controller"]
     plant.setReal([pv["J_h"]], [J_h])
+    plant.setInteger([pv["model"]], [1])  # the paper's equations, scipy_arm's (the FMU's default is full)
     ctrl.setReal([cv["J_h"]], [J_h])
     ctrl.setInteger([cv["law"]], [LAWS[law]])
     for fmu in (plant, ctrl):
@@ -110,7 +111,7 @@ def main():
             fmus = (str(FMUS / "FlexibleArm.fmu"), str(FMUS / "ArmController.fmu"))
             flexarm.loop(*fmus, step=h)  # built once, outside the timing
             t_cont = 0.5 if QUICK else 5.0
-            wall, res = timed(lambda: flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law}, step=h,
+            wall, res = timed(lambda: flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law, "model": 1}, step=h,
                                                           stop=t_cont, output_interval=max(h, 1e-3)))
             c.update(container_wall=wall * 5.0 / t_cont, container_horizon=t_cont)
             # Plain fmpy FMU2Slave loop in Python.

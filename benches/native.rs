@@ -46,6 +46,14 @@ const CASES: [(f64, i32, f64); 4] = [
     (0.0, 2, 2e-6),
 ];
 
+/// The plant on the paper's equations (`model` = 1; the FMU's default is 2 = full): the ones the
+/// core loop below and bench/scipy_arm.py integrate, so every side measures the same ODE.
+fn paper_plant() -> Fmu {
+    let plant = Fmu::instantiate(fa::INTERFACE.guid).unwrap();
+    assert_eq!(plant.set_integer(fa::vr::MODEL, 1), OK);
+    plant
+}
+
 fn law_name(law: i32) -> &'static str {
     if law == 1 {
         "computed_torque"
@@ -78,7 +86,7 @@ struct Loop {
 
 impl Loop {
     fn new(j_h: f64, law: i32, rtol: Option<f64>) -> Loop {
-        let plant = Fmu::instantiate(fa::INTERFACE.guid).unwrap();
+        let plant = paper_plant();
         let controller = Fmu::instantiate(ac::INTERFACE.guid).unwrap();
         assert_eq!(plant.set_real(fa::vr::J_H, j_h), OK);
         assert_eq!(controller.set_real(ac::vr::J_H, j_h), OK);
@@ -160,7 +168,7 @@ fn timed_loop(j_h: f64, law: i32, h: f64, steps: usize) -> Vec<f64> {
 fn timed_plant(h: f64, steps: usize) -> [Vec<f64>; 4] {
     let p = ArmParams::paper();
     let design = CompositeDesign::new(&ArmMatrices::new(&p), &ControlParams::paper()).unwrap();
-    let plant = Fmu::instantiate(fa::INTERFACE.guid).unwrap();
+    let plant = paper_plant();
     plant.initialize();
     let mut y = [0.0; 6];
     let mut samples: [Vec<f64>; 4] = std::array::from_fn(|_| Vec::with_capacity(steps));
@@ -694,7 +702,7 @@ fn main() {
 
 /// The plant alone through the FMI functions: torque 1 N m held for 5 s, 50 steps of 0.1 s.
 fn open_loop(rtol: f64) -> (f64, [f64; 6]) {
-    let plant = Fmu::instantiate(fa::INTERFACE.guid).unwrap();
+    let plant = paper_plant();
     assert_eq!(plant.setup(Some(rtol), 0.0, None), OK);
     assert_eq!(common::fmi2EnterInitializationMode(plant.c), OK);
     assert_eq!(common::fmi2ExitInitializationMode(plant.c), OK);

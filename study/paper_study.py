@@ -33,6 +33,10 @@ import stability  # noqa: E402
 LAWS = {"computed_torque": 1, "composite": 2}
 CASES = [(2.0, "computed_torque"), (2.0, "composite"), (0.0, "computed_torque"), (0.0, "composite")]
 THETA_REF = math.pi / 2
+# The paper's equations of motion (the plant's `model` = 1 = paper). The FMU's default is the
+# energy-consistent `full` model (docs/FlexibleArm.html, "Why full is the default"); the study
+# reproduces the paper, so it names the paper's equations in every run.
+MODEL = 1
 
 # Section 4 of the paper.
 PAPER = {
@@ -51,7 +55,7 @@ NICE_STEPS = [1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6, 5e-7]
 
 def controller_gains(fmus, J_h):
     """The fast gains the controller FMU calculates (its calculated parameters)."""
-    c = flexarm.closed_loop(*fmus, parameters={"J_h": J_h}, step=1e-3, stop=1e-3).attrs["calculated"]
+    c = flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "model": MODEL}, step=1e-3, stop=1e-3).attrs["calculated"]
     return {"k_pf": [c["k_pf[1]"], c["k_pf[2]"]], "k_vf": [c["k_vf[1]"], c["k_vf[2]"]],
             "epsilon": c["epsilon"], "fast_pole_max": c["fast_pole_max"]}
 
@@ -74,7 +78,7 @@ def growth(fmus, J_h, law, h, horizon=2.0):
     is an error of the study, not a verdict). Below 1 the loop settles."""
     interval = h * max(1, round(1e-3 / h))
     try:
-        r = flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law}, step=h,
+        r = flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law, "model": MODEL}, step=h,
                                 stop=interval * round(horizon / interval), output_interval=interval,
                                 outputs=["theta", "delta[1]", "delta[2]"])
     except flexarm.SimulationError as e:
@@ -102,7 +106,7 @@ def run_case(fmus, J_h, law, log):
     runs = {}
     for step in (h, 2 * h):
         start = time.perf_counter()
-        runs[step] = (flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law}, step=step, stop=5.0),
+        runs[step] = (flexarm.closed_loop(*fmus, parameters={"J_h": J_h, "law": law, "model": MODEL}, step=step, stop=5.0),
                       time.perf_counter() - start)
     result, wall = runs[h]
     m, m2 = metrics(result), metrics(runs[2 * h][0])
@@ -110,7 +114,7 @@ def run_case(fmus, J_h, law, log):
     log(f"J_h = {J_h:g}, {law}: stable up to h = {bound:.3g} s (deflection growth over 2 s in the FMUs: "
         f"{check[0.8]:.3g} at 0.8x, {check[1.25]:.3g} at 1.25x); ran at h = {h:g} s in {wall:.2f} s wall, "
         f"{drift * 100:.3f} % from the run at 2h")
-    return {"J_h": J_h, "law": law, "gains": gains, "stable_step": float(bound), "step": h, "wall_time": wall,
+    return {"J_h": J_h, "law": law, "model": MODEL, "gains": gains, "stable_step": float(bound), "step": h, "wall_time": wall,
             "radius": radius, "growth": check,
             "change_at_double_step": drift, "metrics": m}, result
 
@@ -243,7 +247,7 @@ def natural_frequencies(fmus):
         return None
     rows = []
     for J_h in (2.0, 0.0):
-        eig = np.linalg.eigvals(flexarm.linearize(plant, parameters={"J_h": J_h}).A)
+        eig = np.linalg.eigvals(flexarm.linearize(plant, parameters={"J_h": J_h, "model": MODEL}).A)
         omega = np.sort(np.abs(eig.imag))
         rows.append({"J_h": J_h, "jacobian": [float(w) for w in omega[omega > 1e-6][::2]],
                      "largest_real_part": float(np.max(np.abs(eig.real))),
@@ -265,7 +269,7 @@ def step_sweep(fmus, cases):
     for c in cases:
         steps = sorted({STEP_SWEEP_STOP / round(STEP_SWEEP_STOP / (c["step"] * f)) for f in STEP_FACTORS}
                        | {STEP_SWEEP_STOP / round(STEP_SWEEP_STOP / (c["stable_step"] * f)) for f in BOUND_FACTORS})
-        sets += [{"J_h": c["J_h"], "law": c["law"], "step": h} for h in steps]
+        sets += [{"J_h": c["J_h"], "law": c["law"], "model": MODEL, "step": h} for h in steps]
     return flexarm.sweep(sets, stop=STEP_SWEEP_STOP, plant=str(fmus / "FlexibleArm.fmu"),
                          controller=str(fmus / "ArmController.fmu"), progress=False)
 
