@@ -3,10 +3,11 @@
 //! connections and the arm's parameter values follow the modelDescriptions.
 //!
 //! The layout is chosen for what the engines read (docs/engines.md):
-//! - Every case is one `.ssv` holding the arm's parameters (those both FMUs declare) and `law`,
-//!   bound to both components: a value is given once and reaches plant and controller alike.
-//!   The plant has no `law`; SSP lets an importer skip a parameter a component lacks (libcosim and
-//!   ecos do, with a warning).
+//! - Every case is one `.ssv` holding the arm's parameters (those both FMUs declare), `law` and
+//!   the plant's `model` = 1 (the paper's equations: the FMU's default is `full`, and the system
+//!   is the paper's study), bound to both components: a value is given once and reaches plant
+//!   and controller alike. The plant has no `law` and the controller no `model`; SSP lets an
+//!   importer skip a parameter a component lacks (libcosim and ecos do, with a warning).
 //! - ecos applies one parameter set by its name (`init(parameter_set=...)`); libcosim's Python
 //!   API applies the first binding of each component. So `SystemStructure.ssd` binds all four
 //!   cases, the default first, and one variant SSD per case (SSP 1.0, section 3: variants beside
@@ -34,7 +35,12 @@ struct Case {
     step: f64,
 }
 
-/// The first is the default (libcosim applies it when none is chosen): the FMUs' own defaults.
+/// The plant's `model` in every case: 1 = paper, the equations the paper's numbers come from (the
+/// FMU's own default is 2 = full, docs/FlexibleArm.html).
+const PAPER_MODEL: i32 = 1;
+
+/// The first is the default (libcosim applies it when none is chosen): the FMUs' own defaults
+/// but for `model` (`PAPER_MODEL`).
 const CASES: [Case; 4] = [
     Case {
         name: "Jh2_composite",
@@ -138,6 +144,10 @@ fn parameter_set(case: &Case, shared: &[(&str, f64)]) -> String {
     let _ = writeln!(
         s,
         r#"    <ssv:Parameter name="law"><ssv:Integer value="{law}"/></ssv:Parameter>"#
+    );
+    let _ = writeln!(
+        s,
+        r#"    <ssv:Parameter name="model"><ssv:Integer value="{PAPER_MODEL}"/></ssv:Parameter>"#
     );
     s.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
     s

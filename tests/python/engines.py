@@ -30,6 +30,9 @@ RECORDED = ["theta", "theta_dot", "delta[1]", "delta[2]"]
 # The plant alone also reports its angular momentum, whose rate is the torque: a check of its own.
 PLANT_RECORDED = RECORDED + ["angular_momentum"]
 LAWS = {"computed_torque": 1, "composite": 2}
+# The plant's equations in the paper's cases: 1 = paper (the FMU's default is 2 = full; the SSP's
+# parameter sets bind 1 too, packaging/src/ssp.rs).
+PAPER_MODEL = 1
 
 
 def case_name(J_h, law):
@@ -63,6 +66,13 @@ def ssv_parameters(ssp, case):
     if not bound:
         raise KeyError(f"no parameter set {case!r} in {ssp}")
     return bound
+
+
+def declared_ssv_parameters(ssp, case):
+    """ssv_parameters of each component but those it does not declare (a set is bound to both:
+    the plant has no `law`, the controller no `model`), i.e. what an importer applies."""
+    declared = {PLANT: _names_in_ssp(ssp, "FlexibleArm"), CONTROLLER: _names_in_ssp(ssp, "ArmController")}
+    return {c: {n: v for n, v in values.items() if n in declared[c]} for c, values in ssv_parameters(ssp, case).items()}
 
 
 # ---------------------------------------------------------------------------------- libcosim
@@ -224,8 +234,7 @@ def ecos(plant_fmu, controller_fmu, parameters, step, stop):
 def ecos_ssp(ssp, case, step, stop):
     """The SSP in ecos: the case is chosen by its parameter set's name."""
     from ecospy.EcosSimulation import EcosSimulation
-    expected = {c: {n: v for n, v in values.items() if c == CONTROLLER or n != "law"}
-                for c, values in ssv_parameters(ssp, case).items()}
+    expected = declared_ssv_parameters(ssp, case)
     return _ecos_run(EcosSimulation(step_size=step, ssp_path=str(ssp)), case, expected, stop, step)
 
 
@@ -256,9 +265,8 @@ def fmpy_ssp(ssp, case, step, stop):
     """The SSP in fmpy.ssp.simulate_ssp (Jacobi: every component steps, then values move)."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import Parameter, ParameterSet
-    variables = {PLANT: _names_in_ssp(ssp, "FlexibleArm"), CONTROLLER: _names_in_ssp(ssp, "ArmController")}
-    parameters = [Parameter(name=f"{c}.{n}", value=v) for c, values in ssv_parameters(ssp, case).items()
-                  for n, v in values.items() if n in variables[c]]
+    parameters = [Parameter(name=f"{c}.{n}", value=v) for c, values in declared_ssv_parameters(ssp, case).items()
+                  for n, v in values.items()]
     n, time = steps(stop, step)
     r = simulate_ssp(str(ssp), stop_time=stop, step_size=step, parameter_set=ParameterSet(parameters=parameters))
     assert len(r) == n and np.allclose(r["time"], time - step, atol=1e-9)
@@ -279,8 +287,8 @@ def _names_in_ssp(ssp, model):
 def fmpy_container(plant_fmu, controller_fmu, J_h, law, step, stop, work):
     """The study's loop: fmpy's container FMU, as flexarm.closed_loop builds and runs it."""
     import flexarm
-    r = flexarm.closed_loop(plant_fmu, controller_fmu, {"J_h": J_h, "law": LAWS[law]}, step=step, stop=stop,
-                            output_interval=step)
+    r = flexarm.closed_loop(plant_fmu, controller_fmu, {"J_h": J_h, "law": LAWS[law], "model": PAPER_MODEL},
+                            step=step, stop=stop, output_interval=step)
     return _from_fmpy(r.to_records(index=False), stop, step)
 
 
@@ -353,9 +361,8 @@ def fmu_mt_ssp(ssp, case, step, stop, work):
     plant, controller = (next(f for f in node.fmu_names_list if m in f) for m in ("FlexibleArm", "ArmController"))
     assert len(node.links) == len(MEASURED) + 1, "the toolbox read the SSD's connections"
     node.links.clear()  # _fmu_mt_loop adds them again, with the outputs
-    bound = ssv_parameters(ssp, case)
-    _fmu_mt_loop(node, plant, controller, {plant: {n: v for n, v in bound[PLANT].items() if n != "law"},
-                                           controller: bound[CONTROLLER]})
+    bound = declared_ssv_parameters(ssp, case)
+    _fmu_mt_loop(node, plant, controller, {plant: bound[PLANT], controller: bound[CONTROLLER]})
     assembly.make_fmu()
     container = work / "system.fmu"
     return _from_fmpy(fmpy.simulate_fmu(str(container), stop_time=stop, step_size=step, output_interval=step),

@@ -65,7 +65,8 @@ def loop(request, plant, controller, ssp, tmp_path_factory):
     J_h, law, step = request.param
     work = tmp_path_factory.mktemp("engines")
     case = engines.case_name(J_h, law)
-    parameters = {engines.PLANT: {"J_h": J_h}, engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law]}}
+    parameters = {engines.PLANT: {"J_h": J_h, "model": engines.PAPER_MODEL},
+                  engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law]}}
     runs = {
         "libcosim": engines.libcosim(plant, controller, parameters, step, STOP),
         "libcosim_ssp": engines.libcosim_ssp(ssp, case, step, STOP, work),
