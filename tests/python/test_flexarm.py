@@ -151,15 +151,17 @@ def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_swee
 
 
 def test_sweep_reports_a_diverging_loop_and_lists(plant, controller):
-    """Past its largest stable step (10.2 ms, study/stability.py) the J_h = 2 composite loop
-    diverges: the plant stops with fmi2Discard, the row says so; a list of sets is swept as given."""
-    frame = flexarm.sweep([{"J_h": 2.0, "law": 2, "step": 1e-3}, {"J_h": 2.0, "law": 2, "step": 0.0125}],
+    """Past its largest stable step (10.2 ms, study/stability.py: the paper's equations, so
+    model = 1) the J_h = 2 composite loop diverges: the plant stops with fmi2Discard, the row says
+    so; a list of sets is swept as given."""
+    frame = flexarm.sweep([{"J_h": 2.0, "law": 2, "model": 1, "step": 1e-3},
+                           {"J_h": 2.0, "law": 2, "model": 1, "step": 0.0125}],
                           stop=2.5, plant=plant, controller=controller, processes=1)
     assert list(frame["status"]) == ["ok", "diverged"]
     assert list(frame["stable"]) == [True, False]
     assert list(frame["step"]) == [1e-3, 0.0125]
     with pytest.raises(flexarm.SimulationError) as failure:
-        flexarm.closed_loop(plant, controller, {"J_h": 2.0, "law": 2}, step=0.0125, stop=2.5)
+        flexarm.closed_loop(plant, controller, {"J_h": 2.0, "law": 2, "model": 1}, step=0.0125, stop=2.5)
     assert failure.value.status == 2 and "fmi2Discard" in str(failure.value)
     assert 0 < failure.value.time < 2.5 and len(failure.value.result) > 1
 
@@ -200,7 +202,7 @@ def test_plots_draw_the_data(serial_sweep, plant, controller):
 @pytest.mark.parametrize("J_h", [2.0, 0.0])
 def test_linearize_the_plant_at_rest_is_the_analytic_model(plant, J_h):
     assert flexarm.provides_model_exchange(plant)
-    lin = flexarm.linearize(plant, parameters={"J_h": J_h})
+    lin = flexarm.linearize(plant, parameters={"J_h": J_h, "model": 1})  # the paper's equations
     order = ["theta", "delta[1]", "delta[2]", "theta_dot", "delta_dot[1]", "delta_dot[2]"]
     idx = [lin.states.index(n) for n in order]
     A, B = stability.plant_matrices(J_h)  # SciPy quadrature, the paper's model

@@ -107,9 +107,10 @@ def dominant_frequencies(t, signals, count):
     (1e6, lambda: arm_reference.clamped_frequencies()),
 ])
 def test_free_vibration_frequencies_are_the_linearized_eigenvalues(plant, J_h, reference):
-    # A small torque doublet leaves the arm nearly at rest and vibrating in both modes.
+    # A small torque doublet leaves the arm nearly at rest and vibrating in both modes. The
+    # reference's stiffness is the paper's diagonal K: the plant runs the paper's equations.
     pulse = 1e-3 * (1 + J_h)
-    result = fmpy.simulate_fmu(plant, start_values={"J_h": J_h}, stop_time=20.0, output_interval=1e-3,
+    result = fmpy.simulate_fmu(plant, start_values={"J_h": J_h, "model": 1}, stop_time=20.0, output_interval=1e-3,
                                relative_tolerance=1e-10, output=["delta[1]", "delta[2]"],
                                input=torque_signal([0, 0.005, 0.005, 0.01, 0.01, 20], [pulse, pulse, -pulse, -pulse, 0, 0]))
     free = result["time"] > 0.01

@@ -51,7 +51,7 @@ def model_exchange(fmu_path, start=None):
     m.instantiate()
     m.setupExperiment(startTime=0.0)
     for name, value in (start or {}).items():
-        m.setReal([vr[name]], [value])
+        (m.setInteger if isinstance(value, int) else m.setReal)([vr[name]], [value])
     m.enterInitializationMode()
     m.exitInitializationMode()
     m.newDiscreteStates()
@@ -61,7 +61,8 @@ def model_exchange(fmu_path, start=None):
 
 @pytest.mark.parametrize("J_h", [2.0, 0.0])
 def test_the_jacobian_at_rest_has_the_natural_frequencies(plant, J_h):
-    md, vr, m = model_exchange(plant, {"J_h": J_h})
+    # The reference is the paper's equations (diagonal K): model = 1, not the default.
+    md, vr, m = model_exchange(plant, {"J_h": J_h, "model": 1})
     states = [d.variable.derivative.valueReference for d in md.derivatives]
     ders = [d.variable.valueReference for d in md.derivatives]
     A = np.column_stack([m.getDirectionalDerivative(ders, [s], [1.0]) for s in states])
