@@ -112,7 +112,7 @@
     <!-- 23 --><ScalarVariable name="theta_dot_start" valueReference="109" causality="parameter" variability="fixed" description="Initial joint angular velocity">
       <Real unit="rad/s" start="0"/></ScalarVariable>
     <!-- 24 --><ScalarVariable name="model" valueReference="110" causality="parameter" variability="fixed" description="Equations of motion: 1 = paper (the paper's equations: M independent of delta, g1 = 0, diagonal K, g2 of (A.14)-(A.15)); 2 = full (the whole assumed-modes Lagrangian, conserves energy). An Integer, not an Enumeration, so that every co-simulation engine can set it">
-      <Integer start="1" min="1" max="2"/></ScalarVariable>
+      <Integer start="2" min="1" max="2"/></ScalarVariable>
     <!-- 25 --><ScalarVariable name="der(theta)" valueReference="40" causality="local" variability="continuous" initial="calculated" description="Rate of theta (equals theta_dot)">
       <Real unit="rad/s" derivative="3"/></ScalarVariable>
     <!-- 26 --><ScalarVariable name="der(delta[1])" valueReference="41" causality="local" variability="continuous" initial="calculated" description="Rate of delta[1] (equals delta_dot[1])">

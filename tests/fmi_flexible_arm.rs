@@ -527,11 +527,84 @@ fn the_experiment_tolerance_reaches_the_integrator() {
     assert_ne!(default, tight);
 }
 
+/// `model` defaults to 2 = full (docs/FlexibleArm.html, "Why full is the default"): without
+/// joint inertia under a held 1 N m, well inside the validity range (hub speed below 7 rad/s,
+/// tip deflection below 0.014 m over 2 s), the default equations integrate every step with
+/// fmi2OK and keep the energy balance E(t) = integral of T theta_dot = T theta(t) (constant T);
+/// the paper's equations (model = 1), which are not energy-consistent, run away within a
+/// second. With `paper` as the default (as it was) the first half fails.
+#[test]
+fn the_default_model_is_full_and_survives_a_steady_torque_without_joint_inertia() {
+    let (torque, h) = (1.0, 1e-3);
+    let run = |model: Option<i32>| {
+        let fmu = plant();
+        if let Some(m) = model {
+            assert_eq!(fmu.set_integer(vr::MODEL, m), OK);
+        }
+        assert_eq!(fmu.set_real(vr::J_H, 0.0), OK);
+        fmu.initialize();
+        // (t, theta, theta_dot, energy) after each step, up to the first that fails; the
+        // worst status (a warning: the step left the validity range, and went on).
+        let mut history = Vec::new();
+        let mut status = OK;
+        for i in 0..2000 {
+            let t = i as f64 * h;
+            assert_eq!(fmu.set_real(vr::TORQUE, torque), OK);
+            let this = fmu.step(t, h);
+            status = status.max(this);
+            if this != OK && this != WARNING {
+                break;
+            }
+            let [theta, theta_dot, energy] = fmu.reals(&[vr::THETA, vr::THETA_DOT, vr::ENERGY])[..]
+            else {
+                unreachable!()
+            };
+            history.push((t + h, theta, theta_dot, energy));
+        }
+        (status, history, fmu.messages())
+    };
+    let (status, full, messages) = run(None);
+    assert_eq!(status, OK, "{messages:?}");
+    assert_eq!(full.len(), 2000);
+    let (t_end, _, speed_end, e_end) = *full.last().unwrap();
+    assert!((t_end - 2.0).abs() < 1e-9);
+    assert!(speed_end.abs() < 10.0, "{speed_end}");
+    // Measured: worst |E - T theta| = 8.4e-7 J against E(2 s) = 8.31 J (1.0e-7) at the default
+    // tolerance; the paper's equations have dE/dt = theta_dot^2 delta_dot' Mw delta besides.
+    let worst = full
+        .iter()
+        .map(|&(_, theta, _, e)| (e - torque * theta).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst <= 1e-6 * e_end,
+        "energy balance: {worst} J of {e_end} J"
+    );
+    // The same run with the paper's equations: fmi2Discard, or a hub speed no torque of 1 N m
+    // can give a 0.24 kg m^2 arm in 2 s (8.3 rad/s rigid).
+    let (status, paper, messages) = run(Some(1));
+    let runaway = paper.iter().any(|&(_, _, speed, _)| speed.abs() > 100.0);
+    assert!(
+        status == DISCARD || runaway,
+        "the paper's equations did not diverge: {status}, {:?}, {messages:?}",
+        paper.last()
+    );
+    assert!(paper.len() < 1000, "diverged after {} steps", paper.len());
+    // And the default read back (after the runs, so that with `paper` as the default the test
+    // fails on the runaway above, not only on the number).
+    let fmu = plant();
+    fmu.initialize();
+    let mut model = 0;
+    assert_eq!(fmi2GetInteger(fmu.c, &vr::MODEL, 1, &mut model), OK);
+    assert_eq!(model, 2, "the default model is full");
+}
+
 /// On fmi2Discard the FMU reports where the integration stopped, inside the step, not tc:
-/// the paper's equations with J_h = 0 under a held 1 N m diverge at about 0.76 s.
+/// the paper's equations (model = 1, not the default) with J_h = 0 under a held 1 N m diverge
+/// at about 0.76 s.
 #[test]
 fn a_failed_step_reports_where_it_stopped_not_where_it_began() {
     let fmu = plant();
+    assert_eq!(fmu.set_integer(vr::MODEL, 1), OK);
     assert_eq!(fmu.set_real(vr::J_H, 0.0), OK);
     fmu.initialize();
     assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
@@ -591,7 +664,9 @@ fn the_model_parameter_selects_the_equations() {
 /// refused fmi2SetReal in StepFailed, which alone would say nothing about the arm).
 #[test]
 fn a_failed_step_is_reported_by_default_and_named_by_later_errors() {
+    // The paper's equations with J_h = 0 under a held 1 N m run away (see above).
     let fmu = plant();
+    assert_eq!(fmu.set_integer(vr::MODEL, 1), OK);
     assert_eq!(fmu.set_real(vr::J_H, 0.0), OK);
     fmu.initialize();
     assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);

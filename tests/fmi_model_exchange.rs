@@ -402,6 +402,7 @@ fn model_exchange_rules_are_enforced_with_the_rule_named() {
     // Co-Simulation's Step Mode has the same unknowns and knowns (2.1.9: Derivatives present):
     // the linearization at a communication point equals Model Exchange's at that state.
     let cs = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
+    assert_eq!(cs.set_integer(vr::MODEL, 1), OK); // the same equations as `me` (the default is 2)
     cs.initialize();
     assert_eq!(cs.set_real(vr::TORQUE, 2.0), OK);
     assert_eq!(cs.step(0.0, 0.1), OK);
