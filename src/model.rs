@@ -52,9 +52,10 @@ pub trait Model: Send {
     /// once built. Every evaluation below requires it to have succeeded.
     fn prepare(&mut self) -> Result<(), String>;
 
-    /// Why the state `x` lies outside the range the model is valid in (with the numbers), or
-    /// `None` inside it. The FMI layer warns once on entering such a state.
-    fn outside_validity(&self, _x: &[f64]) -> Option<String> {
+    /// Why the state `x` at time `t` lies outside the range the model is valid in (with the
+    /// numbers), or `None` inside it. Called after every accepted step (a model may keep a record
+    /// over them); the FMI layer warns once on entering such a state.
+    fn outside_validity(&mut self, _t: f64, _x: &[f64]) -> Option<String> {
         None
     }
 

@@ -850,3 +850,53 @@ fn payload_mode_shapes_and_the_calculated_frequencies() {
     assert!((omega[0] - given[4]).abs() < 1e-12 * omega[0]);
     assert_eq!(fmu.set_integer(vr::MODE_SHAPES, 3), ERROR);
 }
+
+/// The paper's equations create energy (dE/dt = theta_dot^2 delta_dot' Mw delta beside the
+/// torque's power): with a light hub they run away, and the FMU says so at the default logging
+/// settings once the created energy passes 1 % of the arm's, long before the step fails; the
+/// failure names it too. With the paper's heavy hub the created energy averages out and nothing
+/// is reported.
+#[test]
+fn the_paper_equations_energy_creation_is_reported_before_it_runs_away() {
+    let run = |j_h: f64| {
+        let fmu = plant();
+        assert_eq!(fmu.set_integer(vr::MODEL, 1), OK);
+        assert_eq!(fmu.set_real(vr::J_H, j_h), OK);
+        fmu.initialize();
+        let mut first_warning = None;
+        let mut failed = None;
+        for i in 0..2000 {
+            let t = i as f64 * 1e-3;
+            assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
+            match fmu.step(t, 1e-3) {
+                OK => {}
+                WARNING => {
+                    first_warning.get_or_insert(t + 1e-3);
+                }
+                _ => {
+                    failed = Some(t);
+                    break;
+                }
+            }
+        }
+        (first_warning, failed, fmu.messages())
+    };
+    let (warned, failed, messages) = run(0.0);
+    let (warned, failed) = (warned.expect("a warning"), failed.expect("the runaway"));
+    eprintln!("J_h = 0: warned at {warned} s, failed at {failed} s");
+    assert!(
+        warned < 0.5 && warned < failed - 0.2,
+        "{warned} vs {failed}"
+    );
+    assert!(
+        messages[0].contains("have created") && messages[0].contains("model = 2 (full)"),
+        "{messages:?}"
+    );
+    let discard = messages.iter().find(|m| m.contains("stopped at")).unwrap();
+    assert!(
+        discard.contains("outside the model's validity"),
+        "{discard}"
+    );
+    let (warned, failed, messages) = run(2.0);
+    assert_eq!((warned, failed), (None, None), "{messages:?}");
+}

@@ -76,7 +76,12 @@ impl Instance {
                 self.clock.time = reached;
                 self.clock.last_successful_time = reached;
                 self.state = State::StepFailed;
-                let why = format!("the last fmi2DoStep, from t = {tc} by h = {h}, stopped at t = {reached}: {stopped}");
+                let mut why = format!("the last fmi2DoStep, from t = {tc} by h = {h}, stopped at t = {reached}: {stopped}");
+                if let Some(outside) = self.model.outside_validity(reached, &self.x) {
+                    why.push_str(&format!(
+                        "; the state reached is outside the model's validity: {outside}"
+                    ));
+                }
                 // At any logging setting: without it an importer sees only the refusals that follow.
                 self.report(Status::Discard, &format!("fmi2DoStep: {why}"));
                 self.stopped = Some(why);

@@ -8,7 +8,7 @@ use crate::snapshot::{checksum, ReadError, Reader, Writer};
 
 const STATE_MAGIC: &[u8; 4] = b"FXAS";
 /// 2: the continuous state and the stepper's proposed step belong to the layer.
-const STATE_FORMAT: u32 = 2;
+const STATE_FORMAT: u32 = 3;
 
 /// Everything an FMU state holds: the model and the layer's own part.
 pub(super) struct Snapshot {

@@ -220,7 +220,7 @@ impl Instance {
     /// After an accepted step: a state that has just left the model's validity is fmi2Warning,
     /// logged at any setting with the reason; the warning is not repeated until it comes back.
     pub(super) fn check_validity(&mut self, f: Func) -> Status {
-        match self.model.outside_validity(&self.x) {
+        match self.model.outside_validity(self.clock.time, &self.x) {
             Some(why) if !self.outside => {
                 self.outside = true;
                 let t = self.clock.time;

@@ -29,6 +29,12 @@ pub struct FlexibleArm {
     dynamics: Option<ArmDynamics>,
     /// What `prepare` found beside them: (the a_j in use, omega_clamped, omega_free).
     frequencies: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// The energy the paper's equations have created since initialization, and the last
+    /// (time, spurious power) it was sampled at (see `outside_validity`).
+    spurious_work: f64,
+    spurious_sample: Option<(f64, f64)>,
+    /// The largest kinetic plus elastic energy since initialization, the scale of that record.
+    energy_max: f64,
     initialized: bool,
 }
 
@@ -55,6 +61,9 @@ impl FlexibleArm {
             payload_modes: false,
             dynamics: None,
             frequencies: None,
+            spurious_work: 0.0,
+            spurious_sample: None,
+            energy_max: 0.0,
             initialized: false,
         }
     }
@@ -109,6 +118,10 @@ impl FlexibleArm {
         })
     }
 }
+
+/// The paper's equations are reported outside their validity once the energy they have created
+/// exceeds this share of the arm's kinetic and elastic energy.
+const SPURIOUS_SHARE: f64 = 0.01;
 
 /// `mode_shapes`: 1 = given, 2 = payload (true).
 fn shapes_item(vr: u32, value: i32) -> Result<bool, Rejection> {
@@ -297,9 +310,24 @@ impl Model for FlexibleArm {
         Ok(())
     }
 
-    fn outside_validity(&self, x: &[f64]) -> Option<String> {
+    fn outside_validity(&mut self, t: f64, x: &[f64]) -> Option<String> {
         let d = self.dynamics.as_ref()?;
         let (_, clamped, _) = self.frequencies.as_ref()?;
+        // No percent sign in the messages: some importers pass them through printf twice.
+        // The paper's equations drop g1 and the delta-dependence of M: they create energy at the
+        // rate theta_dot^2 delta_dot' Mw delta (trapezoidal over the accepted steps), which
+        // averages out with a heavy hub and runs away without one.
+        if self.variant == ModelVariant::Paper {
+            let power = d.spurious_power(x);
+            if let Some((t0, p0)) = self.spurious_sample {
+                self.spurious_work += 0.5 * (p0 + power) * (t - t0);
+            }
+            self.spurious_sample = Some((t, power));
+        }
+        // Against the most the arm has held: a controller that brings it to rest takes its
+        // energy, not the created energy, away.
+        let energy = (d.energy(x) - d.gravity_potential(x)).abs();
+        self.energy_max = self.energy_max.max(energy);
         let w = d.tip_deflection(x);
         let l = self.params.l;
         // The assumed-modes model is linear in the deflection (small slopes, no axial strain).
@@ -317,6 +345,15 @@ impl Model for FlexibleArm {
                 clamped[0]
             ));
         }
+        if self.spurious_work.abs() > SPURIOUS_SHARE * self.energy_max {
+            return Some(format!(
+                "the paper's equations (model = 1) have created {:.3e} J from nothing since the start, {:.3} of the most kinetic and elastic energy the arm has held ({:.3e} J; the limit is {SPURIOUS_SHARE}): they are not energy-consistent (g1 = 0, M independent of delta) and run away with a light hub (J_h = {}); model = 2 (full) conserves energy",
+                self.spurious_work,
+                self.spurious_work.abs() / self.energy_max,
+                self.energy_max,
+                self.params.j_h
+            ));
+        }
         None
     }
 
@@ -326,6 +363,9 @@ impl Model for FlexibleArm {
 
     fn exit_initialization(&mut self) -> Result<(), String> {
         self.prepare()?;
+        self.spurious_work = 0.0;
+        self.spurious_sample = None;
+        self.energy_max = 0.0;
         self.initialized = true;
         Ok(())
     }
@@ -366,6 +406,10 @@ impl Model for FlexibleArm {
         w.f64s(&self.delta_dot_start);
         w.u8(self.payload_modes as u8);
         w.u8(self.initialized as u8);
+        let (t, p) = self.spurious_sample.unwrap_or((f64::NAN, f64::NAN));
+        for v in [self.spurious_work, self.energy_max, t, p] {
+            w.f64(v);
+        }
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), ReadError> {
@@ -408,6 +452,16 @@ impl Model for FlexibleArm {
                 .map_err(|e| ReadError(format!("parameters of the state: {e}")))?,
             other => return Err(ReadError(format!("unknown phase tag {other}"))),
         }
+        let (work, energy_max, t, p) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?);
+        let finite = work.is_finite() && energy_max.is_finite() && energy_max >= 0.0;
+        if !finite || t.is_nan() != p.is_nan() || t.is_infinite() || p.is_infinite() {
+            return Err(ReadError(
+                "the state's spurious-energy record is not finite".into(),
+            ));
+        }
+        fresh.spurious_work = work;
+        fresh.energy_max = energy_max;
+        fresh.spurious_sample = (!t.is_nan()).then_some((t, p));
         *self = fresh;
         Ok(())
     }
