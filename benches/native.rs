@@ -204,7 +204,7 @@ fn law_torque(design: &CompositeDesign, law: i32, y: &[f64; 6]) -> f64 {
     if law == 1 {
         slow
     } else {
-        slow + design.fast_torque(slow, &m)
+        slow + design.fast_torque(slow, &m).unwrap()
     }
 }
 

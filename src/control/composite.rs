@@ -4,9 +4,18 @@
 //! The arm moves in the horizontal plane, so f1 = f2 = 0 and, at delta = 0, M and hence
 //! H = M^-1 (3) do not depend on theta: every gain is a constant computed once, and the laws are
 //! allocation-free functions of the measured state, fit for an FMU's doStep.
+//!
+//! `CompositeDesign::with_options` follows the plant's `PhysicsOptions` (see `plant_model`):
+//! gravity is compensated by the slow law and loads the quasi-steady deflection, modal damping
+//! enters the boundary-layer system (19) the LQR is designed on, and geometric stiffening makes
+//! the quasi-steady deflection that of the rotating beam at the measured hub rate. The LQR is
+//! designed at rest (theta_dot = 0, where stiffening vanishes; theta-independent without gravity's
+//! geometric stiffness, which is dropped there).
 
 use super::care::{lqr, CareError};
-use crate::arm::ArmMatrices;
+use super::plant_model::{cholesky_solve, PlantTerms, QuasiSteadyError};
+use crate::arm::dynamics::MAX_MODES;
+use crate::arm::{ArmMatrices, PhysicsOptions};
 use nalgebra::{Complex, DMatrix};
 use std::fmt;
 
@@ -80,6 +89,8 @@ pub enum DesignError {
     UnstableRigidLoop { k_p: f64, k_v: f64 },
     /// The arm matrices cannot be split as (3)-(7) requires.
     InvalidArm(String),
+    /// The physics options do not fit the arm (names the option and its rule).
+    InvalidOptions(String),
     /// The boundary-layer pair (19) admits no stabilizing LQR.
     FastNotStabilizable(CareError),
     /// The fast closed loop came out with an eigenvalue off the open left half plane.
@@ -100,6 +111,7 @@ impl fmt::Display for DesignError {
                  tracking-error dynamics s^2 + k_v s + k_p of (2)/(18) is not asymptotically stable"
             ),
             DesignError::InvalidArm(why) => write!(f, "arm model unusable for the design: {why}"),
+            DesignError::InvalidOptions(why) => write!(f, "physics options unusable: {why}"),
             DesignError::FastNotStabilizable(e) => {
                 write!(
                     f,
@@ -137,13 +149,27 @@ pub struct SingularPerturbation {
     /// H22^-1 H21: the quasi-steady elastic force (9) is zeta_bar = this * T_bar.
     pub zeta_bar_gain: Vec<f64>,
     /// The boundary-layer pair (19) in the fast time tau = t / epsilon, scaled by k_tilde as
-    /// (8b) implies: A = [[0, I], [-k_tilde H22, 0]], B = [[0], [k_tilde H21]].
+    /// (8b) implies: A = [[0, I], [-k_tilde H22, D]], B = [[0], [k_tilde H21]], with D = 0
+    /// undamped and D = -k_tilde H22 C K_d^-1 / epsilon with the modal damping C (see
+    /// `with_damping`).
     pub a_fast: DMatrix<f64>,
     pub b_fast: DMatrix<f64>,
 }
 
 impl SingularPerturbation {
     pub fn new(mats: &ArmMatrices) -> Result<Self, DesignError> {
+        Self::with_damping(mats, None)
+    }
+
+    /// With the damping force -C delta' in r_e: zeta = K_d delta and zeta' = eta2 / epsilon turn
+    /// it into -K_d H22 C K_d^-1 eta2 / epsilon in zeta'' = k d(eta2)/d(tau); dividing by k
+    /// leaves -k_tilde H22 C K_d^-1 / epsilon. Unlike the stiffness, damping does not scale
+    /// with 1/mu, so this block is O(epsilon) relative to the others: it stays, exact, rather
+    /// than being dropped as a slow term.
+    pub fn with_damping(
+        mats: &ArmMatrices,
+        damping: Option<&DMatrix<f64>>,
+    ) -> Result<Self, DesignError> {
         let n = mats.n;
         let bad = |why: String| Err(DesignError::InvalidArm(why));
         if n == 0 {
@@ -194,6 +220,17 @@ impl SingularPerturbation {
             }
             b_fast[(n + i, 0)] = k_tilde * h21[i];
         }
+        if let Some(c) = damping {
+            let epsilon = (1.0 / k).sqrt();
+            let h22_c = &h22 * c;
+            for i in 0..n {
+                let k_tilde = spring_constants[i] / k;
+                for j in 0..n {
+                    a_fast[(n + i, n + j)] =
+                        -k_tilde * h22_c[(i, j)] / (spring_constants[j] * epsilon);
+                }
+            }
+        }
         Ok(SingularPerturbation {
             m11: mats.mass[(0, 0)],
             h21,
@@ -227,10 +264,23 @@ pub struct CompositeDesign {
     /// Eigenvalues of the fast closed loop, in the fast time scale tau = t / epsilon (divide by
     /// epsilon for rad/s).
     pub fast_eigenvalues: Vec<Complex<f64>>,
+    /// The plant options the laws compensate (none for `new`).
+    pub plant: PlantTerms,
 }
 
 impl CompositeDesign {
+    /// The paper's design: horizontal plane, no damping, no stiffening.
     pub fn new(mats: &ArmMatrices, params: &ControlParams) -> Result<Self, DesignError> {
+        Self::with_options(mats, params, &PhysicsOptions::default())
+    }
+
+    /// The design for a plant with these options (see the module comment); the default options
+    /// give `new`'s design, bit for bit.
+    pub fn with_options(
+        mats: &ArmMatrices,
+        params: &ControlParams,
+        options: &PhysicsOptions,
+    ) -> Result<Self, DesignError> {
         for (name, value) in [("q", params.q), ("r", params.r)] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(DesignError::InvalidWeight { name, value });
@@ -243,7 +293,21 @@ impl CompositeDesign {
                 k_v: params.k_v,
             });
         }
-        let sp = SingularPerturbation::new(mats)?;
+        options
+            .validate(mats.n)
+            .map_err(|e| DesignError::InvalidOptions(e.0))?;
+        // The paper's laws need no scratch arrays, so only the options bound n.
+        let paper_laws = options.g == 0.0 && !options.geometric_stiffening;
+        if mats.n > MAX_MODES && !paper_laws {
+            return Err(DesignError::InvalidArm(format!(
+                "{} modes exceed the supported {MAX_MODES}",
+                mats.n
+            )));
+        }
+        let damping = options
+            .damped()
+            .then(|| mats.modal_damping(&options.zeta, true));
+        let sp = SingularPerturbation::with_damping(mats, damping.as_ref())?;
         let n = mats.n;
         let q = DMatrix::identity(2 * n, 2 * n) * params.q;
         let r = DMatrix::from_element(1, 1, params.r);
@@ -267,32 +331,45 @@ impl CompositeDesign {
             k_pf: (0..n).map(|i| design.gain[(0, i)]).collect(),
             k_vf: (0..n).map(|i| design.gain[(0, n + i)]).collect(),
             fast_eigenvalues: design.closed_loop_eigenvalues,
+            plant: PlantTerms::new(mats, options),
         })
     }
 
     /// Computed torque (2), which is also the slow control (18): with f1 = 0 and delta_s = 0 it
     /// makes the rigid model (13) follow the reference with error dynamics s^2 + k_v s + k_p.
+    /// With gravity it adds the hub's gravity torque grav0 at the measured state (the weight's
+    /// f1), so the rigid loop keeps those error dynamics and holds any angle without offset.
     pub fn computed_torque(&self, reference: Reference, state: &ArmMeasurement) -> f64 {
         let p = &self.params;
-        self.m11
+        let t = self.m11
             * (reference.theta_ddot
                 + p.k_v * (reference.theta_dot - state.theta_dot)
-                + p.k_p * (reference.theta - state.theta))
+                + p.k_p * (reference.theta - state.theta));
+        if self.plant.g == 0.0 {
+            return t;
+        }
+        t + self.plant.gravity_torque(state.theta, state.delta)
     }
 
     /// The composite law (17): T = T_bar + T_f, with T_f of (20) acting on the deviation of the
     /// elastic forces from their quasi-steady value (15). Panics if `delta` or `delta_dot` does
-    /// not have `n` entries.
-    pub fn composite(&self, reference: Reference, state: &ArmMeasurement) -> f64 {
+    /// not have `n` entries; fails only as `fast_torque` does.
+    pub fn composite(
+        &self,
+        reference: Reference,
+        state: &ArmMeasurement,
+    ) -> Result<f64, QuasiSteadyError> {
         let t_bar = self.computed_torque(reference, state);
-        t_bar + self.fast_torque(t_bar, state)
+        Ok(t_bar + self.fast_torque(t_bar, state)?)
     }
 
     /// T_f = -(k_pf . eta1 + k_vf . eta2) with zeta = diag(k_i) delta (6),
     /// eta1 = zeta - zeta_bar(T_bar) and eta2 = epsilon d(zeta)/dt (12), (15). Exposed apart from
     /// `composite` so a controller can report the slow and fast parts. Panics on a `delta` or
-    /// `delta_dot` of the wrong length: that is a wiring error, not a runtime condition.
-    pub fn fast_torque(&self, t_bar: f64, state: &ArmMeasurement) -> f64 {
+    /// `delta_dot` of the wrong length: that is a wiring error, not a runtime condition. Fails
+    /// only with geometric stiffening, when the hub turns too fast for a quasi-steady
+    /// deflection to exist (the error names the rule and the state).
+    pub fn fast_torque(&self, t_bar: f64, state: &ArmMeasurement) -> Result<f64, QuasiSteadyError> {
         assert_eq!(
             state.delta.len(),
             self.n,
@@ -304,25 +381,59 @@ impl CompositeDesign {
             "delta_dot must have one entry per mode"
         );
         let mut acc = 0.0;
+        if self.plant.is_paper() {
+            for i in 0..self.n {
+                let k_i = self.spring_constants[i];
+                let eta1 = k_i * state.delta[i] - self.zeta_bar_gain[i] * t_bar;
+                let eta2 = self.epsilon * k_i * state.delta_dot[i];
+                acc += self.k_pf[i] * eta1 + self.k_vf[i] * eta2;
+            }
+            return Ok(-acc);
+        }
+        let mut delta_bar = [0.0; MAX_MODES];
+        self.quasi_steady_deflection(t_bar, state, &mut delta_bar)?;
         for i in 0..self.n {
             let k_i = self.spring_constants[i];
-            let eta1 = k_i * state.delta[i] - self.zeta_bar_gain[i] * t_bar;
+            let eta1 = k_i * (state.delta[i] - delta_bar[i]);
             let eta2 = self.epsilon * k_i * state.delta_dot[i];
             acc += self.k_pf[i] * eta1 + self.k_vf[i] * eta2;
         }
-        -acc
+        Ok(-acc)
     }
 
-    /// The quasi-steady deflection delta_bar = diag(k_i)^-1 zeta_bar (9) that the slow torque
-    /// `t_bar` holds the beam at; written into `out` (length n) so the caller can report it.
-    pub fn quasi_steady_deflection(&self, t_bar: f64, out: &mut [f64]) {
-        for ((o, g), k) in out
-            .iter_mut()
-            .zip(&self.zeta_bar_gain)
-            .zip(&self.spring_constants)
-        {
-            *o = g * t_bar / k;
+    /// The quasi-steady deflection delta_bar (9) that the slow torque `t_bar` holds the beam at,
+    /// at the measured hub state; written into `out` (n entries) so the caller can report it.
+    /// Without options diag(k_i)^-1 H22^-1 H21 T_bar; otherwise the solution of
+    /// K_eff delta_bar = H22^-1 H21 (T_bar - grav0) - g cos theta G (`plant_model`), K_eff = K_d
+    /// without geometric stiffening (the paper's law: theta_dot^2 terms neglected).
+    pub fn quasi_steady_deflection(
+        &self,
+        t_bar: f64,
+        state: &ArmMeasurement,
+        out: &mut [f64],
+    ) -> Result<(), QuasiSteadyError> {
+        let n = self.n;
+        let out = &mut out[..n];
+        let plant = &self.plant;
+        let (r0, g_cos) = if plant.g == 0.0 {
+            (t_bar, 0.0)
+        } else {
+            let r0 = t_bar - plant.gravity_torque(state.theta, state.delta);
+            (r0, plant.g * state.theta.cos())
+        };
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.zeta_bar_gain[i] * r0 - g_cos * plant.gravity_delta[i];
         }
+        if plant.stiffening {
+            let mut l = [0.0; MAX_MODES * MAX_MODES];
+            plant.factor_k_eff(&self.spring_constants, state.theta, state.theta_dot, &mut l)?;
+            cholesky_solve(n, &l, out);
+        } else {
+            for (o, k) in out.iter_mut().zip(&self.spring_constants) {
+                *o /= k;
+            }
+        }
+        Ok(())
     }
 }
 

@@ -98,7 +98,7 @@ fn at_rest_on_the_reference_both_laws_are_silent() {
         delta_dot: &[0.0; 2],
     };
     assert_eq!(d.computed_torque(reference, &state), 0.0);
-    assert_eq!(d.composite(reference, &state), 0.0);
+    assert_eq!(d.composite(reference, &state), Ok(0.0));
 }
 
 #[test]
@@ -138,14 +138,15 @@ fn composite_equals_computed_torque_on_the_slow_manifold() {
     let t_bar = d.computed_torque(reference, &probe);
     assert!(t_bar.abs() > 1.0);
     let mut delta_bar = [0.0; 2];
-    d.quasi_steady_deflection(t_bar, &mut delta_bar);
+    d.quasi_steady_deflection(t_bar, &probe, &mut delta_bar)
+        .unwrap();
     let state = ArmMeasurement {
         theta,
         theta_dot,
         delta: &delta_bar,
         delta_dot: &[0.0; 2],
     };
-    let t = d.composite(reference, &state);
+    let t = d.composite(reference, &state).unwrap();
     assert!((t - t_bar).abs() < 1e-12 * t_bar.abs(), "{t} vs {t_bar}");
     // Off the manifold it does act, with the sign the gains say.
     let bent = [delta_bar[0] + 1e-3, delta_bar[1]];
@@ -153,7 +154,7 @@ fn composite_equals_computed_torque_on_the_slow_manifold() {
         delta: &bent,
         ..state
     };
-    let t_f = d.composite(reference, &state) - t_bar;
+    let t_f = d.composite(reference, &state).unwrap() - t_bar;
     let want = -d.k_pf[0] * d.spring_constants[0] * 1e-3;
     assert!((t_f - want).abs() < 1e-9 * want.abs(), "{t_f} vs {want}");
 }
@@ -168,7 +169,14 @@ fn quasi_steady_deflection_is_the_static_balance() {
         let mut plant = ArmDynamics::new(&arm(j_h), ModelVariant::Paper).unwrap();
         let t_bar = 2.5;
         let mut delta_bar = [0.0; 2];
-        d.quasi_steady_deflection(t_bar, &mut delta_bar);
+        let rest = ArmMeasurement {
+            theta: 0.3,
+            theta_dot: 0.0,
+            delta: &[0.0; 2],
+            delta_dot: &[0.0; 2],
+        };
+        d.quasi_steady_deflection(t_bar, &rest, &mut delta_bar)
+            .unwrap();
         plant.torque = t_bar;
         let y = [0.3, delta_bar[0], delta_bar[1], 0.0, 0.0, 0.0];
         let mut dy = [0.0; 6];
@@ -214,7 +222,7 @@ fn composite_damps_the_beam_in_closed_loop() {
                     delta_dot: &y[4..6],
                 };
                 plant.torque = if composite {
-                    d.composite(reference, &state)
+                    d.composite(reference, &state).unwrap()
                 } else {
                     d.computed_torque(reference, &state)
                 };

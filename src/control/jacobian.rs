@@ -1,20 +1,30 @@
 //! Exact partial derivatives of the controller laws with respect to the controller's inputs, for
 //! FMI's directional derivatives.
 //!
-//! Both laws are linear (and homogeneous) in the inputs
+//! Without options both laws are linear (and homogeneous) in the inputs
 //! x = (theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..n], delta_dot[1..n]):
 //!
-//!   T_slow = M11 (theta_ref_ddot + k_v (theta_ref_dot - theta_dot) + k_p (theta_ref - theta))
+//!   T_slow = M11 v,  v = theta_ref_ddot + k_v (theta_ref_dot - theta_dot) + k_p (theta_ref - theta)
 //!   T_fast = -sum_i k_pf_i (k_i delta_i - g_i T_slow) + k_vf_i epsilon k_i delta_dot_i
 //!
 //! (g = H22^-1 H21, `zeta_bar_gain`; T_fast is `fast_torque(computed_torque(..), ..)`, so it
-//! depends on the reference and the hub state through T_bar = T_slow). Their gradients are
-//! therefore constants of the design and the gradient is the exact Jacobian everywhere:
-//! d T / d x . dx is the directional derivative for any seed dx. The controller FMU's outputs:
-//! torque_slow = T_slow, torque_fast = T_fast (0 under the computed-torque law), and
-//! torque = T_slow + T_fast for the composite law, T_slow for the computed-torque law.
+//! depends on the reference and the hub state through T_bar = T_slow), and their gradients are
+//! constants of the design. With the plant options (`plant_model`) T_slow = M11 v + grav0(theta,
+//! delta) and T_fast = -k_pf . K_d (delta - delta_bar) - k_vf . epsilon K_d delta_dot, where
+//! K_eff delta_bar = h M11 v - g cos theta G (grav0 cancels in T_bar - grav0, so delta_bar does
+//! not depend on delta). With w = K_d k_pf and lambda = K_eff^-1 w (K_eff symmetric):
+//!
+//!   d(w . delta_bar) = lambda . (h d(M11 v) + g sin theta G dtheta - dK_eff delta_bar),
+//!   dK_eff = -2 theta_dot (Mw - Kg) dtheta_dot - g cos theta Gg dtheta,
+//!
+//! the derivative of K_eff^-1 b being -K_eff^-1 dK_eff K_eff^-1 b; without stiffening
+//! K_eff = K_d and lambda = k_pf. The controller FMU's outputs: torque_slow = T_slow,
+//! torque_fast = T_fast (0 under the computed-torque law), and torque = T_slow + T_fast for the
+//! composite law, T_slow for the computed-torque law.
 
-use super::composite::CompositeDesign;
+use super::composite::{split_inputs, CompositeDesign};
+use super::plant_model::{cholesky_solve, QuasiSteadyError};
+use crate::arm::dynamics::MAX_MODES;
 
 impl CompositeDesign {
     /// Number of controller inputs the gradients cover: 5 + 2n.
@@ -22,38 +32,91 @@ impl CompositeDesign {
         5 + 2 * self.n
     }
 
-    /// The constant gradients of T_slow (`computed_torque`) and of T_fast (`fast_torque` with
+    /// The exact gradients of T_slow (`computed_torque`) and of T_fast (`fast_torque` with
     /// t_bar = `computed_torque`, the chain through T_bar included) with respect to the inputs
-    /// (theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..n], delta_dot[1..n]).
-    /// Both laws are linear in the inputs, so these are their exact Jacobians at every input.
-    /// Allocation-free; writes the first 5 + 2n entries of each slice and panics if either is
-    /// shorter.
-    pub fn torque_gradients(&self, out_slow: &mut [f64], out_fast: &mut [f64]) {
+    /// (theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..n], delta_dot[1..n])
+    /// at the input vector `x` (which the paper's laws, being linear, do not read).
+    /// Allocation-free; writes the first 5 + 2n entries of each slice and panics if `x` or
+    /// either slice is shorter. Fails where `fast_torque` fails.
+    pub fn torque_gradients(
+        &self,
+        x: &[f64],
+        out_slow: &mut [f64],
+        out_fast: &mut [f64],
+    ) -> Result<(), QuasiSteadyError> {
         let n = self.n;
         let len = self.input_len();
         assert!(
-            out_slow.len() >= len && out_fast.len() >= len,
-            "the gradients need 5 + 2n = {len} entries"
+            out_slow.len() >= len && out_fast.len() >= len && x.len() >= len,
+            "the inputs and gradients need 5 + 2n = {len} entries"
         );
         let (out_slow, out_fast) = (&mut out_slow[..len], &mut out_fast[..len]);
         let (m11, k_p, k_v) = (self.m11, self.params.k_p, self.params.k_v);
-        out_slow[..5].copy_from_slice(&[m11 * k_p, m11 * k_v, m11, -m11 * k_p, -m11 * k_v]);
+        // d(M11 v) / dx, also the whole slow gradient without gravity.
+        let rigid = [m11 * k_p, m11 * k_v, m11, -m11 * k_p, -m11 * k_v];
+        out_slow[..5].copy_from_slice(&rigid);
         out_slow[5..].fill(0.0);
-        // d T_fast / d T_bar = sum_i k_pf_i g_i.
-        let through_t_bar: f64 = self
-            .k_pf
-            .iter()
-            .zip(&self.zeta_bar_gain)
-            .map(|(k, g)| k * g)
-            .sum();
-        for (f, s) in out_fast[..5].iter_mut().zip(&out_slow[..5]) {
-            *f = through_t_bar * s;
-        }
         for i in 0..n {
             let k_i = self.spring_constants[i];
             out_fast[5 + i] = -self.k_pf[i] * k_i;
             out_fast[5 + n + i] = -self.k_vf[i] * self.epsilon * k_i;
         }
+        if self.plant.is_paper() {
+            // d T_fast / d T_bar = sum_i k_pf_i g_i.
+            let through_t_bar: f64 = self
+                .k_pf
+                .iter()
+                .zip(&self.zeta_bar_gain)
+                .map(|(k, g)| k * g)
+                .sum();
+            for (f, s) in out_fast[..5].iter_mut().zip(&out_slow[..5]) {
+                *f = through_t_bar * s;
+            }
+            return Ok(());
+        }
+        let plant = &self.plant;
+        let (reference, state) = split_inputs(x, n);
+        let (theta, theta_dot) = (state.theta, state.theta_dot);
+        out_slow[3] += plant.gravity_torque_gradient(theta, state.delta, &mut out_slow[5..5 + n]);
+        // lambda = K_eff^-1 K_d k_pf; the terms of dK_eff need delta_bar too.
+        let mut lambda = [0.0; MAX_MODES];
+        for i in 0..n {
+            lambda[i] = self.spring_constants[i] * self.k_pf[i];
+        }
+        let (mut d_theta, mut d_theta_dot) = (0.0, 0.0);
+        if plant.stiffening {
+            let mut l = [0.0; MAX_MODES * MAX_MODES];
+            plant.factor_k_eff(&self.spring_constants, theta, theta_dot, &mut l)?;
+            cholesky_solve(n, &l, &mut lambda[..n]);
+            let mut delta_bar = [0.0; MAX_MODES];
+            let t_bar = self.computed_torque(reference, &state);
+            self.quasi_steady_deflection(t_bar, &state, &mut delta_bar)?;
+            let (lambda, delta_bar) = (&lambda[..n], &delta_bar[..n]);
+            d_theta_dot = 2.0 * theta_dot * plant.form(&plant.centrifugal, lambda, delta_bar);
+            d_theta =
+                plant.g * theta.cos() * plant.form(&plant.gravity_geometric, lambda, delta_bar);
+        } else {
+            for (l, k) in lambda[..n].iter_mut().zip(&self.spring_constants) {
+                *l /= k;
+            }
+        }
+        let lambda = &lambda[..n];
+        let through_r0: f64 = lambda
+            .iter()
+            .zip(&self.zeta_bar_gain)
+            .map(|(a, b)| a * b)
+            .sum();
+        let load: f64 = lambda
+            .iter()
+            .zip(&plant.gravity_delta)
+            .map(|(a, b)| a * b)
+            .sum();
+        for (f, r) in out_fast[..5].iter_mut().zip(&rigid) {
+            *f = through_r0 * r;
+        }
+        out_fast[3] += plant.g * theta.sin() * load + d_theta;
+        out_fast[4] += d_theta_dot;
+        Ok(())
     }
 }
 
@@ -74,8 +137,9 @@ mod tests {
     fn torques(d: &CompositeDesign, x: &[f64]) -> (f64, f64) {
         let (reference, state) = split_inputs(x, d.n);
         let slow = d.computed_torque(reference, &state);
-        let fast = d.fast_torque(slow, &state);
-        assert!((d.composite(reference, &state) - (slow + fast)).abs() <= 1e-12 * slow.abs());
+        let fast = d.fast_torque(slow, &state).unwrap();
+        let composite = d.composite(reference, &state).unwrap();
+        assert!((composite - (slow + fast)).abs() <= 1e-12 * slow.abs());
         (slow, fast)
     }
 
@@ -108,9 +172,9 @@ mod tests {
             assert_eq!(len, 5 + 2 * n);
             let mut slow = vec![f64::NAN; len];
             let mut fast = vec![f64::NAN; len];
-            d.torque_gradients(&mut slow, &mut fast);
             for k in 0..3 {
                 let x = inputs(n, k);
+                d.torque_gradients(&x, &mut slow, &mut fast).unwrap();
                 let mut fd_slow = vec![0.0; len];
                 let mut fd_fast = vec![0.0; len];
                 for i in 0..len {
@@ -142,10 +206,10 @@ mod tests {
             let mut slow = vec![0.0; len + 2];
             let mut fast = vec![0.0; len + 2];
             slow[len..].fill(9.0);
-            d.torque_gradients(&mut slow, &mut fast);
-            assert_eq!(slow[len..], [9.0, 9.0]);
             for k in 0..3 {
                 let x = inputs(d.n, k);
+                d.torque_gradients(&x, &mut slow, &mut fast).unwrap();
+                assert_eq!(slow[len..], [9.0, 9.0]);
                 let (ts, tf) = torques(&d, &x);
                 let dot = |g: &[f64]| -> (f64, f64) {
                     let terms = g.iter().zip(&x).map(|(g, x)| g * x);

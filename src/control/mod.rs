@@ -5,8 +5,10 @@ pub mod care;
 pub mod composite;
 pub mod eig;
 pub mod jacobian;
+pub mod plant_model;
 
 pub use care::{care, lqr, CareError, Lqr};
 pub use composite::{
     ArmMeasurement, CompositeDesign, ControlParams, DesignError, Reference, SingularPerturbation,
 };
+pub use plant_model::{PlantTerms, QuasiSteadyError};

@@ -113,7 +113,7 @@ impl ArmController {
         let slow = design.computed_torque(reference, &measured);
         let fast = match law {
             Law::ComputedTorque => 0.0,
-            Law::Composite => design.fast_torque(slow, &measured),
+            Law::Composite => design.fast_torque(slow, &measured).ok()?,
         };
         Some((slow + fast, slow, fast))
     }
@@ -249,7 +249,9 @@ impl Model for ArmController {
     fn output_directional(&self, vr: u32, _x: &[f64], _dx: &[f64], du: &[f64]) -> Option<f64> {
         let design = &self.designed.as_ref()?.design;
         let (mut slow, mut fast) = ([0.0; N_INPUTS], [0.0; N_INPUTS]);
-        design.torque_gradients(&mut slow, &mut fast);
+        design
+            .torque_gradients(&self.inputs, &mut slow, &mut fast)
+            .ok()?;
         let along = |g: &[f64]| g.iter().zip(du).map(|(g, d)| g * d).sum::<f64>();
         let fast_part = match self.law {
             Law::ComputedTorque => 0.0,
