@@ -440,3 +440,7 @@ impl CompositeDesign {
 #[cfg(test)]
 #[path = "composite_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "options_tests.rs"]
+mod options_tests;
