@@ -32,6 +32,10 @@ pub struct PlantTerms {
     pub stiffening: bool,
     pub centrifugal: Vec<f64>,
     pub gravity_geometric: Vec<f64>,
+    /// The hub rate at which K_d - theta_dot^2 (Mw - Kg) turns singular (infinite if never, or
+    /// without stiffening), for `QuasiSteadyError`: computed here so the error path does not
+    /// allocate either.
+    pub critical_rate: f64,
 }
 
 /// The quasi-steady deflection (15) does not exist at this state.
@@ -80,14 +84,20 @@ impl PlantTerms {
         let n = mats.n;
         let row_major = |m: &nalgebra::DMatrix<f64>| m.transpose().as_slice().to_vec();
         let stiffening = options.geometric_stiffening;
+        let centrifugal = &mats.mw - &mats.geometric;
         PlantTerms {
             n,
             g: options.g,
             gravity_theta: mats.gravity_theta,
             gravity_delta: mats.gravity_delta.clone(),
             stiffening,
+            critical_rate: if stiffening {
+                critical_rate(&mats.spring_constants(), &centrifugal)
+            } else {
+                f64::INFINITY
+            },
             centrifugal: if stiffening {
-                row_major(&(&mats.mw - &mats.geometric))
+                row_major(&centrifugal)
             } else {
                 Vec::new()
             },
@@ -173,26 +183,8 @@ impl PlantTerms {
             Err(QuasiSteadyError::BeamSoftened {
                 theta,
                 theta_dot,
-                critical_rate: self.critical_rate(spring_constants),
+                critical_rate: self.critical_rate,
             })
-        }
-    }
-
-    /// The smallest |theta_dot| at which K_d - theta_dot^2 (Mw - Kg) is singular, for the error
-    /// message only (it allocates; the hot path never reaches it).
-    fn critical_rate(&self, spring_constants: &[f64]) -> f64 {
-        let n = self.n;
-        let c = nalgebra::DMatrix::from_row_slice(n, n, &self.centrifugal);
-        // theta_dot^2 = 1 / lambda_max(K_d^-1/2 C K_d^-1/2).
-        let s = nalgebra::DMatrix::from_fn(n, n, |i, j| {
-            c[(i, j)] / (spring_constants[i] * spring_constants[j]).sqrt()
-        });
-        let s = (&s + s.transpose()) * 0.5;
-        let lambda = s.symmetric_eigenvalues().max();
-        if lambda > 0.0 {
-            (1.0 / lambda).sqrt()
-        } else {
-            f64::INFINITY
         }
     }
 
@@ -202,6 +194,22 @@ impl PlantTerms {
         for (i, yi) in y[..n].iter_mut().enumerate() {
             *yi = dot(&a[i * n..(i + 1) * n], x);
         }
+    }
+}
+
+/// The smallest |theta_dot| at which K_d - theta_dot^2 C is singular: theta_dot^2 =
+/// 1 / lambda_max(K_d^-1/2 C K_d^-1/2).
+fn critical_rate(spring_constants: &[f64], c: &nalgebra::DMatrix<f64>) -> f64 {
+    let n = spring_constants.len();
+    let s = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+        c[(i, j)] / (spring_constants[i] * spring_constants[j]).sqrt()
+    });
+    let s = (&s + s.transpose()) * 0.5;
+    let lambda = s.symmetric_eigenvalues().max();
+    if lambda > 0.0 {
+        (1.0 / lambda).sqrt()
+    } else {
+        f64::INFINITY
     }
 }
 
@@ -248,5 +256,38 @@ pub fn cholesky_solve(n: usize, l: &[f64; MAX_MODES * MAX_MODES], b: &mut [f64])
             s -= l[k * n + i] * b[k];
         }
         b[i] = s / l[i * n + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// K_d - w^2 C with C = I is singular first at w^2 = min k_i.
+    #[test]
+    fn critical_rate_is_where_the_spun_stiffness_turns_singular() {
+        let c = DMatrix::identity(2, 2);
+        assert!((critical_rate(&[9.0, 4.0], &c) - 2.0).abs() < 1e-15);
+        assert_eq!(critical_rate(&[9.0, 4.0], &(-c)), f64::INFINITY);
+    }
+
+    #[test]
+    fn stack_cholesky_solves_like_nalgebra() {
+        let n = 4;
+        let a = DMatrix::from_fn(n, n, |i, j| 1.0 / (1.0 + i as f64 + j as f64))
+            + DMatrix::identity(n, n);
+        let b = DVector::from_fn(n, |i, _| (i as f64).sin() + 0.3);
+        let mut l = [0.0; MAX_MODES * MAX_MODES];
+        l[..n * n].copy_from_slice(a.transpose().as_slice());
+        assert!(cholesky_in_place(n, &mut l));
+        let mut x = b.as_slice().to_vec();
+        cholesky_solve(n, &l, &mut x);
+        let want = a.clone().cholesky().unwrap().solve(&b);
+        for (x, w) in x.iter().zip(want.iter()) {
+            assert!((x - w).abs() < 1e-14, "{x} vs {w}");
+        }
+        l[..n * n].copy_from_slice((-a).transpose().as_slice());
+        assert!(!cholesky_in_place(n, &mut l));
     }
 }
