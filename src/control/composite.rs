@@ -9,8 +9,9 @@
 //! gravity is compensated by the slow law and loads the quasi-steady deflection, modal damping
 //! enters the boundary-layer system (19) the LQR is designed on, and geometric stiffening makes
 //! the quasi-steady deflection that of the rotating beam at the measured hub rate. The LQR is
-//! designed at rest (theta_dot = 0, where stiffening vanishes; theta-independent without gravity's
-//! geometric stiffness, which is dropped there).
+//! designed at rest and without gravity's geometric stiffness (theta_dot = 0 and the Gg term
+//! dropped), so the gains stay constants; the stiffness changes reach the law through the
+//! quasi-steady deflection, which is evaluated at the measured state.
 
 use super::care::{lqr, CareError};
 use super::plant_model::{cholesky_solve, PlantTerms, QuasiSteadyError};
@@ -412,6 +413,19 @@ impl CompositeDesign {
         state: &ArmMeasurement,
         out: &mut [f64],
     ) -> Result<(), QuasiSteadyError> {
+        let mut l = [0.0; MAX_MODES * MAX_MODES];
+        self.quasi_steady_factored(t_bar, state, out, &mut l)
+    }
+
+    /// `quasi_steady_deflection`, leaving K_eff's Cholesky factor in `l` (with stiffening) for
+    /// the gradient's adjoint solve.
+    pub(crate) fn quasi_steady_factored(
+        &self,
+        t_bar: f64,
+        state: &ArmMeasurement,
+        out: &mut [f64],
+        l: &mut [f64; MAX_MODES * MAX_MODES],
+    ) -> Result<(), QuasiSteadyError> {
         let n = self.n;
         let out = &mut out[..n];
         let plant = &self.plant;
@@ -425,9 +439,8 @@ impl CompositeDesign {
             *o = self.zeta_bar_gain[i] * r0 - g_cos * plant.gravity_delta[i];
         }
         if plant.stiffening {
-            let mut l = [0.0; MAX_MODES * MAX_MODES];
-            plant.factor_k_eff(&self.spring_constants, state.theta, state.theta_dot, &mut l)?;
-            cholesky_solve(n, &l, out);
+            plant.factor_k_eff(&self.spring_constants, state.theta, state.theta_dot, l)?;
+            cholesky_solve(n, l, out);
         } else {
             for (o, k) in out.iter_mut().zip(&self.spring_constants) {
                 *o /= k;
@@ -444,3 +457,7 @@ mod tests;
 #[cfg(test)]
 #[path = "options_tests.rs"]
 mod options_tests;
+
+#[cfg(test)]
+#[path = "default_bits_tests.rs"]
+mod default_bits_tests;

@@ -86,11 +86,10 @@ impl CompositeDesign {
         let (mut d_theta, mut d_theta_dot) = (0.0, 0.0);
         if plant.stiffening {
             let mut l = [0.0; MAX_MODES * MAX_MODES];
-            plant.factor_k_eff(&self.spring_constants, theta, theta_dot, &mut l)?;
-            cholesky_solve(n, &l, &mut lambda[..n]);
             let mut delta_bar = [0.0; MAX_MODES];
             let t_bar = self.computed_torque(reference, &state);
-            self.quasi_steady_deflection(t_bar, &state, &mut delta_bar)?;
+            self.quasi_steady_factored(t_bar, &state, &mut delta_bar, &mut l)?;
+            cholesky_solve(n, &l, &mut lambda[..n]);
             let (lambda, delta_bar) = (&lambda[..n], &delta_bar[..n]);
             d_theta_dot = 2.0 * theta_dot * plant.form(&plant.centrifugal, lambda, delta_bar);
             d_theta =
