@@ -164,9 +164,9 @@ impl SingularPerturbation {
 
     /// With the damping force -C delta' in r_e: zeta = K_d delta and zeta' = eta2 / epsilon turn
     /// it into -K_d H22 C K_d^-1 eta2 / epsilon in zeta'' = k d(eta2)/d(tau); dividing by k
-    /// leaves -k_tilde H22 C K_d^-1 / epsilon. Unlike the stiffness, damping does not scale
-    /// with 1/mu, so this block is O(epsilon) relative to the others: it stays, exact, rather
-    /// than being dropped as a slow term.
+    /// leaves -k_tilde H22 C K_d^-1 / epsilon. C ~ 2 zeta omega Mee and K_d ~ omega^2 Mee make
+    /// it ~ 2 zeta (epsilon omega): the same order in epsilon as the stiffness block's fast
+    /// frequency epsilon omega, so it belongs in the boundary layer, not in the slow model.
     pub fn with_damping(
         mats: &ArmMatrices,
         damping: Option<&DMatrix<f64>>,

@@ -95,9 +95,8 @@ impl CompositeDesign {
             d_theta =
                 plant.g * theta.cos() * plant.form(&plant.gravity_geometric, lambda, delta_bar);
         } else {
-            for (l, k) in lambda[..n].iter_mut().zip(&self.spring_constants) {
-                *l /= k;
-            }
+            // K_eff = K_d: lambda = k_pf.
+            lambda[..n].copy_from_slice(&self.k_pf);
         }
         let lambda = &lambda[..n];
         let through_r0: f64 = lambda

@@ -187,14 +187,6 @@ impl PlantTerms {
             })
         }
     }
-
-    /// y = A x for one of this model's row-major n x n matrices.
-    pub fn mat_vec(&self, a: &[f64], x: &[f64], y: &mut [f64]) {
-        let n = self.n;
-        for (i, yi) in y[..n].iter_mut().enumerate() {
-            *yi = dot(&a[i * n..(i + 1) * n], x);
-        }
-    }
 }
 
 /// The smallest |theta_dot| at which K_d - theta_dot^2 C is singular: theta_dot^2 =
