@@ -53,6 +53,7 @@
     <Unit name="rad/s2"><BaseUnit s="-2" rad="1"/></Unit>
     <Unit name="1/s"><BaseUnit s="-1"/></Unit>
     <Unit name="1/s2"><BaseUnit s="-2"/></Unit>
+    <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
   </UnitDefinitions>
 
 
@@ -135,6 +136,16 @@
       <Real unit="rad/s"/></ScalarVariable>
     <!-- 34 --><ScalarVariable name="fast_pole_max" valueReference="207" causality="calculatedParameter" variability="tunable" initial="calculated" description="Magnitude of the fastest closed-loop pole of the boundary layer, in real time">
       <Real unit="rad/s"/></ScalarVariable>
+    <!-- 35 --><ScalarVariable name="g" valueReference="118" causality="parameter" variability="fixed" description="Plant model: gravity in the plane of motion (0: horizontal, the paper's); nonzero: the slow law compensates the weight and the quasi-steady deflection includes the sag">
+      <Real unit="m/s2" start="0"/></ScalarVariable>
+    <!-- 36 --><ScalarVariable name="geometric_stiffening" valueReference="119" causality="parameter" variability="fixed" description="Plant model: the rotating beam's stiffening; true: the quasi-steady deflection uses the stiffness at the measured hub rate">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- 37 --><ScalarVariable name="zeta[1]" valueReference="120" causality="parameter" variability="fixed" description="Plant model: modal damping ratio of the first clamped mode, >= 0; the fast design includes it">
+      <Real start="0" min="0"/></ScalarVariable>
+    <!-- 38 --><ScalarVariable name="zeta[2]" valueReference="121" causality="parameter" variability="fixed" description="Plant model: modal damping ratio of the second clamped mode, >= 0">
+      <Real start="0" min="0"/></ScalarVariable>
+    <!-- 39 --><ScalarVariable name="mode_shapes" valueReference="122" causality="parameter" variability="fixed" description="Plant model: mode eigenvalues in use: 1 = given (a[j] as set); 2 = payload (the clamped-free roots with the tip mass and inertia set), as the plant's parameter of the same name">
+      <Integer start="1" min="1" max="2"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

@@ -59,6 +59,12 @@ pub trait Model: Send {
         None
     }
 
+    /// Why `get_real` has no value for `vr` in the present state and inputs, when the reason
+    /// is not the parameters (`prepare` reports those): the FMI layer logs it.
+    fn why_unavailable(&mut self, _vr: u32) -> Option<String> {
+        None
+    }
+
     /// Whether exit_initialization has run (a restored FMU state must agree with its phase).
     fn is_initialized(&self) -> bool;
 

@@ -142,15 +142,28 @@ fn the_interfaces_connect_by_name() {
     for v in INTERFACE
         .variables
         .iter()
-        .filter(|v| v.name.starts_with(['J', 'm', 'L', 'E', 'a']))
+        .filter(|v| v.causality == Causality::Parameter)
     {
-        if v.causality != Causality::Parameter {
+        // Every parameter but the laws' own is the plant's, under its name, type and default.
+        if ["law", "k_p", "k_v", "q", "r"].contains(&v.name) {
             continue;
         }
         let p = flexible_arm::INTERFACE
             .by_name(v.name)
             .unwrap_or_else(|| panic!("the plant has no {}", v.name));
-        assert_eq!(p.start, v.start, "{}", v.name);
+        assert_eq!((p.start, p.ty), (v.start, v.ty), "{}", v.name);
+    }
+    for name in [
+        "g",
+        "geometric_stiffening",
+        "zeta[1]",
+        "zeta[2]",
+        "mode_shapes",
+    ] {
+        assert!(
+            INTERFACE.by_name(name).is_some(),
+            "the controller follows {name}"
+        );
     }
     for name in [
         "theta",
@@ -188,6 +201,7 @@ fn every_variable_is_reachable() {
     for v in INTERFACE.variables {
         let status = match v.ty.base() {
             flexarm_fmu::interface::BaseType::Real => fmi2GetReal(fmu.c, &v.vr, 1, &mut 0.0),
+            flexarm_fmu::interface::BaseType::Boolean => fmi2GetBoolean(fmu.c, &v.vr, 1, &mut 0),
             _ => fmi2GetInteger(fmu.c, &v.vr, 1, &mut 0),
         };
         assert_eq!(status, OK, "{}: {:?}", v.name, fmu.messages());

@@ -90,11 +90,24 @@ const CONTROLLER_OUT: [u32; 3] = [
     arm_controller::vr::TORQUE_FAST,
 ];
 
-fn closed_loop_allocations(j_h: f64, law: i32, h: f64, steps: usize) -> u64 {
+fn closed_loop_allocations(j_h: f64, law: i32, h: f64, steps: usize, options: bool) -> u64 {
     let plant = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
     let controller = Fmu::instantiate(arm_controller::INTERFACE.guid).unwrap();
     assert_eq!(plant.set_real(flexible_arm::vr::J_H, j_h), OK);
     assert_eq!(controller.set_real(arm_controller::vr::J_H, j_h), OK);
+    if options {
+        // Gravity, damping and stiffening in both: the controller's nonlinear law and its
+        // rotating-stiffness solve run on every torque read.
+        use {arm_controller::vr as c, flexible_arm::vr as p};
+        for (fmu, g, zeta, stiffening) in [
+            (&plant, p::G, p::ZETA_1, p::GEOMETRIC_STIFFENING),
+            (&controller, c::G, c::ZETA_1, c::GEOMETRIC_STIFFENING),
+        ] {
+            assert_eq!(fmu.set_real(g, 9.81), OK);
+            assert_eq!(fmu.set_real(zeta, 0.02), OK);
+            assert_eq!(common::fmi2SetBoolean(fmu.c, &stiffening, 1, &1), OK);
+        }
+    }
     assert_eq!(controller.set_integer(arm_controller::vr::LAW, law), OK);
     plant.initialize();
     controller.initialize();
@@ -144,16 +157,17 @@ fn closed_loop_allocations(j_h: f64, law: i32, h: f64, steps: usize) -> u64 {
 
 #[test]
 fn closed_loop_steps_allocate_nothing() {
-    for (j_h, law, h) in [
-        (2.0, 1, 1e-3),
-        (2.0, 2, 1e-3),
-        (0.0, 1, 2e-4),
-        (0.0, 2, 2e-6),
+    for (j_h, law, h, options) in [
+        (2.0, 1, 1e-3, false),
+        (2.0, 2, 1e-3, false),
+        (0.0, 1, 2e-4, false),
+        (0.0, 2, 2e-6, false),
+        (2.0, 2, 1e-3, true),
     ] {
         assert_eq!(
-            closed_loop_allocations(j_h, law, h, 5_000),
+            closed_loop_allocations(j_h, law, h, 5_000, options),
             0,
-            "J_h = {j_h}, law = {law}, h = {h}"
+            "J_h = {j_h}, law = {law}, h = {h}, options {options}"
         );
     }
 }

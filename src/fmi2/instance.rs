@@ -541,7 +541,16 @@ impl Instance {
     fn unavailable(&mut self, f: Func, v: &Variable) -> Status {
         let why = match self.model.prepare() {
             Err(why) => why,
-            Ok(()) => format!("no value in state {}", self.state.name()),
+            Ok(()) => match self.model.why_unavailable(v.vr) {
+                // The inputs or the state, not the parameters: like a value out of range, the
+                // importer may go on from elsewhere (2.1.3), so fmi2Discard.
+                Some(why) => {
+                    let message = format!("{}: {} is not available: {why}", f.name(), v.name);
+                    self.report(Status::Discard, &message);
+                    return Status::Discard;
+                }
+                None => format!("no value in state {}", self.state.name()),
+            },
         };
         self.fail(f, &format!("{} is not available: {why}", v.name))
     }

@@ -1,9 +1,11 @@
 //! The ArmController FMU's model: the paper's two laws as a direct-feedthrough block without
-//! states. The torque is a pure (linear) function of the inputs, evaluated when it is read, so a
-//! master can set the plant's outputs and read the torque at the same communication point; its
-//! gradient (`control::jacobian`) is the exact directional derivative.
+//! states. The torque is a pure function of the inputs (linear without the plant options),
+//! evaluated when it is read, so a master can set the plant's outputs and read the torque at the
+//! same communication point; its gradient (`control::jacobian`) is the exact directional
+//! derivative. The plant options it follows (gravity, damping, stiffening, the mode shapes) carry
+//! the plant's names and defaults.
 
-use crate::arm::{ArmMatrices, ArmParams};
+use crate::arm::{ArmMatrices, ArmParams, PhysicsOptions};
 use crate::control::composite::{split_inputs, CompositeDesign, ControlParams};
 use crate::interface::arm_controller::vr;
 use crate::interface::{BaseType, Interface};
@@ -48,6 +50,10 @@ pub struct ArmController {
     law: Law,
     gains: ControlParams,
     plant: ArmParams,
+    /// The plant options the design and the laws follow (see `CompositeDesign::with_options`).
+    options: PhysicsOptions,
+    /// `mode_shapes` = payload: the a_j from the frequency equation, as the plant does.
+    payload_modes: bool,
     /// theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..], delta_dot[1..]:
     /// `Interface::inputs` in order.
     inputs: Vec<f64>,
@@ -84,6 +90,11 @@ impl ArmController {
                 a: vec![0.0; interface.modes],
                 ..ArmParams::paper()
             },
+            options: PhysicsOptions {
+                zeta: vec![0.0; interface.modes],
+                ..PhysicsOptions::default()
+            },
+            payload_modes: false,
             inputs: vec![0.0; interface.inputs.len()],
             designed: None,
             initialized: false,
@@ -97,8 +108,10 @@ impl ArmController {
     fn design(&mut self) -> Result<&Designed, String> {
         if self.designed.is_none() {
             self.plant.validate().map_err(|e| e.0)?;
-            let mats = ArmMatrices::new(&self.plant);
-            let design = CompositeDesign::new(&mats, &self.gains).map_err(|e| e.to_string())?;
+            let plant = super::with_mode_shapes(&self.plant, self.payload_modes);
+            let mats = ArmMatrices::new(&plant);
+            let design = CompositeDesign::with_options(&mats, &self.gains, &self.options)
+                .map_err(|e| e.to_string())?;
             let fast_pole_max = design
                 .fast_eigenvalues
                 .iter()
@@ -114,18 +127,20 @@ impl ArmController {
         Ok(self.designed.as_ref().unwrap())
     }
 
-    /// (torque, slow part, fast part) for the current inputs.
-    fn torques(&mut self) -> Option<(f64, f64, f64)> {
+    /// (torque, slow part, fast part) for the current inputs, or why the law has none there.
+    fn torques(&mut self) -> Result<(f64, f64, f64), String> {
         let law = self.law;
-        self.design().ok()?;
-        let design = &self.designed.as_ref()?.design;
+        self.design()?;
+        let design = &self.designed.as_ref().expect("designed above").design;
         let (reference, measured) = split_inputs(&self.inputs, self.interface.modes);
         let slow = design.computed_torque(reference, &measured);
         let fast = match law {
             Law::ComputedTorque => 0.0,
-            Law::Composite => design.fast_torque(slow, &measured).ok()?,
+            Law::Composite => design
+                .fast_torque(slow, &measured)
+                .map_err(|e| e.to_string())?,
         };
-        Some((slow + fast, slow, fast))
+        Ok((slow + fast, slow, fast))
     }
 
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
@@ -135,9 +150,14 @@ impl ArmController {
             vr::K_V => Some(&mut g.k_v),
             vr::Q => Some(&mut g.q),
             vr::R => Some(&mut g.r),
-            _ => self
-                .plant
-                .named_mut(self.interface.find(BaseType::Real, vr)?.name),
+            vr::G => Some(&mut self.options.g),
+            _ => {
+                let name = self.interface.find(BaseType::Real, vr)?.name;
+                match crate::interface::indexed(name) {
+                    Some(("zeta", j)) => self.options.zeta.get_mut(j),
+                    _ => self.plant.named_mut(name),
+                }
+            }
         }
     }
 
@@ -166,9 +186,9 @@ impl Model for ArmController {
             return Some(self.inputs[i]);
         }
         match vr {
-            vr::TORQUE => self.torques().map(|t| t.0),
-            vr::TORQUE_SLOW => self.torques().map(|t| t.1),
-            vr::TORQUE_FAST => self.torques().map(|t| t.2),
+            vr::TORQUE => self.torques().ok().map(|t| t.0),
+            vr::TORQUE_SLOW => self.torques().ok().map(|t| t.1),
+            vr::TORQUE_FAST => self.torques().ok().map(|t| t.2),
             _ => self
                 .parameter(vr)
                 .map(|p| *p)
@@ -200,8 +220,10 @@ impl Model for ArmController {
             vr::K_P | vr::K_V | vr::Q | vr::R => Err(Rejection::Error(format!(
                 "parameter {name} = {value} must be finite"
             ))),
-            // The plant's parameters: the same ranges as the plant FMU's.
-            _ => ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0)),
+            // The plant's parameters and options: the same ranges as the plant FMU's.
+            _ => super::check_option(name, value).unwrap_or_else(|| {
+                ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0))
+            }),
         }
     }
 
@@ -229,16 +251,51 @@ impl Model for ArmController {
     }
 
     fn get_integer(&mut self, vr: u32) -> Option<i32> {
-        (vr == vr::LAW).then(|| self.law.to_fmi())
+        match vr {
+            vr::LAW => Some(self.law.to_fmi()),
+            vr::MODE_SHAPES => Some(1 + self.payload_modes as i32),
+            _ => None,
+        }
     }
 
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
-        law_item(vr, value).map(|_| ())
+        match vr {
+            vr::MODE_SHAPES => super::mode_shapes_item(vr, vr::MODE_SHAPES, value).map(|_| ()),
+            _ => law_item(vr, value).map(|_| ()),
+        }
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
-        self.law = law_item(vr, value)?;
+        match vr {
+            vr::MODE_SHAPES => {
+                self.payload_modes = super::mode_shapes_item(vr, vr::MODE_SHAPES, value)?;
+                self.designed = None;
+            }
+            _ => self.law = law_item(vr, value)?,
+        }
         Ok(())
+    }
+
+    fn get_boolean(&mut self, vr: u32) -> Option<bool> {
+        (vr == vr::GEOMETRIC_STIFFENING).then_some(self.options.geometric_stiffening)
+    }
+
+    fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), Rejection> {
+        if vr != vr::GEOMETRIC_STIFFENING {
+            return Err(Rejection::Error(format!(
+                "value reference {vr} is not settable"
+            )));
+        }
+        self.options.geometric_stiffening = value;
+        self.designed = None;
+        Ok(())
+    }
+
+    fn why_unavailable(&mut self, vr: u32) -> Option<String> {
+        match vr {
+            vr::TORQUE | vr::TORQUE_SLOW | vr::TORQUE_FAST => self.torques().err(),
+            _ => None,
+        }
     }
 
     fn start_states(&self, _x: &mut [f64]) {}
@@ -292,6 +349,10 @@ impl Model for ArmController {
         }
         self.plant.save(w);
         w.f64s(&self.inputs);
+        w.u8(self.options.geometric_stiffening as u8);
+        w.f64(self.options.g);
+        w.f64s(&self.options.zeta);
+        w.u8(self.payload_modes as u8);
         w.u8(self.initialized as u8);
     }
 
@@ -309,6 +370,19 @@ impl Model for ArmController {
         if !fresh.inputs.iter().all(|v| v.is_finite()) {
             return Err(ReadError("the state holds non-finite inputs".into()));
         }
+        let flag = |r: &mut Reader, name: &str| match r.u8()? {
+            0 => Ok(false),
+            1 => Ok(true),
+            other => Err(ReadError(format!("{name} tag {other}"))),
+        };
+        fresh.options.geometric_stiffening = flag(r, "geometric_stiffening")?;
+        fresh.options.g = r.f64()?;
+        fresh.options.zeta = r.f64s_exact(self.interface.modes)?;
+        fresh.payload_modes = flag(r, "mode_shapes")?;
+        fresh
+            .options
+            .validate(self.interface.modes)
+            .map_err(|e| ReadError(format!("options of the state: {}", e.0)))?;
         match r.u8()? {
             0 => {}
             1 => fresh

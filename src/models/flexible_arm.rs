@@ -2,7 +2,6 @@
 //! and exposes the equations of motion (`arm::dynamics`) and their exact Jacobian
 //! (`arm::jacobian`) to the FMI layer, which owns the state and integrates it.
 
-use crate::arm::frequency::payload_eigenvalues;
 use crate::arm::jacobian::ArmOutput;
 use crate::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
 use crate::interface::flexible_arm::vr;
@@ -123,23 +122,6 @@ impl FlexibleArm {
 /// exceeds this share of the arm's kinetic and elastic energy.
 const SPURIOUS_SHARE: f64 = 0.01;
 
-/// `mode_shapes`: 1 = given, 2 = payload (true).
-fn shapes_item(vr: u32, value: i32) -> Result<bool, Rejection> {
-    let parse = |v: i32| match v {
-        1 => Some(false),
-        2 => Some(true),
-        _ => None,
-    };
-    option_item(
-        vr,
-        vr::MODE_SHAPES,
-        value,
-        parse,
-        "mode_shapes",
-        "1 = given, 2 = payload",
-    )
-}
-
 fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
     let items = "1 = paper, 2 = full";
     option_item(vr, vr::MODEL, value, ModelVariant::from_fmi, "model", items)
@@ -196,21 +178,18 @@ impl Model for FlexibleArm {
             .find(BaseType::Real, vr)
             .map_or("?", |v| v.name);
         let free = name.starts_with("delta_start[") || name.starts_with("delta_dot_start[");
+        if let Some(rule) = super::check_option(name, value) {
+            return rule;
+        }
         match vr {
-            _ if (free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START | vr::G))
+            _ if (free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START))
                 && value.is_finite() =>
             {
                 Ok(())
             }
-            _ if free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START | vr::G) => Err(
+            _ if free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START) => Err(
                 Rejection::Error(format!("parameter {name} = {value} must be finite")),
             ),
-            _ if name.starts_with("zeta[") => match value.is_finite() && value >= 0.0 {
-                true => Ok(()),
-                false => Err(Rejection::Error(format!(
-                    "parameter {name} = {value} must be finite and >= 0"
-                ))),
-            },
             _ => ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0)),
         }
     }
@@ -257,14 +236,16 @@ impl Model for FlexibleArm {
 
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
         match vr {
-            vr::MODE_SHAPES => shapes_item(vr, value).map(|_| ()),
+            vr::MODE_SHAPES => super::mode_shapes_item(vr, vr::MODE_SHAPES, value).map(|_| ()),
             _ => variant_item(vr, value).map(|_| ()),
         }
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
         match vr {
-            vr::MODE_SHAPES => self.payload_modes = shapes_item(vr, value)?,
+            vr::MODE_SHAPES => {
+                self.payload_modes = super::mode_shapes_item(vr, vr::MODE_SHAPES, value)?
+            }
             _ => self.variant = variant_item(vr, value)?,
         }
         self.dynamics = None;
@@ -293,10 +274,7 @@ impl Model for FlexibleArm {
     fn prepare(&mut self) -> Result<(), String> {
         if self.dynamics.is_none() {
             self.params.validate().map_err(|e| e.0)?;
-            let mut params = self.params.clone();
-            if self.payload_modes {
-                params.a = payload_eigenvalues(&params, self.n());
-            }
+            let params = super::with_mode_shapes(&self.params, self.payload_modes);
             let mats = ArmMatrices::new(&params);
             let diagonal = self.variant == ModelVariant::Paper;
             let free = mats.free_frequencies(diagonal)[1..].to_vec();

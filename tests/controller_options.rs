@@ -1,0 +1,183 @@
+//! The controller FMU following the plant options (gravity, damping, stiffening, mode shapes),
+//! through the exported C functions, in closed loop with the plant FMU: the gravity-compensated
+//! law holds the arm where the reference says, the options reach the design, a state where the
+//! stiffened law has no quasi-steady deflection is an error that names the rule, and the torque's
+//! directional derivatives, no longer constant, match central differences.
+
+mod common;
+
+use common::*;
+use flexarm_fmu::interface::{arm_controller, flexible_arm};
+use std::f64::consts::FRAC_PI_2;
+
+use arm_controller::vr as c;
+use flexible_arm::vr as p;
+
+const MEASURED: [(u32, u32); 6] = [
+    (p::THETA, c::THETA),
+    (p::THETA_DOT, c::THETA_DOT),
+    (p::DELTA_1, c::DELTA_1),
+    (p::DELTA_2, c::DELTA_2),
+    (p::DELTA_DOT_1, c::DELTA_DOT_1),
+    (p::DELTA_DOT_2, c::DELTA_DOT_2),
+];
+
+fn set_bool(fmu: &Fmu, vr: u32, value: bool) {
+    assert_eq!(fmi2SetBoolean(fmu.c, &vr, 1, &(value as i32)), OK);
+}
+
+/// Plant and composite controller at 1 ms for `seconds`, the reference `theta_ref` held, gravity
+/// `g_plant` in the plant and `g_controller` in the controller; the hub angle at the end.
+fn hold(model: i32, theta_ref: f64, g_plant: f64, g_controller: f64, seconds: f64) -> f64 {
+    let plant = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
+    let controller = Fmu::instantiate(arm_controller::INTERFACE.guid).unwrap();
+    assert_eq!(plant.set_integer(p::MODEL, model), OK);
+    assert_eq!(plant.set_real(p::G, g_plant), OK);
+    assert_eq!(plant.set_real(p::THETA_START, theta_ref), OK);
+    assert_eq!(controller.set_real(c::G, g_controller), OK);
+    plant.initialize();
+    controller.initialize();
+    assert_eq!(controller.set_real(c::THETA_REF, theta_ref), OK);
+    let h = 1e-3;
+    for k in 0..(seconds / h).round() as usize {
+        for (from, to) in MEASURED {
+            assert_eq!(controller.set_real(to, plant.get_real(from)), OK);
+        }
+        assert_eq!(
+            plant.set_real(p::TORQUE, controller.get_real(c::TORQUE)),
+            OK
+        );
+        assert_eq!(plant.step(k as f64 * h, h), OK, "{:?}", plant.messages());
+        assert_eq!(controller.step(k as f64 * h, h), OK);
+    }
+    plant.get_real(p::THETA)
+}
+
+/// In a vertical plane the compensated law holds the arm at the reference: exactly on the
+/// paper's equations (the controller's model), and on the full ones up to the offset the
+/// controller's diagonal K leaves (3.392e-4 rad above 0.5 rad, derived in
+/// src/control/options_tests.rs). Without compensation the weight pulls the arm 0.138 rad down.
+#[test]
+fn the_compensated_law_holds_the_arm_against_gravity() {
+    let theta_ref = 0.5;
+    let paper = hold(1, theta_ref, 9.81, 9.81, 10.0);
+    let full = hold(2, theta_ref, 9.81, 9.81, 10.0);
+    let uncompensated = hold(1, theta_ref, 9.81, 0.0, 10.0);
+    eprintln!(
+        "errors: paper {:e}, full {:e}, uncompensated {:e}",
+        paper - theta_ref,
+        full - theta_ref,
+        uncompensated - theta_ref
+    );
+    assert!((paper - theta_ref).abs() < 1e-8, "{paper}");
+    assert!((full - theta_ref - 3.392e-4).abs() < 1e-6, "{full}");
+    assert!(
+        (uncompensated - theta_ref + 0.13845).abs() < 1e-4,
+        "{uncompensated}"
+    );
+    // Horizontal, as in the paper: nothing to compensate, the same law as before.
+    assert!((hold(1, FRAC_PI_2, 0.0, 0.0, 5.0) - FRAC_PI_2).abs() < 1e-5);
+}
+
+/// The options reach the design: damping changes the fast gains, payload mode shapes the
+/// plant frequencies the controller reports (the same as the plant's), stiffening none of the
+/// design at rest.
+#[test]
+fn the_options_reach_the_design() {
+    let design = |setup: &dyn Fn(&Fmu)| -> Vec<f64> {
+        let fmu = Fmu::instantiate(arm_controller::INTERFACE.guid).unwrap();
+        setup(&fmu);
+        fmu.initialize();
+        fmu.reals(&[
+            c::K_PF_1,
+            c::K_PF_2,
+            c::K_VF_1,
+            c::K_VF_2,
+            c::OMEGA_CLAMPED_1,
+            c::OMEGA_CLAMPED_2,
+        ])
+    };
+    let plain = design(&|_| {});
+    let damped = design(&|f| {
+        assert_eq!(f.set_real(c::ZETA_1, 0.05), OK);
+        assert_eq!(f.set_real(c::ZETA_2, 0.05), OK);
+    });
+    assert_ne!(plain[..4], damped[..4]);
+    assert_eq!(plain[4..], damped[4..]);
+    let stiffened = design(&|f| set_bool(f, c::GEOMETRIC_STIFFENING, true));
+    assert_eq!(plain, stiffened);
+
+    let payload = design(&|f| assert_eq!(f.set_integer(c::MODE_SHAPES, 2), OK));
+    let plant = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
+    assert_eq!(plant.set_integer(p::MODE_SHAPES, 2), OK);
+    assert_eq!(plant.set_integer(p::MODEL, 1), OK);
+    plant.initialize();
+    let omega = plant.reals(&[p::OMEGA_CLAMPED_1, p::OMEGA_CLAMPED_2]);
+    assert_eq!(payload[4..], omega[..]);
+    assert_ne!(payload[4..], plain[4..]);
+}
+
+/// With stiffening and gravity, a beam too soft to stand upright under its payload has no
+/// quasi-steady deflection there: reading the torque is fmi2Discard naming the rule (the
+/// measured state, not the parameters, is to blame), and the instance goes on once the arm
+/// hangs down.
+#[test]
+fn no_quasi_steady_deflection_is_an_error_that_names_the_rule() {
+    let fmu = Fmu::instantiate(arm_controller::INTERFACE.guid).unwrap();
+    set_bool(&fmu, c::GEOMETRIC_STIFFENING, true);
+    assert_eq!(fmu.set_real(c::G, 9.81), OK);
+    assert_eq!(fmu.set_real(c::EI, 0.5), OK);
+    fmu.initialize();
+    assert_eq!(fmu.set_real(c::THETA, FRAC_PI_2), OK);
+    let mut torque = 0.0;
+    assert_eq!(fmi2GetReal(fmu.c, &c::TORQUE, 1, &mut torque), DISCARD);
+    let message = fmu.last_message();
+    assert!(
+        message.contains("torque is not available") && message.contains("not positive definite"),
+        "{message}"
+    );
+    assert_eq!(fmu.set_real(c::THETA, -FRAC_PI_2), OK);
+    assert!(fmu.get_real(c::TORQUE).is_finite());
+    assert_eq!(fmu.step(0.0, 1e-3), OK);
+}
+
+/// With gravity and stiffening the torque depends on theta (cos, sin) and theta_dot (the
+/// rotating stiffness): its exact directional derivatives against central differences.
+#[test]
+fn the_torque_derivatives_with_options_match_central_differences() {
+    let inputs = arm_controller::INPUTS;
+    let mut rng = Rng(3);
+    for fmu_type in [0, 1] {
+        let fmu = Fmu::instantiate_with("ctl", fmu_type, arm_controller::INTERFACE.guid).unwrap();
+        set_bool(&fmu, c::GEOMETRIC_STIFFENING, true);
+        assert_eq!(fmu.set_real(c::G, 9.81), OK);
+        assert_eq!(fmu.set_real(c::ZETA_1, 0.02), OK);
+        if fmu_type == 0 {
+            fmu.start_continuous_time();
+        } else {
+            fmu.initialize();
+        }
+        for _ in 0..5 {
+            let scale = [1.0, 1.0, 1.0, 2.0, 10.0, 1e-3, 1e-3, 1e-2, 1e-2];
+            let u: Vec<f64> = scale.iter().map(|s| rng.sym(*s)).collect();
+            let torque_at = |u: &[f64]| {
+                assert_eq!(fmi2SetReal(fmu.c, inputs.as_ptr(), u.len(), u.as_ptr()), OK);
+                fmu.get_real(c::TORQUE)
+            };
+            for (k, &known) in inputs.iter().enumerate() {
+                let step = 1e-6 * scale[k];
+                let (mut up, mut down) = (u.clone(), u.clone());
+                up[k] += step;
+                down[k] -= step;
+                let fd = (torque_at(&up) - torque_at(&down)) / (2.0 * step);
+                torque_at(&u);
+                let exact = fmu.directional(&[c::TORQUE], &[known], &[1.0])[0];
+                let size = exact.abs().max(1e-3 / scale[k]);
+                assert!(
+                    (exact - fd).abs() <= 1e-6 * size,
+                    "type {fmu_type}, input {k}: {exact} vs {fd}"
+                );
+            }
+        }
+    }
+}
