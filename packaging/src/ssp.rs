@@ -95,7 +95,7 @@ fn names(interface: &Interface, causality: Causality) -> Vec<&'static str> {
 fn shared_parameters(
     plant: &Interface,
     controller: &Interface,
-) -> Result<Vec<(&'static str, f64)>, String> {
+) -> Result<Vec<(&'static str, VarType, f64)>, String> {
     let mut shared = Vec::new();
     for p in plant
         .variables
@@ -110,8 +110,8 @@ fn shared_parameters(
             continue;
         };
         match (p.ty, p.start, c.start) {
-            (VarType::Real, Some(Start::Number(a)), Some(Start::Number(b))) if a == b => {
-                shared.push((p.name, a))
+            (ty, Some(Start::Number(a)), Some(Start::Number(b))) if a == b && ty == c.ty => {
+                shared.push((p.name, ty, a))
             }
             _ => {
                 return Err(format!(
@@ -124,7 +124,7 @@ fn shared_parameters(
     Ok(shared)
 }
 
-fn parameter_set(case: &Case, shared: &[(&str, f64)]) -> String {
+fn parameter_set(case: &Case, shared: &[(&str, VarType, f64)]) -> String {
     let mut s = format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <ssv:ParameterSet xmlns:ssv="{SSV}" version="1.0" name="{}">
@@ -132,12 +132,17 @@ fn parameter_set(case: &Case, shared: &[(&str, f64)]) -> String {
 "#,
         case.name
     );
-    for &(name, default) in shared {
+    for &(name, ty, default) in shared {
         let value = if name == "J_h" { case.j_h } else { default };
+        let typed = match ty {
+            VarType::Integer | VarType::Enumeration => format!(r#"<ssv:Integer value="{value}"/>"#),
+            VarType::Boolean => format!(r#"<ssv:Boolean value="{}"/>"#, value != 0.0),
+            _ => format!(r#"<ssv:Real value="{value:?}"/>"#),
+        };
         let name = xml_escape(name);
         let _ = writeln!(
             s,
-            r#"    <ssv:Parameter name="{name}"><ssv:Real value="{value:?}"/></ssv:Parameter>"#
+            r#"    <ssv:Parameter name="{name}">{typed}</ssv:Parameter>"#
         );
     }
     let law = case.law;

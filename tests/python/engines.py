@@ -62,10 +62,24 @@ def ssv_parameters(ssp, case):
                 if parameter_set.name == case:
                     values = bound.setdefault(component.name, {})
                     for p in parameter_set.parameters:
-                        values[p.name] = int(p.value) if p.type in ("Integer", "Enumeration") else float(p.value)
+                        values[p.name] = _ssv_value(p)
     if not bound:
         raise KeyError(f"no parameter set {case!r} in {ssp}")
     return bound
+
+
+def _ssv_value(p):
+    """A .ssv parameter's value as its Python type: bool, int or float."""
+    if p.type == "Boolean":
+        return p.value in (True, "true", "1")
+    return int(p.value) if p.type in ("Integer", "Enumeration") else float(p.value)
+
+
+def _setter(slave, value):
+    """The fmpy FMU2Slave setter for a value of this Python type (bool before int: bool is one)."""
+    if isinstance(value, bool):
+        return slave.setBoolean
+    return slave.setInteger if isinstance(value, int) else slave.setReal
 
 
 def declared_ssv_parameters(ssp, case):
@@ -118,7 +132,9 @@ def _cosim_set(execution, index, values):
     for name, value in values.items():
         if name not in variables:
             raise KeyError(f"libcosim does not expose {name!r} of slave {index} (FMI 2.0 Enumerations are ignored)")
-        if isinstance(value, int):
+        if isinstance(value, bool):
+            assert execution.boolean_initial_value(index, variables[name].reference, value)
+        elif isinstance(value, int):
             assert execution.integer_initial_value(index, variables[name].reference, value)
         else:
             assert execution.real_initial_value(index, variables[name].reference, value)
@@ -205,7 +221,7 @@ def _ecos_run(sim, parameter_set, expected, stop, step):
     # ecos only warns when it cannot apply a parameter: check that each one took.
     for component, values in expected.items():
         for name, value in values.items():
-            read = sim.get_integer if isinstance(value, int) else sim.get_real
+            read = sim.get_bool if isinstance(value, bool) else sim.get_integer if isinstance(value, int) else sim.get_real
             got = read(f"{component}::{name}")
             if got != value:
                 raise AssertionError(f"ecos did not apply {component}::{name} = {value} (reads {got})")
@@ -251,7 +267,8 @@ def ecos_plant(plant_fmu, torque, step, stop, parameters=None):
     recorder = _Recorder(sim, PLANT_RECORDED)
     sim.init(parameter_set="plant" if parameters else None)
     for name, value in (parameters or {}).items():  # ecos only warns when one does not apply
-        assert (sim.get_integer if isinstance(value, int) else sim.get_real)(f"{PLANT}::{name}") == value, name
+        read = sim.get_bool if isinstance(value, bool) else sim.get_integer if isinstance(value, int) else sim.get_real
+        assert read(f"{PLANT}::{name}") == value, name
     n, _ = steps(stop, step)
     for k in range(n):
         sim.set_real(f"{PLANT}::torque", torque(k * step))
@@ -330,7 +347,7 @@ def _fmu_mt_loop(node, plant, controller, start_values):
         node.add_output(plant, name, name)
     for fmu, values in start_values.items():
         for name, value in values.items():
-            node.add_start_value(fmu, name, repr(value))
+            node.add_start_value(fmu, name, str(value).lower() if isinstance(value, bool) else repr(value))
 
 
 def fmu_mt(plant_fmu, controller_fmu, parameters, step, stop, work, sequential):
@@ -413,7 +430,7 @@ def reference_jacobi(plant_fmu, controller_fmu, parameters, times):
         slave.instantiate()
         slave.setupExperiment(startTime=times[0])
         for variable, value in parameters.get(name, {}).items():
-            (slave.setInteger if isinstance(value, int) else slave.setReal)([refs[name][variable]], [value])
+            _setter(slave, value)([refs[name][variable]], [value])
         slave.enterInitializationMode()
         slaves[name] = slave
     p, c, pv, cv = slaves[PLANT], slaves[CONTROLLER], refs[PLANT], refs[CONTROLLER]
@@ -452,7 +469,7 @@ def reference_plant(plant_fmu, torque, times, parameters=None):
     slave.instantiate()
     slave.setupExperiment(startTime=times[0])
     for name, value in (parameters or {}).items():
-        (slave.setInteger if isinstance(value, int) else slave.setReal)([refs[name]], [value])
+        _setter(slave, value)([refs[name]], [value])
     slave.enterInitializationMode()
     slave.exitInitializationMode()
     recorded, rows = [refs[n] for n in PLANT_RECORDED], []
