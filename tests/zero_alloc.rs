@@ -1,11 +1,14 @@
 //! No heap allocation inside fmi2DoStep, fmi2SetReal and fmi2GetReal after initialization: a
 //! counting global allocator (this test binary's own) counts what the calling thread allocates
-//! while a closed loop of both FMUs runs through the exported functions.
+//! while a closed loop of both FMUs runs through the exported functions, and while the safe
+//! controller core evaluates its laws and gradient with every plant option, for up to 8 modes.
 
 mod common;
 
 use common::{fmi2DoStep, fmi2EnterInitializationMode, fmi2GetReal, fmi2SetReal};
 use common::{Fmu, OK};
+use flexarm_fmu::arm::{ArmMatrices, ArmParams, PhysicsOptions};
+use flexarm_fmu::control::composite::{split_inputs, CompositeDesign, ControlParams};
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -251,5 +254,54 @@ fn model_exchange_evaluations_allocate_nothing() {
         });
         assert_eq!(n, 0, "model {model}");
         assert!(x.iter().chain(&column).all(|v| v.is_finite()));
+    }
+}
+
+/// The laws, the quasi-steady deflection and the gradient with gravity, damping and stiffening,
+/// on the normal path and where K_eff fails.
+#[test]
+fn laws_and_gradients_with_all_options_do_not_allocate() {
+    let a = [1.42, 4.11, 7.2, 10.3, 13.4, 16.5, 19.6, 22.7];
+    for n in [1, 2, 8] {
+        // EI = 0.5 buckles upright under the payload's weight: the error path is exercised too.
+        for ei in [60.0, 0.5] {
+            let p = ArmParams {
+                a: a[..n].to_vec(),
+                ei,
+                ..ArmParams::paper()
+            };
+            let options = PhysicsOptions {
+                geometric_stiffening: true,
+                zeta: vec![0.05; n],
+                g: 9.81,
+            };
+            let d = CompositeDesign::with_options(
+                &ArmMatrices::new(&p),
+                &ControlParams::paper(),
+                &options,
+            )
+            .unwrap();
+            let mut x: Vec<f64> = (0..5 + 2 * n).map(|i| 0.01 * (i as f64).cos()).collect();
+            x[3] = std::f64::consts::FRAC_PI_2;
+            let (mut slow, mut fast) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+            let mut delta_bar = vec![0.0; n];
+            let mut outcomes = (None, None);
+            let count = allocations(|| {
+                let (r, s) = split_inputs(&x, n);
+                let t_bar = d.computed_torque(r, &s);
+                let composite = d.composite(r, &s);
+                let fast_t = d.fast_torque(t_bar, &s);
+                let q = d.quasi_steady_deflection(t_bar, &s, &mut delta_bar);
+                let g = d.torque_gradients(&x, &mut slow, &mut fast);
+                outcomes = (
+                    Some(composite.is_ok() && fast_t.is_ok()),
+                    Some(q.is_ok() && g.is_ok()),
+                );
+                let _ = std::hint::black_box((t_bar, composite, fast_t));
+            });
+            assert_eq!(count, 0, "n = {n}, EI = {ei}");
+            let fine = ei == 60.0;
+            assert_eq!(outcomes, (Some(fine), Some(fine)), "n = {n}, EI = {ei}");
+        }
     }
 }

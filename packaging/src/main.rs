@@ -193,29 +193,23 @@ fn main() {
     let library_path = build_cdylib(!cfg!(debug_assertions));
     let library =
         std::fs::read(&library_path).unwrap_or_else(|e| panic!("{}: {e}", library_path.display()));
+    // Each FMU with its path, announced as it is written.
+    let write = |interface: &'static Interface| {
+        let path = package(interface, &library, &out_dir);
+        let (id, guid) = (interface.model_identifier, interface.guid);
+        println!("wrote {} ({id} {guid})", path.display());
+        (interface, path)
+    };
     if let Some(n) = modes {
         for model in flexarm_fmu::models::with_modes(n).expect("checked above") {
-            let path = package(model.interface, &library, &out_dir);
-            println!(
-                "wrote {} ({} {})",
-                path.display(),
-                model.interface.model_identifier,
-                model.interface.guid
-            );
+            write(model.interface);
         }
         return;
     }
-    let mut packaged = Vec::new();
-    for model in REGISTRY {
-        let path = package(model.interface, &library, &out_dir);
-        println!(
-            "wrote {} ({} {})",
-            path.display(),
-            model.interface.model_identifier,
-            model.interface.guid
-        );
-        packaged.push((model.interface, path));
-    }
+    let packaged: Vec<_> = REGISTRY
+        .iter()
+        .map(|model| write(model.interface))
+        .collect();
     // The SSP system of plant and controller (ssp.rs).
     let [(plant, plant_fmu), (controller, controller_fmu)] = &packaged[..] else {
         panic!("the SSP system needs exactly the plant and the controller");
