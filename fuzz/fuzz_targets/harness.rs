@@ -46,7 +46,10 @@
 #[path = "../../tests/common/fmi.rs"]
 mod fmi;
 
-use flexarm_fmu::interface::{arm_controller, flexible_arm, BaseType, Causality, Interface};
+use flexarm_fmu::interface::{
+    arm_controller, flexible_arm, BaseType, Causality, Interface, ARM_CONTROLLER_MODES,
+    FLEXIBLE_ARM_MODES,
+};
 use fmi::*;
 use libc::{c_char, c_int, c_void};
 use std::ffi::{CStr, CString};
@@ -501,7 +504,14 @@ impl World {
             self.stale.extend(old.states.iter().copied());
         }
         let which = b.u8() % 16;
-        let interface = INTERFACES[(which & 1) as usize];
+        // Even: the plant, odd: the controller; 8..=11 with 1, 3 or 8 modes (generated descriptions).
+        let interface = match which {
+            8..=11 => {
+                let n = [1, 3, 8][b.below(3)];
+                [FLEXIBLE_ARM_MODES[n - 1], ARM_CONTROLLER_MODES[n - 1]][(which & 1) as usize]
+            }
+            _ => INTERFACES[(which & 1) as usize],
+        };
         let guid = match which {
             0..=11 => Some(CString::new(interface.guid).unwrap()),
             12 => Some(CString::new("{00000000-0000-0000-0000-000000000000}").unwrap()),
