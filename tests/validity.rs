@@ -135,3 +135,27 @@ fn the_paper_equations_fail_only_after_warning() {
     }
     eprintln!("paper model: {failures} of 40 runs failed, each after a warning");
 }
+
+/// Found by fuzzing: a beam length inside its range (L > 0) but so small that the mass matrix
+/// underflows made the frequencies' Cholesky factorization panic (fmi2Fatal). Both FMUs now
+/// refuse it with fmi2Error naming the rule, and the instance can be reset.
+#[test]
+fn an_underflowing_mass_matrix_is_an_error_not_a_panic() {
+    use flexarm_fmu::interface::arm_controller;
+    for (guid, l) in [
+        (INTERFACE.guid, vr::L),
+        (arm_controller::INTERFACE.guid, arm_controller::vr::L),
+    ] {
+        let fmu = Fmu::instantiate(guid).unwrap();
+        assert_eq!(fmu.set_real(l, 7.3e-304), OK);
+        assert_eq!(fmu.setup(None, 0.0, None), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+        assert_eq!(fmi2ExitInitializationMode(fmu.c), ERROR);
+        assert!(
+            fmu.last_message().contains("is not positive definite"),
+            "{}",
+            fmu.last_message()
+        );
+        assert_eq!(fmi2Reset(fmu.c), OK);
+    }
+}

@@ -51,7 +51,7 @@
 //! above (see `control::composite` tests). The FMU uses the derived form.
 
 use super::modes::Mode;
-use super::params::ArmParams;
+use super::params::{ArmParams, ParamError};
 use crate::quadrature::UnitRule;
 use nalgebra::DMatrix;
 
@@ -181,6 +181,19 @@ impl ArmMatrices {
                 (m * c.tail_dphi_dphi[(j, k)] + mp * c.dphi_dphi[(j, k)]) / l
             }),
         }
+    }
+
+    /// Whether M and its elastic block Mee factorize, as every frequency below needs: parameters
+    /// inside their ranges can still underflow them (a beam of length 1e-300 m).
+    pub fn check_positive_definite(&self) -> Result<(), ParamError> {
+        for (name, m) in [("M", self.mass.clone()), ("Mee", self.mass_ee())] {
+            if m.cholesky().is_none() {
+                return Err(ParamError(format!(
+                    "the mass matrix {name} is not positive definite for these parameters (their scales underflow or overflow it)"
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// The elastic block of the mass matrix, Mee.

@@ -110,6 +110,7 @@ impl ArmController {
             self.plant.validate().map_err(|e| e.0)?;
             let plant = super::with_mode_shapes(&self.plant, self.payload_modes);
             let mats = ArmMatrices::new(&plant);
+            mats.check_positive_definite().map_err(|e| e.0)?;
             let design = CompositeDesign::with_options(&mats, &self.gains, &self.options)
                 .map_err(|e| e.to_string())?;
             let fast_pole_max = design

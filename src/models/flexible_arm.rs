@@ -276,6 +276,7 @@ impl Model for FlexibleArm {
             self.params.validate().map_err(|e| e.0)?;
             let params = super::with_mode_shapes(&self.params, self.payload_modes);
             let mats = ArmMatrices::new(&params);
+            mats.check_positive_definite().map_err(|e| e.0)?;
             let diagonal = self.variant == ModelVariant::Paper;
             let free = mats.free_frequencies(diagonal)[1..].to_vec();
             let clamped = mats.clamped_frequencies(diagonal);
