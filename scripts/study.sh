@@ -7,4 +7,8 @@ bash scripts/env.sh
 bash scripts/build-fmus.sh
 # The assumed-modes frequencies for 1 to 8 modes against the exact frequency equation.
 cargo run --quiet --release --example convergence -- out/study
-"$root/.venv/bin/python" study/paper_study.py --out out/study --fmus fmus "$@"
+# The FMUs with 1, 3 and 4 modes for the step-size guidance across N (study/step_guidance.py).
+for n in 1 3 4; do
+    cargo run --quiet --release --bin package -- target/fmus-modes --modes "$n" >/dev/null
+done
+"$root/.venv/bin/python" study/paper_study.py --out out/study --fmus fmus --modes-fmus target/fmus-modes "$@"

@@ -54,17 +54,25 @@ def largest_stable_step(law, J_h, gains, h_min=1e-8, h_max=0.2):
     """Scans a log grid for the first unstable step, then bisects to 0.1 %."""
     A, B = plant_matrices(J_h)
     F = feedback(law, J_h, gains)
+    return largest_stable_step_of(A, B, F, h_min, h_max), F
+
+
+def largest_stable_step_of(A, B, F, h_min=1e-8, h_max=0.2):
+    """The same for any loop dx/dt = A x + B T, T = -F x held over each step (h_max if stable
+    over the whole grid)."""
     grid = np.geomspace(h_min, h_max, 400)
     radii = [spectral_radius(A, B, F, h) for h in grid]
     unstable = [i for i, r in enumerate(radii) if r >= 1.0]
     if not unstable:
-        return h_max, F
+        return h_max
     i = unstable[0]
+    if i == 0:
+        return 0.0
     lo, hi = grid[i - 1], grid[i]
     while hi / lo > 1.001:
         mid = np.sqrt(lo * hi)
         lo, hi = (mid, hi) if spectral_radius(A, B, F, mid) < 1.0 else (lo, mid)
-    return lo, F
+    return lo
 
 
 def continuous_poles(law, J_h, gains):

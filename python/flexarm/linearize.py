@@ -24,6 +24,18 @@ def provides_model_exchange(fmu):
     return md.modelExchange is not None and bool(md.modelExchange.providesDirectionalDerivative)
 
 
+def set_parameter(instance, variable, value):
+    """Sets a Real, Integer (or Enumeration) or Boolean variable of an fmpy FMI 2.0 instance."""
+    if variable.type == "Real":
+        instance.setReal([variable.valueReference], [float(value)])
+    elif variable.type == "Boolean":
+        if value not in (True, False, 0, 1):
+            raise ValueError(f"{variable.name} is a Boolean parameter, got {value!r}")
+        instance.setBoolean([variable.valueReference], [bool(value)])
+    else:
+        instance.setInteger([variable.valueReference], [int(value)])
+
+
 def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=None, time=0.0):
     """A, B, C, D of an FMU about an operating point, column by column from
     fmi2GetDirectionalDerivative (exact, no finite differences here).
@@ -62,8 +74,7 @@ def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=N
     try:
         fmu_.setupExperiment(startTime=time)
         for name, value in (parameters or {}).items():
-            v = variables[name]
-            (fmu_.setReal if v.type == "Real" else fmu_.setInteger)([v.valueReference], [value if v.type == "Real" else int(value)])
+            set_parameter(fmu_, variables[name], value)
         fmu_.enterInitializationMode()
         fmu_.exitInitializationMode()
         nx = len(states)

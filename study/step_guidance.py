@@ -1,0 +1,368 @@
+"""Step-size guidance for the closed loop of the FMUs, across the plant options and the number of
+modes: the largest communication step at which the zero-order-hold sampled loop, linearized
+about its equilibrium, is stable.
+
+Everything comes from the FMUs themselves. The plant's A, B are the exact directional
+derivatives of its Model Exchange interface (flexarm.linearize); the controller's feedback F is
+minus the exact gradient of its `torque` with respect to its measured inputs (its
+fmi2GetDirectionalDerivative), taken at the same point. The loop x+ = (Phi(h) - Gamma(h) F) x is
+stable while the spectral radius is below one (study/stability.py: a log scan, then bisection).
+
+The operating point. Without gravity it is rest (theta = 0, delta = 0, no motion), the
+equilibrium of every case; geometric stiffening then changes nothing in the linearization (its
+terms are quadratic in theta_dot, so their derivatives vanish at rest, in the plant and in the
+controller's K_eff alike); the table shows it, to the last digit. With g = 9.81 (a vertical
+plane, theta from the horizontal) rest is not an equilibrium: the loop holds the arm at
+theta_ref = 0 with the beam sagging. The point is the closed loop's static equilibrium
+(velocities zero, accelerations zero with the controller's torque), found by Newton's method
+on the plant's accelerations with the exact Jacobians: with the paper's equations it is theta =
+0 exactly and delta = -g K_d^-1 G; with the full ones the controller's diagonal K leaves theta a
+little off 0 (3.4e-4 rad for J_h = 2).
+
+    python study/step_guidance.py [--fmus fmus] [--modes-fmus DIR] [--out DIR]
+"""
+import argparse
+import ctypes
+import itertools
+import json
+import math
+import pathlib
+import sys
+import time
+
+import fmpy
+import numpy as np
+from fmpy.fmi2 import FMU2Model
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+try:
+    import flexarm
+except ImportError:  # not installed: the package of this tree
+    sys.path.insert(0, str(HERE.parent / "python"))
+    import flexarm
+import stability  # noqa: E402
+from flexarm.linearize import set_parameter  # noqa: E402
+
+G = 9.81
+OPTIONS = {"off": {}, "zeta = 0.05": "zeta", "geometric_stiffening": {"geometric_stiffening": True}, "g = 9.81": {"g": G}}
+LAWS = {1: "computed_torque", 2: "composite"}
+MODELS = {1: "paper", 2: "full"}
+J_HS = (2.0, 0.0)
+MODES = (1, 2, 3, 4)
+H_MAX = 2.0  # the scan's longest step [s]; a bound equal to it means stable at every step scanned
+KICK = (1e-3, 1e-4)  # the closed-loop checks start this far (theta [rad], delta[1] [m]) from the point
+
+
+def option_parameters(option, n):
+    spec = OPTIONS[option]
+    if spec == "zeta":
+        return {f"zeta[{j}]": 0.05 for j in range(1, n + 1)}
+    return dict(spec)
+
+
+def fmu_pair(n, fmus, modes_fmus):
+    """(plant, controller) with n modes: the default pair for n = 2, else the variants."""
+    if n == 2:
+        return str(fmus / "FlexibleArm.fmu"), str(fmus / "ArmController.fmu")
+    if modes_fmus is None:
+        return None
+    pair = (modes_fmus / f"FlexibleArm_{n}modes.fmu", modes_fmus / f"ArmController_{n}modes.fmu")
+    return tuple(map(str, pair)) if all(p.exists() for p in pair) else None
+
+
+class _Instance:
+    """One Model Exchange instance of an FMU, initialized with `parameters`, for evaluations."""
+
+    def __init__(self, fmu, parameters):
+        md = fmpy.read_model_description(fmu)
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.states = [d.variable.derivative.name for d in md.derivatives]
+        self.derivatives = [d.variable.name for d in md.derivatives]
+        self.fmu = FMU2Model(guid=md.guid, unzipDirectory=fmpy.extract(fmu),
+                             modelIdentifier=md.modelExchange.modelIdentifier, instanceName="guidance")
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        for name, value in parameters.items():
+            set_parameter(self.fmu, self.variables[name], value)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        while self.fmu.newDiscreteStates()[0]:
+            pass
+        self.fmu.enterContinuousTimeMode()
+
+    def get(self, names):
+        return self.fmu.getReal([self.variables[n].valueReference for n in names])
+
+    def set(self, values):
+        names = [n for n in values if n not in self.states]
+        if names:
+            self.fmu.setReal([self.variables[n].valueReference for n in names], [values[n] for n in names])
+        if self.states and any(n in values for n in self.states):
+            nx = len(self.states)
+            x = (ctypes.c_double * nx)()
+            self.fmu.getContinuousStates(x, nx)
+            for i, n in enumerate(self.states):
+                if n in values:
+                    x[i] = values[n]
+            self.fmu.setContinuousStates(x, nx)
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.fmi2FreeInstance(self.fmu.component)
+        self.fmu.freeLibrary()
+
+
+def _loop_matrices(plant, controller, plant_parameters, controller_parameters, point, reference):
+    """A, B of the plant and F of the controller (T = -F x + ...) at the state `point`."""
+    lin = flexarm.linearize(plant, operating_point=point, parameters=plant_parameters)
+    inputs = {**{s: point.get(s, 0.0) for s in lin.states}, **reference}
+    c = flexarm.linearize(controller, operating_point=inputs, parameters=controller_parameters, outputs=["torque"])
+    gradient = dict(zip(c.inputs, c.D[0]))
+    F = -np.array([gradient[s] for s in lin.states])
+    return lin.A, lin.B[:, 0], F, lin.states
+
+
+def equilibrium(plant, controller, plant_parameters, controller_parameters, reference, iterations=20):
+    """The closed loop's static equilibrium near rest: (theta, delta) with zero velocities at
+    which the plant's accelerations vanish under the controller's torque (Newton's method with
+    the exact Jacobians). Returns the state {name: value}, the torque and the residual."""
+    p, c = _Instance(plant, plant_parameters), _Instance(controller, controller_parameters)
+    try:
+        states, n = p.states, len(p.states) // 2
+        z = np.zeros(n)  # (theta, delta[1..]) in the plant's state order
+        inputs = list(reference) + states
+        for _ in range(iterations):
+            point = dict(zip(states, list(z) + [0.0] * n))
+            c.set({**point, **reference})
+            torque = c.get(["torque"])[0]
+            p.set({**point, "torque": torque})
+            residual = np.array(p.get(p.derivatives[n:]))
+            if np.max(np.abs(residual)) < 1e-12:
+                break
+            A, B, F, _ = _loop_matrices(plant, controller, plant_parameters, controller_parameters,
+                                        {**point, "torque": torque}, reference)
+            J = (A - np.outer(B, F))[n:, :n]
+            z = z - np.linalg.solve(J, residual)
+        del inputs
+        return dict(zip(states, list(z) + [0.0] * n)), torque, float(np.max(np.abs(residual)))
+    finally:
+        p.close()
+        c.close()
+
+
+def case(plant, controller, n, J_h, law, model, option):
+    options = option_parameters(option, n)
+    shared = {"J_h": J_h, **options}
+    plant_parameters = {**shared, "model": model}
+    controller_parameters = {**shared, "law": law}
+    reference = {"theta_ref": 0.0, "theta_ref_dot": 0.0, "theta_ref_ddot": 0.0}
+    if options.get("g"):
+        point, torque, residual = equilibrium(plant, controller, plant_parameters, controller_parameters, reference)
+    else:
+        point, torque, residual = {}, 0.0, 0.0
+    A, B, F, states = _loop_matrices(plant, controller, plant_parameters, controller_parameters,
+                                     {**point, "torque": torque}, reference)
+    bound = stability.largest_stable_step_of(A, B, F, h_max=H_MAX)
+    c = _Instance(controller, controller_parameters)
+    try:
+        fast_pole_max = c.get(["fast_pole_max"])[0]
+    finally:
+        c.close()
+    poles = np.linalg.eigvals(A - np.outer(B, F))
+    return {"n": n, "J_h": J_h, "law": LAWS[law], "model": MODELS[model], "option": option,
+            "stable_step": float(bound), "fast_pole_max": float(fast_pole_max), "fastest_pole": float(np.max(np.abs(poles))),
+            "continuous_stable": bool(np.max(poles.real) < 0), "A": A, "B": B, "F": F, "states": states,
+            "point": {k: float(v) for k, v in point.items()}, "torque": float(torque), "residual": residual,
+            "plant": plant, "controller": controller, "parameters": {**plant_parameters, "law": law}}
+
+
+def measure(fmus, modes_fmus=None, modes=MODES, log=print):
+    """Every combination of N, J_h, law, model and option whose FMUs are at hand."""
+    rows, missing = [], []
+    for n in modes:
+        pair = fmu_pair(n, pathlib.Path(fmus), None if modes_fmus is None else pathlib.Path(modes_fmus))
+        if pair is None:
+            missing.append(n)
+            continue
+        for J_h, law, model, option in itertools.product(J_HS, LAWS, MODELS, OPTIONS):
+            rows.append(case(*pair, n, J_h, law, model, option))
+    if missing:
+        log(f"step guidance: no FMUs with {missing} modes (cargo run --release --bin package -- DIR --modes N; "
+            "--modes-fmus DIR)")
+    return rows
+
+
+def perturbed_start(row):
+    """Plant start parameters: the linearization point plus a small kick of theta and delta[1]."""
+    point = row["point"]
+    start = {"theta_start": point.get("theta", 0.0) + KICK[0], "theta_dot_start": 0.0}
+    for j in range(1, row["n"] + 1):
+        start[f"delta_start[{j}]"] = point.get(f"delta[{j}]", 0.0) + (KICK[1] if j == 1 else 0.0)
+    return start
+
+
+def growth(row, h, horizon=2.0):
+    """The FMUs in closed loop (flexarm.closed_loop) at step h from the equilibrium plus a kick,
+    holding theta_ref = 0: max |delta_1 - delta_1*| over the last quarter of `horizon` over the
+    kick of delta_1 (inf when the plant stops with fmi2Discard). Measured against the kick, not
+    against the first quarter, because an unstable loop with gravity runs away within the first
+    quarter and then swings through a large bounded motion that a ratio of quarters misreads."""
+    interval = h * max(1, round(1e-3 / h))
+    stop = interval * round(horizon / interval)
+    parameters = {**row["parameters"], **perturbed_start(row), "theta_ref": 0.0}
+    try:
+        r = flexarm.closed_loop(row["plant"], row["controller"], parameters=parameters, step=h, stop=stop,
+                                output_interval=interval, outputs=["theta", "delta[1]"])
+    except flexarm.SimulationError as e:
+        if e.status != 2:
+            raise
+        return math.inf
+    d1 = np.asarray(r["delta[1]"]) - row["point"].get("delta[1]", 0.0)
+    if not np.all(np.isfinite(d1)):
+        return math.inf
+    quarter = len(d1) // 4
+    return float(np.max(np.abs(d1[-quarter:])) / KICK[1])
+
+
+# The entries checked by simulation: cheap enough (bounds of a millisecond or more, 2 s runs) and
+# one of each kind: each option, both laws and models, a variant with more modes.
+CHECKS = [(2, 2.0, "composite", "paper", "off"), (2, 2.0, "composite", "full", "zeta = 0.05"),
+          (2, 2.0, "computed_torque", "paper", "zeta = 0.05"), (2, 2.0, "composite", "full", "g = 9.81"),
+          (2, 2.0, "composite", "paper", "geometric_stiffening"), (2, 0.0, "computed_torque", "full", "g = 9.81"),
+          (1, 2.0, "composite", "full", "off"), (3, 2.0, "composite", "paper", "off")]
+
+
+def check(rows, log=print):
+    found = {(r["n"], r["J_h"], r["law"], r["model"], r["option"]): r for r in rows}
+    checked = []
+    for key in CHECKS:
+        row = found.get(key)
+        if row is None:
+            continue
+        entry = {"n": key[0], "J_h": key[1], "law": key[2], "model": key[3], "option": key[4],
+                 "stable_step": row["stable_step"]}
+        for factor in (0.8, 1.25):
+            h = row["stable_step"] * factor
+            entry[f"radius_{factor}"] = float(stability.spectral_radius(row["A"], row["B"], row["F"], h))
+            entry[f"growth_{factor}"] = growth(row, h)
+        log(f"step guidance check N = {key[0]}, J_h = {key[1]:g}, {key[2]}, {key[3]}, {key[4]}: bound "
+            f"{row['stable_step']:.4g} s; growth {entry['growth_0.8']:.3g} at 0.8x, {entry['growth_1.25']:.3g} at 1.25x")
+        checked.append(entry)
+    return checked
+
+
+def table_rows(rows):
+    """One row per (N, J_h, law, model), one column per option: the stable bound [s]."""
+    grouped = {}
+    for r in rows:
+        grouped.setdefault((r["n"], r["J_h"], r["law"], r["model"]), {})[r["option"]] = r
+    out = []
+    for (n, J_h, law, model), by_option in grouped.items():
+        off = by_option["off"]
+        composite = law == "composite"
+        out.append([n, f"{J_h:g}", law.replace("_", " "), model]
+                   + [f"{by_option[o]['stable_step']:.3g}" if o in by_option else "" for o in OPTIONS]
+                   + [f"{off['fastest_pole']:.4g}", f"{off['fast_pole_max']:.4g}" if composite else "",
+                      f"{off['stable_step'] * off['fast_pole_max']:.3g}" if composite else ""])
+    return out
+
+
+HEADER = ["N", "J_h", "law", "model"] + [f"{o} [s]" for o in OPTIONS] + ["fastest pole of the continuous loop, off [rad/s]",
+                                                                   "fast_pole_max [rad/s]", "off bound x fast_pole_max"]
+CHECK_HEADER = ["N", "J_h", "law", "model", "option", "bound [s]", "spectral radius 0.8x / 1.25x",
+                "FMUs: growth over 2 s at 0.8x / 1.25x"]
+
+
+def check_rows(checked):
+    return [[c["n"], f"{c['J_h']:g}", c["law"].replace("_", " "), c["model"], c["option"], f"{c['stable_step']:.4g}",
+             f"{c['radius_0.8']:.6f} / {c['radius_1.25']:.6f}", f"{c['growth_0.8']:.3g} / {c['growth_1.25']:.3g}"]
+            for c in checked]
+
+
+TEXT = ("The largest communication step at which the zero-order-hold sampled loop of the FMUs, linearized "
+        "about its equilibrium, is stable (spectral radius of Phi(h) - Gamma(h) F below 1; study/step_guidance.py). "
+        "A and B are the plant FMU's exact directional derivatives (flexarm.linearize, Model Exchange), F minus the "
+        "controller FMU's exact torque gradient at the same point; both FMUs get the same option values (the names "
+        "are shared). Without gravity the point is rest; geometric stiffening then changes nothing (its terms are "
+        "quadratic in theta_dot and vanish to first order at rest, in the plant and in the controller): its column "
+        "equals 'off'. With g = 9.81 (vertical plane) the point is the held equilibrium at theta_ref = 0, the beam "
+        "sagging (Newton's method on the plant's accelerations under the controller's torque). zeta = 0.05: every "
+        "mode. A third of the bound or less is the step to use (the paper study: accurate to 1 %). Computed torque "
+        "with J_h = 2 and no damping is only marginally unstable past its bound (its flexible modes are almost "
+        "undamped): a bound there says where the decay stops, not where a run visibly diverges.")
+
+
+def stiffening_changes_nothing(rows):
+    """The largest relative difference between the bounds with geometric stiffening and without."""
+    found = {(r["n"], r["J_h"], r["law"], r["model"], r["option"]): r["stable_step"] for r in rows}
+    return max(abs(v / found[k[:4] + ("off",)] - 1) for k, v in found.items() if k[4] == "geometric_stiffening")
+
+
+def to_markdown(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def summary(rows, checked, elapsed):
+    """What results.json keeps (no matrices)."""
+    keep = ("n", "J_h", "law", "model", "option", "stable_step", "fast_pole_max", "fastest_pole", "continuous_stable", "point",
+            "torque", "residual")
+    return {"cases": [{k: r[k] for k in keep} for r in rows], "checks": checked, "elapsed": elapsed}
+
+
+def identity_note(rows):
+    return (f"Geometric stiffening against off: largest relative difference of the bounds "
+            f"{stiffening_changes_nothing(rows):.1e}. fast_pole_max (the controller's calculated parameter, composite "
+            "rows): the bound times it stays near 2, as for a pole -a placed by feedback through an integrator "
+            "(dx/dt = -a x(t_k) held over the step: stable for a h < 2).")
+
+
+def markdown(rows, checked):
+    return ("## Step-size guidance across the options\n\n" + TEXT + "\n\n" + to_markdown(HEADER, table_rows(rows))
+            + "\n\n" + identity_note(rows)
+            + "\n\nChecked by running the FMUs in closed loop (flexarm.closed_loop, 2 s from the equilibrium plus a "
+              "kick of 1e-3 rad and 1e-4 m; growth: largest |delta_1 - delta_1*| of the last quarter over the 1e-4 m "
+              "kick; inf: the plant stopped with fmi2Discard):\n\n" + to_markdown(CHECK_HEADER, check_rows(checked))
+            + "\n\n")
+
+
+def add_to_page(page, rows, checked):
+    page.heading("Step-size guidance across the options")
+    page.paragraph(TEXT)
+    page.table(HEADER, table_rows(rows))
+    page.paragraph(identity_note(rows))
+    page.paragraph("Checked by running the FMUs in closed loop (flexarm.closed_loop, 2 s from the equilibrium plus a "
+                   "kick of 1e-3 rad and 1e-4 m; growth: largest |delta_1 - delta_1*| of the last quarter over the "
+                   "1e-4 m kick; inf: the plant stopped with fmi2Discard):")
+    page.table(CHECK_HEADER, check_rows(checked))
+
+
+def run(fmus, modes_fmus=None, log=print):
+    start = time.perf_counter()
+    rows = measure(fmus, modes_fmus, log=log)
+    checked = check(rows, log=log)
+    return rows, checked, time.perf_counter() - start
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fmus", default="fmus")
+    parser.add_argument("--modes-fmus", default=None)
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    rows, checked, elapsed = run(args.fmus, args.modes_fmus)
+    text = markdown(rows, checked)
+    print(text)
+    print(f"({elapsed:.1f} s)")
+    if args.out:
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "step_guidance.md").write_text(text)
+        (out / "step_guidance.json").write_text(json.dumps(summary(rows, checked, elapsed), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,69 @@
+"""The step-size guidance across the options (study/step_guidance.py): its bounds from the FMUs'
+exact derivatives agree with the independent SciPy model where both apply, its equilibrium with
+gravity is one, and flexarm.linearize takes the Boolean option."""
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+import flexarm
+import paper_study  # study/, on sys.path by conftest
+import stability
+import step_guidance
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def rows():
+    """N = 2 (the default FMUs), every J_h, law, model and option; no simulation."""
+    return step_guidance.measure(ROOT / "fmus", modes=(2,), log=lambda *_: None)
+
+
+def find(rows, J_h, law, model, option):
+    return next(r for r in rows if (r["J_h"], r["law"], r["model"], r["option"]) == (J_h, law, model, option))
+
+
+def test_linearize_sets_a_boolean_parameter(plant):
+    off = flexarm.linearize(plant, parameters={"model": 1})
+    on = flexarm.linearize(plant, parameters={"model": 1, "geometric_stiffening": True})
+    # At rest the stiffening terms (quadratic in theta_dot) vanish to first order.
+    np.testing.assert_array_equal(on.A, off.A)
+    with pytest.raises(ValueError):
+        flexarm.linearize(plant, parameters={"geometric_stiffening": 2})
+
+
+@pytest.mark.parametrize("J_h, law", paper_study.CASES)
+def test_the_bounds_without_options_are_those_of_the_scipy_model(plant, controller, rows, J_h, law):
+    gains = paper_study.controller_gains((plant, controller), J_h)
+    scipy_bound, _ = stability.largest_stable_step(law, J_h, gains)
+    assert find(rows, J_h, law, "paper", "off")["stable_step"] == pytest.approx(scipy_bound, rel=2e-3)
+
+
+def test_geometric_stiffening_changes_nothing_at_rest(rows):
+    assert step_guidance.stiffening_changes_nothing(rows) == 0.0
+
+
+def test_the_gravity_point_is_the_held_equilibrium(rows):
+    for r in (r for r in rows if r["option"] == "g = 9.81"):
+        assert r["residual"] < 1e-10
+        assert r["torque"] == pytest.approx(9.81 * (0.2 * 1.2 / 2 + 0.1 * 1.2), rel=1e-4)  # g (m L/2 + M_p L)
+        assert r["point"]["delta[1]"] < -0.01  # the beam sags
+        if r["model"] == "paper":
+            # The paper's equations with the controller's diagonal K: held at theta_ref exactly,
+            # and the linearized loop is that of rest (gravity's terms cancel).
+            assert abs(r["point"]["theta"]) < 1e-12
+            off = find(rows, r["J_h"], r["law"], "paper", "off")["stable_step"]
+            assert r["stable_step"] == pytest.approx(off, rel=2e-3)
+
+
+def test_damping_lifts_the_bound_and_a_run_confirms_it(rows):
+    """zeta = 0.05: computed torque with J_h = 2 is then limited by the rigid loop only; the FMUs
+    decay at 0.8 times the bound and grow at 1.25 times (composite, the cheaper check)."""
+    assert find(rows, 2.0, "computed_torque", "paper", "zeta = 0.05")["stable_step"] > 10 * \
+        find(rows, 2.0, "computed_torque", "paper", "off")["stable_step"]
+    row = find(rows, 2.0, "composite", "full", "zeta = 0.05")
+    assert step_guidance.growth(row, 0.8 * row["stable_step"]) < 0.01
+    assert step_guidance.growth(row, 1.25 * row["stable_step"]) > 100 or math.isinf(
+        step_guidance.growth(row, 1.25 * row["stable_step"]))
