@@ -57,9 +57,12 @@ def largest_stable_step(law, J_h, gains, h_min=1e-8, h_max=0.2):
     return largest_stable_step_of(A, B, F, h_min, h_max), F
 
 
-def largest_stable_step_of(A, B, F, h_min=1e-8, h_max=0.2):
+H_MIN = 1e-8  # the scan's shortest step [s]; 0 is returned when the loop is unstable even there
+
+
+def largest_stable_step_of(A, B, F, h_min=H_MIN, h_max=0.2):
     """The same for any loop dx/dt = A x + B T, T = -F x held over each step (h_max if stable
-    over the whole grid)."""
+    over the whole grid, 0 if unstable at h_min)."""
     grid = np.geomspace(h_min, h_max, 400)
     radii = [spectral_radius(A, B, F, h) for h in grid]
     unstable = [i for i, r in enumerate(radii) if r >= 1.0]

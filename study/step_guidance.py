@@ -262,10 +262,16 @@ def table_rows(rows):
         off = by_option["off"]
         composite = law == "composite"
         out.append([n, f"{J_h:g}", law.replace("_", " "), model]
-                   + [f"{by_option[o]['stable_step']:.3g}" if o in by_option else "" for o in OPTIONS]
+                   + [_bound(by_option[o]["stable_step"]) if o in by_option else "" for o in OPTIONS]
                    + [f"{off['fastest_pole']:.4g}", f"{off['fast_pole_max']:.4g}" if composite else "",
                       f"{off['stable_step'] * off['fast_pole_max']:.3g}" if composite else ""])
     return out
+
+
+def _bound(h):
+    if h <= stability.H_MIN:
+        return f"< {stability.H_MIN:g}"
+    return "stable up to the scan's end" if h >= H_MAX else f"{h:.3g}"
 
 
 HEADER = ["N", "J_h", "law", "model"] + [f"{o} [s]" for o in OPTIONS] + ["fastest pole of the continuous loop, off [rad/s]",
@@ -296,7 +302,9 @@ TEXT = ("The largest communication step at which the zero-order-hold sampled loo
 def stiffening_changes_nothing(rows):
     """The largest relative difference between the bounds with geometric stiffening and without."""
     found = {(r["n"], r["J_h"], r["law"], r["model"], r["option"]): r["stable_step"] for r in rows}
-    return max(abs(v / found[k[:4] + ("off",)] - 1) for k, v in found.items() if k[4] == "geometric_stiffening")
+    def difference(v, off):
+        return abs(v / off - 1) if off > 0 else (0.0 if v == off else math.inf)
+    return max(difference(v, found[k[:4] + ("off",)]) for k, v in found.items() if k[4] == "geometric_stiffening")
 
 
 def to_markdown(header, rows):
@@ -339,10 +347,10 @@ def add_to_page(page, rows, checked):
     page.table(CHECK_HEADER, check_rows(checked))
 
 
-def run(fmus, modes_fmus=None, log=print):
+def run(fmus, modes_fmus=None, log=print, modes=MODES, simulate=True):
     start = time.perf_counter()
-    rows = measure(fmus, modes_fmus, log=log)
-    checked = check(rows, log=log)
+    rows = measure(fmus, modes_fmus, modes=modes, log=log)
+    checked = check(rows, log=log) if simulate else []
     return rows, checked, time.perf_counter() - start
 
 
@@ -351,8 +359,10 @@ def main(argv=None):
     parser.add_argument("--fmus", default="fmus")
     parser.add_argument("--modes-fmus", default=None)
     parser.add_argument("--out", default=None)
+    parser.add_argument("--modes", type=int, nargs="+", default=list(MODES), help="the N to measure (1 to 8)")
+    parser.add_argument("--no-check", action="store_true", help="skip the closed-loop runs")
     args = parser.parse_args(argv)
-    rows, checked, elapsed = run(args.fmus, args.modes_fmus)
+    rows, checked, elapsed = run(args.fmus, args.modes_fmus, modes=args.modes, simulate=not args.no_check)
     text = markdown(rows, checked)
     print(text)
     print(f"({elapsed:.1f} s)")
