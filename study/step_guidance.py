@@ -294,7 +294,8 @@ TEXT = ("The largest communication step at which the zero-order-hold sampled loo
         "quadratic in theta_dot and vanish to first order at rest, in the plant and in the controller): its column "
         "equals 'off'. With g = 9.81 (vertical plane) the point is the held equilibrium at theta_ref = 0, the beam "
         "sagging (Newton's method on the plant's accelerations under the controller's torque). zeta = 0.05: every "
-        "mode. A third of the bound or less is the step to use (the paper study: accurate to 1 %). Computed torque "
+        "mode. A third of the bound or less is the step to use (the paper study runs its cases there; see its "
+        "change at twice the step above). Computed torque "
         "with J_h = 2 and no damping is only marginally unstable past its bound (its flexible modes are almost "
         "undamped): a bound there says where the decay stops, not where a run visibly diverges.")
 
@@ -320,11 +321,21 @@ def summary(rows, checked, elapsed):
     return {"cases": [{k: r[k] for k in keep} for r in rows], "checks": checked, "elapsed": elapsed}
 
 
+def rigid_bound(k_p=16.0, k_v=8.0):
+    """The bound of the rigid arm under computed torque: the double integrator with the PD held."""
+    return stability.largest_stable_step_of(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 1.0]),
+                                            np.array([k_p, k_v]), h_max=H_MAX)
+
+
 def identity_note(rows):
+    products = [r["stable_step"] * r["fast_pole_max"] for r in rows
+                if r["law"] == "composite" and r["option"] == "off" and r["stable_step"] > stability.H_MIN]
     return (f"Geometric stiffening against off: largest relative difference of the bounds "
-            f"{stiffening_changes_nothing(rows):.1e}. fast_pole_max (the controller's calculated parameter, composite "
-            "rows): the bound times it stays near 2, as for a pole -a placed by feedback through an integrator "
-            "(dx/dt = -a x(t_k) held over the step: stable for a h < 2).")
+            f"{stiffening_changes_nothing(rows):.1e}. The rigid arm alone under computed torque (k_p = 16, k_v = 8) "
+            f"is stable up to {rigid_bound():.3g} s: with damping, computed torque with J_h = 2 comes close to it. "
+            f"fast_pole_max (the controller's calculated parameter, composite rows): the bound times it lies between "
+            f"{min(products):.3g} and {max(products):.3g}, near the 2 of a pole -a placed by feedback through an "
+            "integrator (dx/dt = -a x(t_k) held over the step: stable for a h < 2).")
 
 
 def markdown(rows, checked):

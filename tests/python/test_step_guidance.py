@@ -67,3 +67,18 @@ def test_damping_lifts_the_bound_and_a_run_confirms_it(rows):
     assert step_guidance.growth(row, 0.8 * row["stable_step"]) < 0.01
     assert step_guidance.growth(row, 1.25 * row["stable_step"]) > 100 or math.isinf(
         step_guidance.growth(row, 1.25 * row["stable_step"]))
+
+
+def test_the_command_writes_the_table(tmp_path):
+    assert step_guidance.main(["--fmus", str(ROOT / "fmus"), "--modes", "2", "--no-check", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "step_guidance.md").read_text()
+    assert "| 2 | 0 | composite | paper |" in text and "largest relative difference of the bounds 0.0e+00" in text
+    import json
+    cases = json.loads((tmp_path / "step_guidance.json").read_text())["cases"]
+    assert len(cases) == 2 * 2 * 2 * len(step_guidance.OPTIONS)
+
+
+def test_a_loop_unstable_at_every_step_scanned_reads_as_below_the_scan():
+    A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 1.0])
+    assert stability.largest_stable_step_of(A, B, np.array([1e18, 1e9])) == 0.0
+    assert step_guidance._bound(0.0) == "< 1e-08"
