@@ -113,9 +113,6 @@ fn shared_parameters(
             (ty, Some(Start::Number(a)), Some(Start::Number(b))) if a == b && ty == c.ty => {
                 shared.push((p.name, ty, a))
             }
-            // The options both FMUs declare (geometric_stiffening, mode_shapes): with the same
-            // type and start value the FMUs agree by default, and the sets leave them there.
-            (ty, a, b) if ty != VarType::Real && ty == c.ty && a == b => {}
             _ => {
                 return Err(format!(
                     "parameter {} differs between plant and controller",
