@@ -181,3 +181,19 @@ fn the_torque_derivatives_with_options_match_central_differences() {
         }
     }
 }
+
+/// Under computed torque the law has no quasi-steady deflection to miss: where the stiffened
+/// composite law has none, the computed torque and its directional derivative still exist.
+#[test]
+fn computed_torque_needs_no_quasi_steady_deflection() {
+    let fmu = Fmu::instantiate_me(arm_controller::INTERFACE.guid).unwrap();
+    set_bool(&fmu, c::GEOMETRIC_STIFFENING, true);
+    assert_eq!(fmu.set_real(c::G, 9.81), OK);
+    assert_eq!(fmu.set_real(c::EI, 0.5), OK);
+    assert_eq!(fmu.set_integer(c::LAW, 1), OK);
+    fmu.start_continuous_time();
+    assert_eq!(fmu.set_real(c::THETA, FRAC_PI_2), OK);
+    let torque = fmu.get_real(c::TORQUE);
+    let along = fmu.directional(&[c::TORQUE], &[c::THETA_REF], &[1.0])[0];
+    assert!(torque.is_finite() && along > 0.0, "{torque} {along}");
+}

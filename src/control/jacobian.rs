@@ -37,7 +37,8 @@ impl CompositeDesign {
     /// (theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..n], delta_dot[1..n])
     /// at the input vector `x` (which the paper's laws, being linear, do not read).
     /// Allocation-free; writes the first 5 + 2n entries of each slice and panics if `x` or
-    /// either slice is shorter. Fails where `fast_torque` fails.
+    /// either slice is shorter. Fails where `fast_torque` fails; `out_slow` is written then too
+    /// (the slow law has no quasi-steady deflection to miss).
     pub fn torque_gradients(
         &self,
         x: &[f64],

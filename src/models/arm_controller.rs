@@ -322,13 +322,16 @@ impl Model for ArmController {
     fn output_directional(&self, vr: u32, _x: &[f64], _dx: &[f64], du: &[f64]) -> Option<f64> {
         let design = &self.designed.as_ref()?.design;
         let (mut slow, mut fast) = ([0.0; MAX_INPUTS], [0.0; MAX_INPUTS]);
-        design
-            .torque_gradients(&self.inputs, &mut slow, &mut fast)
-            .ok()?;
+        // Computed torque needs no quasi-steady deflection: its gradient exists where the
+        // composite law's does not (the slow gradient is written either way).
+        let fast_found = design.torque_gradients(&self.inputs, &mut slow, &mut fast);
         let along = |g: &[f64]| g.iter().zip(du).map(|(g, d)| g * d).sum::<f64>();
         let fast_part = match self.law {
             Law::ComputedTorque => 0.0,
-            Law::Composite => along(&fast),
+            Law::Composite => {
+                fast_found.ok()?;
+                along(&fast)
+            }
         };
         match vr {
             vr::TORQUE => Some(along(&slow) + fast_part),
