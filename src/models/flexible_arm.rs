@@ -296,17 +296,18 @@ impl Model for FlexibleArm {
         // The paper's equations drop g1 and the delta-dependence of M: they create energy at the
         // rate theta_dot^2 delta_dot' Mw delta (trapezoidal over the accepted steps), which
         // averages out with a heavy hub and runs away without one.
-        if self.variant == ModelVariant::Paper {
+        // Against the most the arm has held: a controller that brings it to rest takes its
+        // energy, not the created energy, away. The full model creates none: nothing to record.
+        let paper = self.variant == ModelVariant::Paper;
+        if paper {
             let power = d.spurious_power(x);
             if let Some((t0, p0)) = self.spurious_sample {
                 self.spurious_work += 0.5 * (p0 + power) * (t - t0);
             }
             self.spurious_sample = Some((t, power));
+            let energy = (d.energy(x) - d.gravity_potential(x)).abs();
+            self.energy_max = self.energy_max.max(energy);
         }
-        // Against the most the arm has held: a controller that brings it to rest takes its
-        // energy, not the created energy, away.
-        let energy = (d.energy(x) - d.gravity_potential(x)).abs();
-        self.energy_max = self.energy_max.max(energy);
         let w = d.tip_deflection(x);
         let l = self.params.l;
         // The assumed-modes model is linear in the deflection (small slopes, no axial strain).
@@ -324,7 +325,7 @@ impl Model for FlexibleArm {
                 clamped[0]
             ));
         }
-        if self.spurious_work.abs() > SPURIOUS_SHARE * self.energy_max {
+        if paper && self.spurious_work.abs() > SPURIOUS_SHARE * self.energy_max {
             return Some(format!(
                 "the paper's equations (model = 1) have created {:.3e} J from nothing since the start, {:.3} of the most kinetic and elastic energy the arm has held ({:.3e} J; the limit is {SPURIOUS_SHARE}): they are not energy-consistent (g1 = 0, M independent of delta) and run away with a light hub (J_h = {}); model = 2 (full) conserves energy",
                 self.spurious_work,
