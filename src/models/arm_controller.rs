@@ -5,7 +5,8 @@
 //! derivative. The plant options it follows (gravity, damping, stiffening, the mode shapes) carry
 //! the plant's names and defaults.
 
-use crate::arm::{ArmMatrices, ArmParams, PhysicsOptions};
+use super::plant_options::PlantOptions;
+use crate::arm::{ArmMatrices, ArmParams};
 use crate::control::composite::{split_inputs, CompositeDesign, ControlParams};
 use crate::interface::arm_controller::vr;
 use crate::interface::{BaseType, Interface};
@@ -51,9 +52,7 @@ pub struct ArmController {
     gains: ControlParams,
     plant: ArmParams,
     /// The plant options the design and the laws follow (see `CompositeDesign::with_options`).
-    options: PhysicsOptions,
-    /// `mode_shapes` = payload: the a_j from the frequency equation, as the plant does.
-    payload_modes: bool,
+    options: PlantOptions,
     /// theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..], delta_dot[1..]:
     /// `Interface::inputs` in order.
     inputs: Vec<f64>,
@@ -90,11 +89,7 @@ impl ArmController {
                 a: vec![0.0; interface.modes],
                 ..ArmParams::paper()
             },
-            options: PhysicsOptions {
-                zeta: vec![0.0; interface.modes],
-                ..PhysicsOptions::default()
-            },
-            payload_modes: false,
+            options: PlantOptions::new(interface.modes),
             inputs: vec![0.0; interface.inputs.len()],
             designed: None,
             initialized: false,
@@ -108,10 +103,10 @@ impl ArmController {
     fn design(&mut self) -> Result<&Designed, String> {
         if self.designed.is_none() {
             self.plant.validate().map_err(|e| e.0)?;
-            let plant = super::with_mode_shapes(&self.plant, self.payload_modes);
+            let plant = self.options.shaped(&self.plant);
             let mats = ArmMatrices::new(&plant);
             mats.check_positive_definite().map_err(|e| e.0)?;
-            let design = CompositeDesign::with_options(&mats, &self.gains, &self.options)
+            let design = CompositeDesign::with_options(&mats, &self.gains, &self.options.physics)
                 .map_err(|e| e.to_string())?;
             let fast_pole_max = design
                 .fast_eigenvalues
@@ -151,12 +146,11 @@ impl ArmController {
             vr::K_V => Some(&mut g.k_v),
             vr::Q => Some(&mut g.q),
             vr::R => Some(&mut g.r),
-            vr::G => Some(&mut self.options.g),
             _ => {
                 let name = self.interface.find(BaseType::Real, vr)?.name;
-                match crate::interface::indexed(name) {
-                    Some(("zeta", j)) => self.options.zeta.get_mut(j),
-                    _ => self.plant.named_mut(name),
+                match PlantOptions::declares(name) {
+                    true => self.options.real_mut(name),
+                    false => self.plant.named_mut(name),
                 }
             }
         }
@@ -222,7 +216,7 @@ impl Model for ArmController {
                 "parameter {name} = {value} must be finite"
             ))),
             // The plant's parameters and options: the same ranges as the plant FMU's.
-            _ => super::check_option(name, value).unwrap_or_else(|| {
+            _ => PlantOptions::check_real(name, value).unwrap_or_else(|| {
                 ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0))
             }),
         }
@@ -254,14 +248,16 @@ impl Model for ArmController {
     fn get_integer(&mut self, vr: u32) -> Option<i32> {
         match vr {
             vr::LAW => Some(self.law.to_fmi()),
-            vr::MODE_SHAPES => Some(1 + self.payload_modes as i32),
+            vr::MODE_SHAPES => Some(self.options.mode_shapes()),
             _ => None,
         }
     }
 
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
         match vr {
-            vr::MODE_SHAPES => super::mode_shapes_item(vr, vr::MODE_SHAPES, value).map(|_| ()),
+            vr::MODE_SHAPES => {
+                PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value).map(|_| ())
+            }
             _ => law_item(vr, value).map(|_| ()),
         }
     }
@@ -269,7 +265,8 @@ impl Model for ArmController {
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
         match vr {
             vr::MODE_SHAPES => {
-                self.payload_modes = super::mode_shapes_item(vr, vr::MODE_SHAPES, value)?;
+                self.options.payload_modes =
+                    PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value)?;
                 self.designed = None;
             }
             _ => self.law = law_item(vr, value)?,
@@ -278,16 +275,12 @@ impl Model for ArmController {
     }
 
     fn get_boolean(&mut self, vr: u32) -> Option<bool> {
-        (vr == vr::GEOMETRIC_STIFFENING).then_some(self.options.geometric_stiffening)
+        self.options.boolean(vr, vr::GEOMETRIC_STIFFENING)
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), Rejection> {
-        if vr != vr::GEOMETRIC_STIFFENING {
-            return Err(Rejection::Error(format!(
-                "value reference {vr} is not settable"
-            )));
-        }
-        self.options.geometric_stiffening = value;
+        self.options
+            .set_boolean(vr, vr::GEOMETRIC_STIFFENING, value)?;
         self.designed = None;
         Ok(())
     }
@@ -353,10 +346,7 @@ impl Model for ArmController {
         }
         self.plant.save(w);
         w.f64s(&self.inputs);
-        w.u8(self.options.geometric_stiffening as u8);
-        w.f64(self.options.g);
-        w.f64s(&self.options.zeta);
-        w.u8(self.payload_modes as u8);
+        self.options.save(w);
         w.u8(self.initialized as u8);
     }
 
@@ -374,19 +364,7 @@ impl Model for ArmController {
         if !fresh.inputs.iter().all(|v| v.is_finite()) {
             return Err(ReadError("the state holds non-finite inputs".into()));
         }
-        let flag = |r: &mut Reader, name: &str| match r.u8()? {
-            0 => Ok(false),
-            1 => Ok(true),
-            other => Err(ReadError(format!("{name} tag {other}"))),
-        };
-        fresh.options.geometric_stiffening = flag(r, "geometric_stiffening")?;
-        fresh.options.g = r.f64()?;
-        fresh.options.zeta = r.f64s_exact(self.interface.modes)?;
-        fresh.payload_modes = flag(r, "mode_shapes")?;
-        fresh
-            .options
-            .validate(self.interface.modes)
-            .map_err(|e| ReadError(format!("options of the state: {}", e.0)))?;
+        fresh.options = PlantOptions::load(r, self.interface.modes)?;
         match r.u8()? {
             0 => {}
             1 => fresh

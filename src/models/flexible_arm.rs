@@ -2,8 +2,9 @@
 //! and exposes the equations of motion (`arm::dynamics`) and their exact Jacobian
 //! (`arm::jacobian`) to the FMI layer, which owns the state and integrates it.
 
+use super::plant_options::PlantOptions;
 use crate::arm::jacobian::ArmOutput;
-use crate::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
+use crate::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant};
 use crate::interface::flexible_arm::vr;
 use crate::interface::{indexed, BaseType, Interface};
 use crate::model::{option_item, Model, Rejection};
@@ -15,15 +16,13 @@ pub struct FlexibleArm {
     interface: &'static Interface,
     params: ArmParams,
     variant: ModelVariant,
-    /// Geometric stiffening, modal damping and gravity (`zeta` always one per mode).
-    options: PhysicsOptions,
+    /// Geometric stiffening, modal damping, gravity and `mode_shapes`, shared with the controller.
+    options: PlantOptions,
     theta_start: f64,
     theta_dot_start: f64,
     delta_start: Vec<f64>,
     delta_dot_start: Vec<f64>,
     torque: f64,
-    /// `mode_shapes` = payload: the a_j from the frequency equation, not `params.a`.
-    payload_modes: bool,
     /// The equations for the present parameters, built by `prepare` (dropped when one changes).
     dynamics: Option<ArmDynamics>,
     /// What `prepare` found beside them: (the a_j in use, omega_clamped, omega_free).
@@ -48,16 +47,12 @@ impl FlexibleArm {
                 ..ArmParams::paper()
             },
             variant: ModelVariant::Paper,
-            options: PhysicsOptions {
-                zeta: vec![0.0; n],
-                ..PhysicsOptions::default()
-            },
+            options: PlantOptions::new(n),
             theta_start: 0.0,
             theta_dot_start: 0.0,
             delta_start: vec![0.0; n],
             delta_dot_start: vec![0.0; n],
             torque: 0.0,
-            payload_modes: false,
             dynamics: None,
             frequencies: None,
             spurious_work: 0.0,
@@ -87,9 +82,8 @@ impl FlexibleArm {
         match vr {
             vr::THETA_START => Some(&mut self.theta_start),
             vr::THETA_DOT_START => Some(&mut self.theta_dot_start),
-            vr::G => Some(&mut self.options.g),
+            _ if PlantOptions::declares(name) => self.options.real_mut(name),
             _ => match indexed(name) {
-                Some(("zeta", j)) => self.options.zeta.get_mut(j),
                 Some(("delta_start", j)) => self.delta_start.get_mut(j),
                 Some(("delta_dot_start", j)) => self.delta_dot_start.get_mut(j),
                 _ => self.params.named_mut(name),
@@ -178,7 +172,7 @@ impl Model for FlexibleArm {
             .find(BaseType::Real, vr)
             .map_or("?", |v| v.name);
         let free = name.starts_with("delta_start[") || name.starts_with("delta_dot_start[");
-        if let Some(rule) = super::check_option(name, value) {
+        if let Some(rule) = PlantOptions::check_real(name, value) {
             return rule;
         }
         match vr {
@@ -214,29 +208,27 @@ impl Model for FlexibleArm {
     fn get_integer(&mut self, vr: u32) -> Option<i32> {
         match vr {
             vr::MODEL => Some(self.variant.to_fmi()),
-            vr::MODE_SHAPES => Some(1 + self.payload_modes as i32),
+            vr::MODE_SHAPES => Some(self.options.mode_shapes()),
             _ => None,
         }
     }
 
     fn get_boolean(&mut self, vr: u32) -> Option<bool> {
-        (vr == vr::GEOMETRIC_STIFFENING).then_some(self.options.geometric_stiffening)
+        self.options.boolean(vr, vr::GEOMETRIC_STIFFENING)
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), Rejection> {
-        if vr != vr::GEOMETRIC_STIFFENING {
-            return Err(Rejection::Error(format!(
-                "value reference {vr} is not settable"
-            )));
-        }
-        self.options.geometric_stiffening = value;
+        self.options
+            .set_boolean(vr, vr::GEOMETRIC_STIFFENING, value)?;
         self.dynamics = None;
         Ok(())
     }
 
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
         match vr {
-            vr::MODE_SHAPES => super::mode_shapes_item(vr, vr::MODE_SHAPES, value).map(|_| ()),
+            vr::MODE_SHAPES => {
+                PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value).map(|_| ())
+            }
             _ => variant_item(vr, value).map(|_| ()),
         }
     }
@@ -244,7 +236,8 @@ impl Model for FlexibleArm {
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
         match vr {
             vr::MODE_SHAPES => {
-                self.payload_modes = super::mode_shapes_item(vr, vr::MODE_SHAPES, value)?
+                self.options.payload_modes =
+                    PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value)?
             }
             _ => self.variant = variant_item(vr, value)?,
         }
@@ -274,14 +267,14 @@ impl Model for FlexibleArm {
     fn prepare(&mut self) -> Result<(), String> {
         if self.dynamics.is_none() {
             self.params.validate().map_err(|e| e.0)?;
-            let params = super::with_mode_shapes(&self.params, self.payload_modes);
+            let params = self.options.shaped(&self.params);
             let mats = ArmMatrices::new(&params);
             mats.check_positive_definite().map_err(|e| e.0)?;
             let diagonal = self.variant == ModelVariant::Paper;
             let free = mats.free_frequencies(diagonal)[1..].to_vec();
             let clamped = mats.clamped_frequencies(diagonal);
-            let mut d =
-                ArmDynamics::with_options(&params, self.variant, &self.options).map_err(|e| e.0)?;
+            let mut d = ArmDynamics::with_options(&params, self.variant, &self.options.physics)
+                .map_err(|e| e.0)?;
             self.frequencies = Some((params.a, clamped, free));
             d.torque = self.torque;
             self.dynamics = Some(d);
@@ -319,7 +312,7 @@ impl Model for FlexibleArm {
             ));
         }
         let spin = x[self.n() + 1].abs();
-        if !self.options.geometric_stiffening && spin > 0.8 * clamped[0] {
+        if !self.options.physics.geometric_stiffening && spin > 0.8 * clamped[0] {
             return Some(format!(
                 "the hub speed |theta_dot| = {spin:.3} rad/s passes 0.8 x the first clamped frequency {:.3} rad/s: without geometric_stiffening the rotating beam softens (omega^2 = omega_0^2 - theta_dot^2) and buckles at omega_0; set geometric_stiffening = true",
                 clamped[0]
@@ -379,12 +372,9 @@ impl Model for FlexibleArm {
             w.f64(v);
         }
         w.i32(self.variant.to_fmi());
-        w.u8(self.options.geometric_stiffening as u8);
-        w.f64(self.options.g);
-        w.f64s(&self.options.zeta);
+        self.options.save(w);
         w.f64s(&self.delta_start);
         w.f64s(&self.delta_dot_start);
-        w.u8(self.payload_modes as u8);
         w.u8(self.initialized as u8);
         let (t, p) = self.spurious_sample.unwrap_or((f64::NAN, f64::NAN));
         for v in [self.spurious_work, self.energy_max, t, p] {
@@ -400,26 +390,11 @@ impl Model for FlexibleArm {
         fresh.torque = r.f64()?;
         fresh.variant = ModelVariant::from_fmi(r.i32()?)
             .ok_or_else(|| ReadError("unknown model variant".into()))?;
-        fresh.options.geometric_stiffening = match r.u8()? {
-            0 => false,
-            1 => true,
-            other => return Err(ReadError(format!("geometric_stiffening tag {other}"))),
-        };
-        fresh.options.g = r.f64()?;
-        fresh.options.zeta = r.f64s_exact(self.n())?;
+        fresh.options = PlantOptions::load(r, self.n())?;
         fresh.delta_start.copy_from_slice(&r.f64s_exact(self.n())?);
         fresh
             .delta_dot_start
             .copy_from_slice(&r.f64s_exact(self.n())?);
-        fresh.payload_modes = match r.u8()? {
-            0 => false,
-            1 => true,
-            other => return Err(ReadError(format!("mode_shapes tag {other}"))),
-        };
-        fresh
-            .options
-            .validate(self.n())
-            .map_err(|e| ReadError(format!("options of the state: {}", e.0)))?;
         let starts = fresh.delta_start.iter().chain(&fresh.delta_dot_start);
         let values = [fresh.theta_start, fresh.theta_dot_start, fresh.torque];
         if !values.iter().chain(starts).all(|v| v.is_finite()) {

@@ -2,11 +2,10 @@
 
 pub mod arm_controller;
 pub mod flexible_arm;
+mod plant_options;
 
-use crate::arm::frequency::payload_eigenvalues;
-use crate::arm::ArmParams;
 use crate::interface::Interface;
-use crate::model::{option_item, Model, Rejection};
+use crate::model::Model;
 
 /// A model the shared library can instantiate, found by its GUID.
 #[derive(Clone, Copy)]
@@ -52,47 +51,4 @@ pub fn all() -> impl Iterator<Item = Registered> {
 
 pub fn by_guid(guid: &str) -> Option<Registered> {
     all().find(|r| r.interface.guid == guid)
-}
-
-// The plant options both FMUs declare, under the same names and rules.
-
-/// `mode_shapes` (reference `own` in its FMU): 1 = given, 2 = payload (true).
-pub(crate) fn mode_shapes_item(vr: u32, own: u32, value: i32) -> Result<bool, Rejection> {
-    let parse = |v: i32| match v {
-        1 => Some(false),
-        2 => Some(true),
-        _ => None,
-    };
-    option_item(
-        vr,
-        own,
-        value,
-        parse,
-        "mode_shapes",
-        "1 = given, 2 = payload",
-    )
-}
-
-/// The arm's parameters with the mode eigenvalues `mode_shapes` selects: `a` as set, or the
-/// clamped-free beam's roots with the tip mass and inertia set.
-pub(crate) fn with_mode_shapes(params: &ArmParams, payload: bool) -> ArmParams {
-    let mut params = params.clone();
-    if payload {
-        params.a = payload_eigenvalues(&params, params.a.len());
-    }
-    params
-}
-
-/// The rule of a Real plant option (`g`, `zeta[j]`), or None for another name.
-pub(crate) fn check_option(name: &str, value: f64) -> Option<Result<(), Rejection>> {
-    let rule = match name {
-        "g" if value.is_finite() => return Some(Ok(())),
-        "g" => "must be finite",
-        _ if name.starts_with("zeta[") && value.is_finite() && value >= 0.0 => return Some(Ok(())),
-        _ if name.starts_with("zeta[") => "must be finite and >= 0",
-        _ => return None,
-    };
-    Some(Err(Rejection::Error(format!(
-        "parameter {name} = {value} {rule}"
-    ))))
 }
