@@ -598,16 +598,23 @@ fn the_default_model_is_full_and_survives_a_steady_torque_without_joint_inertia(
     assert_eq!(model, 2, "the default model is full");
 }
 
-/// On fmi2Discard the FMU reports where the integration stopped, inside the step, not tc:
-/// the paper's equations (model = 1, not the default) with J_h = 0 under a held 1 N m diverge
-/// at about 0.76 s.
-#[test]
-fn a_failed_step_reports_where_it_stopped_not_where_it_began() {
+/// The paper's equations (model = 1, not the default) with J_h = 0, initialized, a torque of
+/// 1 N m set: held, they run away at about 0.76 s.
+fn paper_runaway() -> Fmu {
     let fmu = plant();
     assert_eq!(fmu.set_integer(vr::MODEL, 1), OK);
     assert_eq!(fmu.set_real(vr::J_H, 0.0), OK);
     fmu.initialize();
     assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
+    fmu
+}
+
+/// On fmi2Discard the FMU reports where the integration stopped, inside the step, not tc:
+/// the paper's equations (model = 1, not the default) with J_h = 0 under a held 1 N m diverge
+/// at about 0.76 s.
+#[test]
+fn a_failed_step_reports_where_it_stopped_not_where_it_began() {
+    let fmu = paper_runaway();
     assert_eq!(fmu.step(0.0, 2.0), DISCARD);
     let mut last = f64::NAN;
     assert_eq!(fmi2GetRealStatus(fmu.c, 2, &mut last), OK);
@@ -664,12 +671,7 @@ fn the_model_parameter_selects_the_equations() {
 /// refused fmi2SetReal in StepFailed, which alone would say nothing about the arm).
 #[test]
 fn a_failed_step_is_reported_by_default_and_named_by_later_errors() {
-    // The paper's equations with J_h = 0 under a held 1 N m run away (see above).
-    let fmu = plant();
-    assert_eq!(fmu.set_integer(vr::MODEL, 1), OK);
-    assert_eq!(fmu.set_real(vr::J_H, 0.0), OK);
-    fmu.initialize();
-    assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
+    let fmu = paper_runaway();
     assert_eq!(fmu.step(0.0, 2.0), DISCARD);
     let report = fmu.last_message();
     assert!(
