@@ -50,13 +50,9 @@ fn in_state(guid: &str, s: S) -> Option<(Fmu, *mut c_void)> {
         }
         S::Error => assert_eq!(fmu.set_real(output(guid), 1.0), ERROR),
         S::Fatal => {
-            #[cfg(feature = "test-hooks")]
-            {
-                flexarm_test_panic_on_next_call(fmu.c);
-                assert_eq!(fmi2Reset(fmu.c), FATAL);
+            if !fmu.make_fatal() {
+                return None;
             }
-            #[cfg(not(feature = "test-hooks"))]
-            return None;
         }
     }
     Some((fmu, handle))

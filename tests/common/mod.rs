@@ -120,6 +120,19 @@ impl Fmu {
         fmi2DoStep(self.c, t, h, 1)
     }
 
+    /// Into the Fatal state through the test-only panic hook (a panic inside fmi2Reset); false
+    /// in a build without the hooks.
+    pub fn make_fatal(&self) -> bool {
+        #[cfg(feature = "test-hooks")]
+        {
+            flexarm_test_panic_on_next_call(self.c);
+            assert_eq!(fmi2Reset(self.c), FATAL);
+            true
+        }
+        #[cfg(not(feature = "test-hooks"))]
+        false
+    }
+
     /// A Model Exchange instance.
     pub fn instantiate_me(guid: &str) -> Option<Fmu> {
         Self::instantiate_with("test", 0, guid)
