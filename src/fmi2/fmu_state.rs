@@ -7,7 +7,9 @@ use crate::model::Model;
 use crate::snapshot::{checksum, ReadError, Reader, Writer};
 
 const STATE_MAGIC: &[u8; 4] = b"FXAS";
-/// 2: the continuous state and the stepper's proposed step belong to the layer.
+/// 2: the continuous state and the stepper's proposed step belong to the layer; 3: the plant's
+/// part carries the record of the energy the paper's equations create, the controller's the
+/// plant options.
 const STATE_FORMAT: u32 = 3;
 
 /// Everything an FMU state holds: the model and the layer's own part.
