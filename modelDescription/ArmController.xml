@@ -146,6 +146,8 @@
       <Real start="0" min="0"/></ScalarVariable>
     <!-- 39 --><ScalarVariable name="mode_shapes" valueReference="122" causality="parameter" variability="fixed" description="Plant model: mode eigenvalues in use: 1 = given (a[j] as set); 2 = payload (the clamped-free roots with the tip mass and inertia set), as the plant's parameter of the same name">
       <Integer start="1" min="1" max="2"/></ScalarVariable>
+    <!-- 40 --><ScalarVariable name="model" valueReference="123" causality="parameter" variability="fixed" description="Plant model: the equations the design is made on, as the plant's parameter of the same name: 1 = paper (diagonal K); 2 = full (K with its couplings). An Integer, like law and mode_shapes">
+      <Integer start="2" min="1" max="2"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

@@ -7,6 +7,8 @@
 mod common;
 
 use common::*;
+use flexarm_fmu::arm::frequency::exact_clamped_frequencies;
+use flexarm_fmu::arm::ArmParams;
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
 use std::f64::consts::FRAC_PI_2;
 
@@ -32,6 +34,7 @@ fn hold(model: i32, theta_ref: f64, g_plant: f64, g_controller: f64, seconds: f6
     let plant = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
     let controller = Fmu::instantiate(arm_controller::INTERFACE.guid).unwrap();
     assert_eq!(plant.set_integer(p::MODEL, model), OK);
+    assert_eq!(controller.set_integer(c::MODEL, model), OK);
     assert_eq!(plant.set_real(p::G, g_plant), OK);
     assert_eq!(plant.set_real(p::THETA_START, theta_ref), OK);
     assert_eq!(controller.set_real(c::G, g_controller), OK);
@@ -53,10 +56,11 @@ fn hold(model: i32, theta_ref: f64, g_plant: f64, g_controller: f64, seconds: f6
     plant.get_real(p::THETA)
 }
 
-/// In a vertical plane the compensated law holds the arm at the reference: exactly on the
-/// paper's equations (the controller's model), and on the full ones up to the offset the
-/// controller's diagonal K leaves (3.392e-4 rad above 0.5 rad, derived in
-/// src/control/options_tests.rs). Without compensation the weight pulls the arm 0.138 rad down.
+/// In a vertical plane the compensated law holds the arm at the reference, on the paper's
+/// equations and on the full ones alike, the controller designing on the plant's `model`. A
+/// controller on the paper's diagonal K under the full plant misses by the offset that K's
+/// coupling leaves (3.392e-4 rad above 0.5 rad, derived in src/control/options_tests.rs).
+/// Without compensation the weight pulls the arm 0.138 rad down.
 #[test]
 fn the_compensated_law_holds_the_arm_against_gravity() {
     let theta_ref = 0.5;
@@ -70,7 +74,7 @@ fn the_compensated_law_holds_the_arm_against_gravity() {
         uncompensated - theta_ref
     );
     assert!((paper - theta_ref).abs() < 1e-8, "{paper}");
-    assert!((full - theta_ref - 3.392e-4).abs() < 1e-6, "{full}");
+    assert!((full - theta_ref).abs() < 1e-8, "{full}");
     assert!(
         (uncompensated - theta_ref + 0.13845).abs() < 1e-4,
         "{uncompensated}"
@@ -107,14 +111,43 @@ fn the_options_reach_the_design() {
     let stiffened = design(&|f| set_bool(f, c::GEOMETRIC_STIFFENING, true));
     assert_eq!(plain, stiffened);
 
-    let payload = design(&|f| assert_eq!(f.set_integer(c::MODE_SHAPES, 2), OK));
-    let plant = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
-    assert_eq!(plant.set_integer(p::MODE_SHAPES, 2), OK);
-    assert_eq!(plant.set_integer(p::MODEL, 1), OK);
-    plant.initialize();
-    let omega = plant.reals(&[p::OMEGA_CLAMPED_1, p::OMEGA_CLAMPED_2]);
-    assert_eq!(payload[4..], omega[..]);
-    assert_ne!(payload[4..], plain[4..]);
+    // Payload mode shapes are matched to this tip mass and inertia, so the full model's first
+    // clamped frequency is the exact frequency equation's (src/arm/frequency.rs: roots of a
+    // determinant, no quadrature and no matrices) to 2e-6 and 1.6e-4, with J_payload = 5e-4 and 5e-3:
+    // a design that dropped J_payload from the shapes would miss it by 2.5e-3 and more.
+    for j_payload in [5e-4, 5e-3] {
+        let payload = design(&|f| {
+            assert_eq!(f.set_integer(c::MODE_SHAPES, 2), OK);
+            assert_eq!(f.set_real(c::J_PAYLOAD, j_payload), OK);
+        });
+        let arm = ArmParams {
+            j_payload,
+            ..ArmParams::paper()
+        };
+        let exact = exact_clamped_frequencies(&arm, 2);
+        let without = exact_clamped_frequencies(
+            &ArmParams {
+                j_payload: 0.0,
+                ..arm.clone()
+            },
+            2,
+        );
+        for j in 0..2 {
+            let err = (payload[4 + j] - exact[j]).abs() / exact[j];
+            let dropped = (without[j] - exact[j]).abs() / exact[j];
+            eprintln!(
+                "J_payload {j_payload}: omega_clamped[{}] {} exact {} rel. error {err:.2e}, without J_payload {dropped:.2e}",
+                j + 1,
+                payload[4 + j],
+                exact[j]
+            );
+            // The second is the Ritz bound of two shapes, not converged (5e-2 at J_payload 5e-3).
+            if j == 0 {
+                assert!(err < 5e-4 && dropped > 1e-3, "{err:e} {dropped:e}");
+            }
+        }
+        assert_ne!(payload[4..], plain[4..]);
+    }
 }
 
 /// With stiffening and gravity, a beam too soft to stand upright under its payload has no
@@ -127,7 +160,10 @@ fn no_quasi_steady_deflection_is_an_error_that_names_the_rule() {
     set_bool(&fmu, c::GEOMETRIC_STIFFENING, true);
     assert_eq!(fmu.set_real(c::G, 9.81), OK);
     assert_eq!(fmu.set_real(c::EI, 0.5), OK);
+    // Hanging down, the target the beam can hold (upright it buckles: see design_model.rs).
+    assert_eq!(fmu.set_real(c::THETA_REF, -FRAC_PI_2), OK);
     fmu.initialize();
+    assert_eq!(fmu.set_real(c::THETA_REF, FRAC_PI_2), OK);
     assert_eq!(fmu.set_real(c::THETA, FRAC_PI_2), OK);
     let mut torque = 0.0;
     assert_eq!(fmi2GetReal(fmu.c, &c::TORQUE, 1, &mut torque), DISCARD);
@@ -191,6 +227,7 @@ fn computed_torque_needs_no_quasi_steady_deflection() {
     assert_eq!(fmu.set_real(c::G, 9.81), OK);
     assert_eq!(fmu.set_real(c::EI, 0.5), OK);
     assert_eq!(fmu.set_integer(c::LAW, 1), OK);
+    assert_eq!(fmu.set_real(c::THETA_REF, -FRAC_PI_2), OK);
     fmu.start_continuous_time();
     assert_eq!(fmu.set_real(c::THETA, FRAC_PI_2), OK);
     let torque = fmu.get_real(c::TORQUE);

@@ -16,7 +16,7 @@
 use super::care::{lqr, CareError};
 use super::plant_model::{cholesky_solve, PlantTerms, QuasiSteadyError};
 use crate::arm::dynamics::MAX_MODES;
-use crate::arm::{ArmMatrices, PhysicsOptions};
+use crate::arm::{ArmMatrices, ModelVariant, PhysicsOptions};
 use nalgebra::{Complex, DMatrix};
 use std::fmt;
 
@@ -171,6 +171,18 @@ impl SingularPerturbation {
         mats: &ArmMatrices,
         damping: Option<&DMatrix<f64>>,
     ) -> Result<Self, DesignError> {
+        Self::with_stiffness(mats, damping, None)
+    }
+
+    /// With `coupled` = Some(K), the stiffness matrix with its off-diagonal couplings (the full
+    /// model's): zeta = K delta and K_tilde = K / k replace their diagonal forms, so the
+    /// boundary layer is A = [[0, I], [-K_tilde H22, D]], B = [[0], [K_tilde H21]] with
+    /// D = -K_tilde H22 C K^-1 / epsilon. None is the paper's diagonal K, bit for bit.
+    pub fn with_stiffness(
+        mats: &ArmMatrices,
+        damping: Option<&DMatrix<f64>>,
+        coupled: Option<&DMatrix<f64>>,
+    ) -> Result<Self, DesignError> {
         let n = mats.n;
         let bad = |why: String| Err(DesignError::InvalidArm(why));
         if n == 0 {
@@ -213,6 +225,41 @@ impl SingularPerturbation {
         let zeta_bar_gain = h22_chol.solve(&nalgebra::DVector::from_column_slice(&h21));
         let mut a_fast = DMatrix::zeros(2 * n, 2 * n);
         let mut b_fast = DMatrix::zeros(2 * n, 1);
+        if let Some(stiffness) = coupled {
+            let Some(k_chol) = stiffness.clone().cholesky() else {
+                return bad("the stiffness matrix K is not positive definite".into());
+            };
+            let k_tilde = stiffness / k;
+            let kh22 = &k_tilde * &h22;
+            let kh21 = &k_tilde * nalgebra::DVector::from_column_slice(&h21);
+            let d = damping.map(|c| {
+                // K_tilde H22 C K^-1 = (K^-1 (K_tilde H22 C)^T)^T, K symmetric.
+                let khc = &kh22 * c;
+                k_chol.solve(&khc.transpose()).transpose() / (1.0 / k).sqrt()
+            });
+            for i in 0..n {
+                a_fast[(i, n + i)] = 1.0;
+                for j in 0..n {
+                    a_fast[(n + i, j)] = -kh22[(i, j)];
+                    if let Some(d) = &d {
+                        a_fast[(n + i, n + j)] = -d[(i, j)];
+                    }
+                }
+                b_fast[(n + i, 0)] = kh21[i];
+            }
+            return Ok(SingularPerturbation {
+                m11: mats.mass[(0, 0)],
+                h21,
+                h22,
+                spring_constants,
+                k,
+                mu: 1.0 / k,
+                epsilon: (1.0 / k).sqrt(),
+                zeta_bar_gain: zeta_bar_gain.iter().copied().collect(),
+                a_fast,
+                b_fast,
+            });
+        }
         for i in 0..n {
             let k_tilde = spring_constants[i] / k;
             a_fast[(i, n + i)] = 1.0;
@@ -267,6 +314,19 @@ pub struct CompositeDesign {
     pub fast_eigenvalues: Vec<Complex<f64>>,
     /// The plant options the laws compensate (none for `new`).
     pub plant: PlantTerms,
+    /// The equations designed on: the paper's (diagonal K) or the full model's (coupled K).
+    pub variant: ModelVariant,
+    /// K as the design uses it, row-major n x n: diag(k_i) for the paper's equations, the
+    /// integrated K for the full model's.
+    pub stiffness: Vec<f64>,
+    /// K^-1 row-major (coupled K only, else empty): the quasi-steady deflection without
+    /// stiffening.
+    pub stiffness_inverse: Vec<f64>,
+    /// S k_pf and epsilon S k_vf with the boundary layer's stiffness S (coupled only, else
+    /// empty): T_f = -(S k_pf . (delta - delta_bar) + epsilon S k_vf . delta_dot), S symmetric:
+    /// S = K, or K - g sin(target) Gg with stiffening and gravity (see `for_plant`).
+    pub k_pf_delta: Vec<f64>,
+    pub k_vf_delta: Vec<f64>,
 }
 
 impl CompositeDesign {
@@ -281,6 +341,34 @@ impl CompositeDesign {
         mats: &ArmMatrices,
         params: &ControlParams,
         options: &PhysicsOptions,
+    ) -> Result<Self, DesignError> {
+        Self::for_plant(mats, params, options, ModelVariant::Paper, 0.0)
+    }
+
+    /// Whether `for_plant`'s design depends on its `target` (stiffening and gravity both on).
+    pub fn depends_on_target(options: &PhysicsOptions) -> bool {
+        options.geometric_stiffening && options.g != 0.0
+    }
+
+    /// The design on the equations the plant integrates with `variant`: the paper's equations
+    /// keep K diagonal (`with_options`, bit for bit); the full model's K keeps its couplings,
+    /// in the boundary layer (`SingularPerturbation::with_stiffness`), the fast variables
+    /// zeta = K delta and the quasi-steady deflection. The full model's other terms
+    /// (delta^T Mw delta in M11 and its Coriolis torque g1) are of second order in the
+    /// deflection and vanish from the linearization the design is made on.
+    ///
+    /// With geometric stiffening and gravity the boundary layer is designed on the stiffness
+    /// the beam has at rest at `target` (the hub angle the loop is to hold), K - g sin(target)
+    /// Gg: the weight's axial force softens the beam upright and stiffens it hanging, and a
+    /// fast design on the unloaded K misjudges the upright beam enough to destabilize the slow
+    /// mode of a lightly separated arm (`control::closed_loop` finds it). Otherwise `target`
+    /// is not used.
+    pub fn for_plant(
+        mats: &ArmMatrices,
+        params: &ControlParams,
+        options: &PhysicsOptions,
+        variant: ModelVariant,
+        target: f64,
     ) -> Result<Self, DesignError> {
         for (name, value) in [("q", params.q), ("r", params.r)] {
             if !(value.is_finite() && value > 0.0) {
@@ -305,10 +393,31 @@ impl CompositeDesign {
                 mats.n
             )));
         }
+        let diagonal = variant == ModelVariant::Paper;
         let damping = options
             .damped()
-            .then(|| mats.modal_damping(&options.zeta, true));
-        let sp = SingularPerturbation::with_damping(mats, damping.as_ref())?;
+            .then(|| mats.modal_damping(&options.zeta, diagonal));
+        let g_sin = options.g * target.sin();
+        let loaded = Self::depends_on_target(options) && g_sin != 0.0;
+        if !target.is_finite() {
+            return Err(DesignError::InvalidOptions(format!(
+                "the target hub angle theta_ref = {target} must be finite"
+            )));
+        }
+        let coupled = (!diagonal || loaded)
+            .then(|| mats.stiffness_used(diagonal) - &mats.gravity_geometric * g_sin);
+        if let Some(k) = &coupled {
+            if loaded && k.clone().cholesky().is_none() {
+                return Err(DesignError::InvalidOptions(format!(
+                    "with geometric_stiffening and g = {} the beam at rest at theta_ref = \
+                     {target} rad has the stiffness K - g sin(theta_ref) Gg, which is not \
+                     positive definite: the beam buckles under its own weight there and no \
+                     boundary-layer design (19) exists",
+                    options.g
+                )));
+            }
+        }
+        let sp = SingularPerturbation::with_stiffness(mats, damping.as_ref(), coupled.as_ref())?;
         let n = mats.n;
         let q = DMatrix::identity(2 * n, 2 * n) * params.q;
         let r = DMatrix::from_element(1, 1, params.r);
@@ -321,6 +430,27 @@ impl CompositeDesign {
         {
             return Err(DesignError::FastNotHurwitz { eigenvalue });
         }
+        let k_pf: Vec<f64> = (0..n).map(|i| design.gain[(0, i)]).collect();
+        let k_vf: Vec<f64> = (0..n).map(|i| design.gain[(0, n + i)]).collect();
+        let stiffness = mats.stiffness_used(diagonal);
+        let row_major = |m: &DMatrix<f64>| m.transpose().as_slice().to_vec();
+        let (stiffness_inverse, k_pf_delta, k_vf_delta) = match &coupled {
+            None => (Vec::new(), Vec::new(), Vec::new()),
+            Some(k) => {
+                let Some(inverse) = stiffness.clone().cholesky().map(|c| c.inverse()) else {
+                    return Err(DesignError::InvalidArm(
+                        "the stiffness matrix K is not positive definite".into(),
+                    ));
+                };
+                let kp = k * nalgebra::DVector::from_column_slice(&k_pf);
+                let kv = k * nalgebra::DVector::from_column_slice(&k_vf) * sp.epsilon;
+                (
+                    row_major(&inverse),
+                    kp.iter().copied().collect(),
+                    kv.iter().copied().collect(),
+                )
+            }
+        };
         Ok(CompositeDesign {
             params: *params,
             n,
@@ -329,10 +459,15 @@ impl CompositeDesign {
             spring_constants: sp.spring_constants,
             epsilon: sp.epsilon,
             mu: sp.mu,
-            k_pf: (0..n).map(|i| design.gain[(0, i)]).collect(),
-            k_vf: (0..n).map(|i| design.gain[(0, n + i)]).collect(),
+            k_pf,
+            k_vf,
             fast_eigenvalues: design.closed_loop_eigenvalues,
-            plant: PlantTerms::new(mats, options),
+            plant: PlantTerms::with_stiffness(mats, options, &stiffness),
+            variant,
+            stiffness: row_major(&stiffness),
+            stiffness_inverse,
+            k_pf_delta,
+            k_vf_delta,
         })
     }
 
@@ -382,6 +517,9 @@ impl CompositeDesign {
             "delta_dot must have one entry per mode"
         );
         let mut acc = 0.0;
+        if self.is_coupled() {
+            return self.fast_torque_coupled(t_bar, state);
+        }
         if self.plant.is_paper() {
             for i in 0..self.n {
                 let k_i = self.spring_constants[i];
@@ -398,6 +536,38 @@ impl CompositeDesign {
             let eta1 = k_i * (state.delta[i] - delta_bar[i]);
             let eta2 = self.epsilon * k_i * state.delta_dot[i];
             acc += self.k_pf[i] * eta1 + self.k_vf[i] * eta2;
+        }
+        Ok(-acc)
+    }
+
+    /// Whether K keeps its couplings (the full model's design).
+    pub fn is_coupled(&self) -> bool {
+        !self.k_pf_delta.is_empty()
+    }
+
+    /// `fast_torque` with the coupled K: eta1 = K (delta - delta_bar), eta2 = epsilon K
+    /// delta_dot.
+    fn fast_torque_coupled(
+        &self,
+        t_bar: f64,
+        state: &ArmMeasurement,
+    ) -> Result<f64, QuasiSteadyError> {
+        let n = self.n;
+        let mut acc = 0.0;
+        if self.plant.is_paper() {
+            // K delta_bar = H22^-1 H21 T_bar: k_pf . K delta_bar = (k_pf . zeta_bar_gain) T_bar.
+            for i in 0..n {
+                acc += self.k_pf_delta[i] * state.delta[i]
+                    + self.k_vf_delta[i] * state.delta_dot[i]
+                    - self.k_pf[i] * self.zeta_bar_gain[i] * t_bar;
+            }
+            return Ok(-acc);
+        }
+        let mut delta_bar = [0.0; MAX_MODES];
+        self.quasi_steady_deflection(t_bar, state, &mut delta_bar)?;
+        for i in 0..n {
+            acc += self.k_pf_delta[i] * (state.delta[i] - delta_bar[i])
+                + self.k_vf_delta[i] * state.delta_dot[i];
         }
         Ok(-acc)
     }
@@ -439,8 +609,14 @@ impl CompositeDesign {
             *o = self.zeta_bar_gain[i] * r0 - g_cos * plant.gravity_delta[i];
         }
         if plant.stiffening {
-            plant.factor_k_eff(&self.spring_constants, state.theta, state.theta_dot, l)?;
+            plant.factor_k_eff(&self.stiffness, state.theta, state.theta_dot, l)?;
             cholesky_solve(n, l, out);
+        } else if self.is_coupled() {
+            let mut rhs = [0.0; MAX_MODES];
+            rhs[..n].copy_from_slice(out);
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = dot(&self.stiffness_inverse[i * n..(i + 1) * n], &rhs[..n]);
+            }
         } else {
             for (o, k) in out.iter_mut().zip(&self.spring_constants) {
                 *o /= k;
@@ -448,6 +624,10 @@ impl CompositeDesign {
         }
         Ok(())
     }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]

@@ -10,15 +10,17 @@
 //! (g = H22^-1 H21, `zeta_bar_gain`; T_fast is `fast_torque(computed_torque(..), ..)`, so it
 //! depends on the reference and the hub state through T_bar = T_slow), and their gradients are
 //! constants of the design. With the plant options (`plant_model`) T_slow = M11 v + grav0(theta,
-//! delta) and T_fast = -k_pf . K_d (delta - delta_bar) - k_vf . epsilon K_d delta_dot, where
+//! delta) and T_fast = -k_pf . K (delta - delta_bar) - k_vf . epsilon K delta_dot, where
 //! K_eff delta_bar = h M11 v - g cos theta G (grav0 cancels in T_bar - grav0, so delta_bar does
-//! not depend on delta). With w = K_d k_pf and lambda = K_eff^-1 w (K_eff symmetric):
+//! not depend on delta). K is the design's stiffness (diagonal K_d for the paper's equations,
+//! coupled for the full model's, where T_fast has the gradient -K k_pf, -epsilon K k_vf in
+//! delta and delta_dot). With w = K k_pf and lambda = K_eff^-1 w (K_eff symmetric):
 //!
 //!   d(w . delta_bar) = lambda . (h d(M11 v) + g sin theta G dtheta - dK_eff delta_bar),
 //!   dK_eff = -2 theta_dot (Mw - Kg) dtheta_dot - g cos theta Gg dtheta,
 //!
 //! the derivative of K_eff^-1 b being -K_eff^-1 dK_eff K_eff^-1 b; without stiffening
-//! K_eff = K_d and lambda = k_pf. The controller FMU's outputs: torque_slow = T_slow,
+//! K_eff = K and lambda = k_pf. The controller FMU's outputs: torque_slow = T_slow,
 //! torque_fast = T_fast (0 under the computed-torque law), and torque = T_slow + T_fast for the
 //! composite law, T_slow for the computed-torque law.
 
@@ -57,10 +59,17 @@ impl CompositeDesign {
         let rigid = [m11 * k_p, m11 * k_v, m11, -m11 * k_p, -m11 * k_v];
         out_slow[..5].copy_from_slice(&rigid);
         out_slow[5..].fill(0.0);
-        for i in 0..n {
-            let k_i = self.spring_constants[i];
-            out_fast[5 + i] = -self.k_pf[i] * k_i;
-            out_fast[5 + n + i] = -self.k_vf[i] * self.epsilon * k_i;
+        if self.is_coupled() {
+            for i in 0..n {
+                out_fast[5 + i] = -self.k_pf_delta[i];
+                out_fast[5 + n + i] = -self.k_vf_delta[i];
+            }
+        } else {
+            for i in 0..n {
+                let k_i = self.spring_constants[i];
+                out_fast[5 + i] = -self.k_pf[i] * k_i;
+                out_fast[5 + n + i] = -self.k_vf[i] * self.epsilon * k_i;
+            }
         }
         if self.plant.is_paper() {
             // d T_fast / d T_bar = sum_i k_pf_i g_i.
@@ -82,7 +91,10 @@ impl CompositeDesign {
         // lambda = K_eff^-1 K_d k_pf; the terms of dK_eff need delta_bar too.
         let mut lambda = [0.0; MAX_MODES];
         for i in 0..n {
-            lambda[i] = self.spring_constants[i] * self.k_pf[i];
+            lambda[i] = match self.is_coupled() {
+                true => self.k_pf_delta[i],
+                false => self.spring_constants[i] * self.k_pf[i],
+            };
         }
         let (mut d_theta, mut d_theta_dot) = (0.0, 0.0);
         if plant.stiffening {
@@ -96,7 +108,7 @@ impl CompositeDesign {
             d_theta =
                 plant.g * theta.cos() * plant.form(&plant.gravity_geometric, lambda, delta_bar);
         } else {
-            // K_eff = K_d: lambda = k_pf.
+            // K_eff = K (symmetric): lambda = k_pf.
             lambda[..n].copy_from_slice(&self.k_pf);
         }
         let lambda = &lambda[..n];

@@ -2,6 +2,7 @@
 //! fast control (20) and the computed-torque (2) and composite (17)-(20) laws.
 
 pub mod care;
+pub mod closed_loop;
 pub mod composite;
 pub mod eig;
 pub mod jacobian;

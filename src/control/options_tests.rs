@@ -281,7 +281,7 @@ fn a_quasi_steady_deflection_that_does_not_exist_is_reported() {
     };
     let d = design(&a, &options);
     let mut l = [0.0; MAX_MODES * MAX_MODES];
-    let spin = d.plant.factor_k_eff(&d.spring_constants, 0.0, 1e4, &mut l);
+    let spin = d.plant.factor_k_eff(&d.stiffness, 0.0, 1e4, &mut l);
     assert_eq!(spin, Ok(()), "the paper's beam should hold at any hub rate");
     let soft = ArmParams { ei: 0.5, ..arm(&a) };
     let d =

@@ -1,5 +1,5 @@
 //! The plant options as the controller models them (`PhysicsOptions` of the arm), with the
-//! controller's diagonal K:
+//! design's K (diagonal for the paper's equations, coupled for the full model's):
 //!
 //!   the weight's load on the hub, r_0 = T - grav0(theta, delta), with
 //!     grav0 = g (mg0 cos theta - sin theta G^T delta) [- 1/2 g cos theta delta^T Gg delta],
@@ -80,7 +80,17 @@ impl fmt::Display for QuasiSteadyError {
 impl std::error::Error for QuasiSteadyError {}
 
 impl PlantTerms {
+    /// The terms for the paper's diagonal K.
     pub fn new(mats: &ArmMatrices, options: &PhysicsOptions) -> Self {
+        Self::with_stiffness(mats, options, &mats.stiffness_used(true))
+    }
+
+    /// The terms for the design's stiffness K (diagonal or coupled).
+    pub fn with_stiffness(
+        mats: &ArmMatrices,
+        options: &PhysicsOptions,
+        stiffness: &nalgebra::DMatrix<f64>,
+    ) -> Self {
         let n = mats.n;
         let row_major = |m: &nalgebra::DMatrix<f64>| m.transpose().as_slice().to_vec();
         let stiffening = options.geometric_stiffening;
@@ -92,7 +102,7 @@ impl PlantTerms {
             gravity_delta: mats.gravity_delta.clone(),
             stiffening,
             critical_rate: if stiffening {
-                critical_rate(&mats.spring_constants(), &centrifugal)
+                critical_rate(stiffness, &centrifugal)
             } else {
                 f64::INFINITY
             },
@@ -157,11 +167,12 @@ impl PlantTerms {
         d_theta
     }
 
-    /// Cholesky factor (lower, row-major, in `l`) of K_eff at (theta, theta_dot); only a model
-    /// with geometric stiffening has K_eff (panics otherwise).
+    /// Cholesky factor (lower, row-major, in `l`) of K_eff at (theta, theta_dot) for the
+    /// stiffness K (row-major n x n: diagonal for the paper's equations, coupled for the full
+    /// model's); only a model with geometric stiffening has K_eff (panics otherwise).
     pub fn factor_k_eff(
         &self,
-        spring_constants: &[f64],
+        stiffness: &[f64],
         theta: f64,
         theta_dot: f64,
         l: &mut [f64; MAX_MODES * MAX_MODES],
@@ -172,9 +183,9 @@ impl PlantTerms {
         let g_sin = self.g * theta.sin();
         for i in 0..n {
             for j in 0..n {
-                let k = if i == j { spring_constants[i] } else { 0.0 };
                 let ij = i * n + j;
-                l[ij] = k - w2 * self.centrifugal[ij] - g_sin * self.gravity_geometric[ij];
+                l[ij] =
+                    stiffness[ij] - w2 * self.centrifugal[ij] - g_sin * self.gravity_geometric[ij];
             }
         }
         if cholesky_in_place(n, l) {
@@ -189,13 +200,18 @@ impl PlantTerms {
     }
 }
 
-/// The smallest |theta_dot| at which K_d - theta_dot^2 C is singular: theta_dot^2 =
-/// 1 / lambda_max(K_d^-1/2 C K_d^-1/2).
-fn critical_rate(spring_constants: &[f64], c: &nalgebra::DMatrix<f64>) -> f64 {
-    let n = spring_constants.len();
-    let s = nalgebra::DMatrix::from_fn(n, n, |i, j| {
-        c[(i, j)] / (spring_constants[i] * spring_constants[j]).sqrt()
-    });
+/// The smallest |theta_dot| at which K - theta_dot^2 C is singular: theta_dot^2 =
+/// 1 / lambda_max(L^-1 C L^-T), K = L L^T (infinite for a K that does not factorize: the
+/// design refuses such a K first).
+fn critical_rate(stiffness: &nalgebra::DMatrix<f64>, c: &nalgebra::DMatrix<f64>) -> f64 {
+    let Some(l_inv) = stiffness
+        .clone()
+        .cholesky()
+        .and_then(|f| f.l().try_inverse())
+    else {
+        return f64::INFINITY;
+    };
+    let s = &l_inv * c * l_inv.transpose();
     let s = (&s + s.transpose()) * 0.5;
     let lambda = s.symmetric_eigenvalues().max();
     if lambda > 0.0 {
@@ -260,8 +276,9 @@ mod tests {
     #[test]
     fn critical_rate_is_where_the_spun_stiffness_turns_singular() {
         let c = DMatrix::identity(2, 2);
-        assert!((critical_rate(&[9.0, 4.0], &c) - 2.0).abs() < 1e-15);
-        assert_eq!(critical_rate(&[9.0, 4.0], &(-c)), f64::INFINITY);
+        let k = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![9.0, 4.0]));
+        assert!((critical_rate(&k, &c) - 2.0).abs() < 1e-15);
+        assert_eq!(critical_rate(&k, &(-c)), f64::INFINITY);
     }
 
     #[test]

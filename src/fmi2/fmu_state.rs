@@ -9,8 +9,8 @@ use crate::snapshot::{checksum, ReadError, Reader, Writer};
 const STATE_MAGIC: &[u8; 4] = b"FXAS";
 /// 2: the continuous state and the stepper's proposed step belong to the layer; 3: the plant's
 /// part carries the record of the energy the paper's equations create, the controller's the
-/// plant options.
-const STATE_FORMAT: u32 = 3;
+/// plant options; 4: the controller's part carries the equations it designs on (`model`).
+const STATE_FORMAT: u32 = 4;
 
 /// Everything an FMU state holds: the model and the layer's own part.
 pub(super) struct Snapshot {

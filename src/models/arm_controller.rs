@@ -2,11 +2,15 @@
 //! states. The torque is a pure function of the inputs (linear without the plant options),
 //! evaluated when it is read, so a master can set the plant's outputs and read the torque at the
 //! same communication point; its gradient (`control::jacobian`) is the exact directional
-//! derivative. The plant options it follows (gravity, damping, stiffening, the mode shapes) carry
-//! the plant's names and defaults.
+//! derivative. The plant options it follows (the equations `model`, gravity, damping,
+//! stiffening, the mode shapes) carry the plant's names and defaults; the arm's matrices and
+//! frequencies come from the code the plant uses (`PlantOptions::arm`), and leaving
+//! initialization requires the design's linearized loop on the plant's own equations to be
+//! stable about the target (`control::closed_loop`).
 
 use super::plant_options::PlantOptions;
-use crate::arm::{ArmMatrices, ArmParams};
+use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
+use crate::control::closed_loop;
 use crate::control::composite::{split_inputs, CompositeDesign, ControlParams};
 use crate::interface::arm_controller::vr;
 use crate::interface::{BaseType, Interface};
@@ -42,6 +46,11 @@ struct Designed {
     design: CompositeDesign,
     omega_clamped: Vec<f64>,
     fast_pole_max: f64,
+    /// The plant's equations for these parameters, options and `model`, exactly as the plant
+    /// FMU builds them: the loop is checked on them.
+    plant: ArmDynamics,
+    /// The hub angle the design holds (`CompositeDesign::for_plant`'s target).
+    target: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -49,6 +58,8 @@ pub struct ArmController {
     /// This FMU's description: which of the variants (1 to 8 modes, or the two-mode default).
     interface: &'static Interface,
     law: Law,
+    /// The equations designed on: the plant's `model` (1 = paper, 2 = full).
+    variant: ModelVariant,
     gains: ControlParams,
     plant: ArmParams,
     /// The plant options the design and the laws follow (see `CompositeDesign::with_options`).
@@ -57,6 +68,9 @@ pub struct ArmController {
     /// `Interface::inputs` in order.
     inputs: Vec<f64>,
     designed: Option<Designed>,
+    /// The target the design was made for when initialization ended (theta_ref then): the
+    /// gains stay those of that target while the reference moves.
+    design_target: f64,
     initialized: bool,
 }
 
@@ -66,6 +80,11 @@ const MAX_INPUTS: usize = 5 + 2 * crate::arm::dynamics::MAX_MODES;
 fn law_item(vr: u32, value: i32) -> Result<Law, Rejection> {
     let items = "1 = computed_torque, 2 = composite";
     option_item(vr, vr::LAW, value, Law::from_fmi, "law", items)
+}
+
+fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
+    let items = "1 = paper, 2 = full";
+    option_item(vr, vr::MODEL, value, ModelVariant::from_fmi, "model", items)
 }
 
 /// The slot of an input in `inputs` (the order of `Interface::inputs`). The two-mode FMU numbers
@@ -84,6 +103,7 @@ impl ArmController {
         ArmController {
             interface,
             law: Law::Composite,
+            variant: ModelVariant::Full,
             gains: ControlParams::paper(),
             plant: ArmParams {
                 a: vec![0.0; interface.modes],
@@ -92,7 +112,16 @@ impl ArmController {
             options: PlantOptions::new(interface.modes),
             inputs: vec![0.0; interface.inputs.len()],
             designed: None,
+            design_target: 0.0,
             initialized: false,
+        }
+    }
+
+    /// The target the design is made for: theta_ref until initialization ends, then fixed.
+    fn target(&self) -> f64 {
+        match self.initialized {
+            true => self.design_target,
+            false => self.inputs[0],
         }
     }
 
@@ -101,13 +130,20 @@ impl ArmController {
     }
 
     fn design(&mut self) -> Result<&Designed, String> {
+        let target = self.target();
+        let physics = &self.options.physics;
+        if CompositeDesign::depends_on_target(physics)
+            && self.designed.as_ref().is_some_and(|d| d.target != target)
+        {
+            self.designed = None;
+        }
         if self.designed.is_none() {
-            self.plant.validate().map_err(|e| e.0)?;
-            let plant = self.options.shaped(&self.plant);
-            let mats = ArmMatrices::new(&plant);
-            mats.check_positive_definite().map_err(|e| e.0)?;
-            let design = CompositeDesign::with_options(&mats, &self.gains, &self.options.physics)
-                .map_err(|e| e.to_string())?;
+            let arm = self.options.arm(&self.plant, self.variant)?;
+            let design =
+                CompositeDesign::for_plant(&arm.mats, &self.gains, physics, self.variant, target)
+                    .map_err(|e| e.to_string())?;
+            let plant =
+                ArmDynamics::with_options(&arm.params, self.variant, physics).map_err(|e| e.0)?;
             let fast_pole_max = design
                 .fast_eigenvalues
                 .iter()
@@ -115,12 +151,33 @@ impl ArmController {
                 .fold(0.0, f64::max)
                 / design.epsilon;
             self.designed = Some(Designed {
-                omega_clamped: mats.clamped_frequencies(true),
+                omega_clamped: arm.omega_clamped,
                 fast_pole_max,
                 design,
+                plant,
+                target,
             });
         }
         Ok(self.designed.as_ref().unwrap())
+    }
+
+    /// The design, with its continuous-time loop on the plant's equations stable about the
+    /// target theta_ref (`control::closed_loop`); why not, with the numbers.
+    fn checked_design(&mut self) -> Result<(), String> {
+        let theta_ref = self.target();
+        let composite = self.law == Law::Composite;
+        let model = self.variant.to_fmi();
+        let d = self.design()?;
+        closed_loop::check(&d.design, composite, &d.plant, theta_ref)
+            .map(|_| ())
+            .map_err(|e| {
+                let law = if composite {
+                    "composite"
+                } else {
+                    "computed_torque"
+                };
+                format!("law = {law} with model = {model}: {e}")
+            })
     }
 
     /// (torque, slow part, fast part) for the current inputs, or why the law has none there.
@@ -235,7 +292,7 @@ impl Model for ArmController {
         self.designed = None;
         // A tunable gain changed while running: the new design must hold, or nothing changes.
         if self.initialized {
-            if let Err(why) = self.design() {
+            if let Err(why) = self.checked_design() {
                 *self.parameter(vr).expect("found above") = previous;
                 self.designed = None;
                 self.design().expect("the previous design held");
@@ -249,6 +306,7 @@ impl Model for ArmController {
         match vr {
             vr::LAW => Some(self.law.to_fmi()),
             vr::MODE_SHAPES => Some(self.options.mode_shapes()),
+            vr::MODEL => Some(self.variant.to_fmi()),
             _ => None,
         }
     }
@@ -258,6 +316,7 @@ impl Model for ArmController {
             vr::MODE_SHAPES => {
                 PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value).map(|_| ())
             }
+            vr::MODEL => variant_item(vr, value).map(|_| ()),
             _ => law_item(vr, value).map(|_| ()),
         }
     }
@@ -267,6 +326,10 @@ impl Model for ArmController {
             vr::MODE_SHAPES => {
                 self.options.payload_modes =
                     PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value)?;
+                self.designed = None;
+            }
+            vr::MODEL => {
+                self.variant = variant_item(vr, value)?;
                 self.designed = None;
             }
             _ => self.law = law_item(vr, value)?,
@@ -303,7 +366,8 @@ impl Model for ArmController {
     }
 
     fn exit_initialization(&mut self) -> Result<(), String> {
-        self.design()?;
+        self.checked_design()?;
+        self.design_target = self.inputs[0];
         self.initialized = true;
         Ok(())
     }
@@ -347,6 +411,8 @@ impl Model for ArmController {
         self.plant.save(w);
         w.f64s(&self.inputs);
         self.options.save(w);
+        w.i32(self.variant.to_fmi());
+        w.f64(self.design_target);
         w.u8(self.initialized as u8);
     }
 
@@ -365,11 +431,20 @@ impl Model for ArmController {
             return Err(ReadError("the state holds non-finite inputs".into()));
         }
         fresh.options = PlantOptions::load(r, self.interface.modes)?;
+        fresh.variant = ModelVariant::from_fmi(r.i32()?)
+            .ok_or_else(|| ReadError("unknown model variant".into()))?;
+        fresh.design_target = r.f64()?;
+        if !fresh.design_target.is_finite() {
+            return Err(ReadError("the state's design target is not finite".into()));
+        }
         match r.u8()? {
             0 => {}
-            1 => fresh
-                .exit_initialization()
-                .map_err(|e| ReadError(format!("parameters of the state: {e}")))?,
+            1 => {
+                fresh.initialized = true;
+                fresh
+                    .checked_design()
+                    .map_err(|e| ReadError(format!("parameters of the state: {e}")))?
+            }
             other => return Err(ReadError(format!("unknown phase tag {other}"))),
         }
         *self = fresh;

@@ -4,7 +4,7 @@
 
 use super::plant_options::PlantOptions;
 use crate::arm::jacobian::ArmOutput;
-use crate::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant};
+use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
 use crate::interface::flexible_arm::vr;
 use crate::interface::{indexed, BaseType, Interface};
 use crate::model::{option_item, Model, Rejection};
@@ -266,16 +266,10 @@ impl Model for FlexibleArm {
 
     fn prepare(&mut self) -> Result<(), String> {
         if self.dynamics.is_none() {
-            self.params.validate().map_err(|e| e.0)?;
-            let params = self.options.shaped(&self.params);
-            let mats = ArmMatrices::new(&params);
-            mats.check_positive_definite().map_err(|e| e.0)?;
-            let diagonal = self.variant == ModelVariant::Paper;
-            let free = mats.free_frequencies(diagonal)[1..].to_vec();
-            let clamped = mats.clamped_frequencies(diagonal);
-            let mut d = ArmDynamics::with_options(&params, self.variant, &self.options.physics)
+            let arm = self.options.arm(&self.params, self.variant)?;
+            let mut d = ArmDynamics::with_options(&arm.params, self.variant, &self.options.physics)
                 .map_err(|e| e.0)?;
-            self.frequencies = Some((params.a, clamped, free));
+            self.frequencies = Some((arm.params.a, arm.omega_clamped, arm.omega_free));
             d.torque = self.torque;
             self.dynamics = Some(d);
         }

@@ -3,10 +3,22 @@
 //! laws follow them. Held, checked, set and saved here once.
 
 use crate::arm::frequency::payload_eigenvalues;
-use crate::arm::{ArmParams, PhysicsOptions};
+use crate::arm::{ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
 use crate::interface::indexed;
 use crate::model::{option_item, Rejection};
 use crate::snapshot::{ReadError, Reader, Writer};
+
+/// The arm both FMUs describe for one parameter set: the parameters with the mode eigenvalues in
+/// use, the matrices, and the frequencies of the equations `model` selects. The plant integrates
+/// these matrices and reports these frequencies; the controller designs on the same ones.
+#[derive(Debug, Clone)]
+pub(crate) struct ShapedArm {
+    pub params: ArmParams,
+    pub mats: ArmMatrices,
+    /// Hub held, eig(K, Mee), and hub free about rest (the rigid-body zero dropped).
+    pub omega_clamped: Vec<f64>,
+    pub omega_free: Vec<f64>,
+}
 
 #[derive(Debug, Clone)]
 pub(crate) struct PlantOptions {
@@ -98,6 +110,22 @@ impl PlantOptions {
             params.a = payload_eigenvalues(&params, params.a.len());
         }
         params
+    }
+
+    /// The arm of these parameters under these options and `variant` (the paper's equations
+    /// keep K's diagonal, the full model all of K); why not, naming the rule.
+    pub fn arm(&self, params: &ArmParams, variant: ModelVariant) -> Result<ShapedArm, String> {
+        params.validate().map_err(|e| e.0)?;
+        let params = self.shaped(params);
+        let mats = ArmMatrices::new(&params);
+        mats.check_positive_definite().map_err(|e| e.0)?;
+        let diagonal = variant == ModelVariant::Paper;
+        Ok(ShapedArm {
+            omega_free: mats.free_frequencies(diagonal)[1..].to_vec(),
+            omega_clamped: mats.clamped_frequencies(diagonal),
+            params,
+            mats,
+        })
     }
 
     pub fn save(&self, w: &mut Writer) {
