@@ -105,8 +105,8 @@ impl fmt::Display for LoopError {
                 "the closed loop linearized about the target (theta_ref = {theta_ref} rad, held \
                  at theta = {theta} rad) has {unstable} eigenvalue(s) in the right half plane, \
                  the rightmost {:.4} {} {:.4}j rad/s (fastest pole {fastest:.4} rad/s): this \
-                 design on these equations cannot give a stable loop at the target, and a \
-                 simulation of it runs away",
+                 design on these equations cannot give a stable loop at the target, a deviation \
+                 from it grows until it runs away or the nonlinear terms bound it in a swing",
                 pole.re,
                 if pole.im < 0.0 { '-' } else { '+' },
                 pole.im.abs()
