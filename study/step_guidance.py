@@ -155,7 +155,7 @@ def case(plant, controller, n, J_h, law, model, option):
     options = option_parameters(option, n)
     shared = {"J_h": J_h, **options}
     plant_parameters = {**shared, "model": model}
-    controller_parameters = {**shared, "law": law}
+    controller_parameters = {**shared, "law": law, "model": model}
     reference = {"theta_ref": 0.0, "theta_ref_dot": 0.0, "theta_ref_ddot": 0.0}
     if options.get("g"):
         point, torque, residual = equilibrium(plant, controller, plant_parameters, controller_parameters, reference)
