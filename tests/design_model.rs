@@ -73,7 +73,7 @@ fn vr(interface: &Interface, name: &str) -> u32 {
 }
 
 fn interfaces(n: usize) -> (&'static Interface, &'static Interface) {
-    (&FLEXIBLE_ARM_MODES[n - 1], &ARM_CONTROLLER_MODES[n - 1])
+    (FLEXIBLE_ARM_MODES[n - 1], ARM_CONTROLLER_MODES[n - 1])
 }
 
 /// Sets the arm's parameters and options on an FMU of either kind (the names both declare, and

@@ -216,7 +216,8 @@ pub fn linearize(
         evaluate(design, composite, plant, &y, theta_ref).map_err(LoopError::NoTorque)?;
     let residual = dy.iter().map(|v| v * v).sum::<f64>().sqrt();
     let acceleration_scale = a.iter().map(|v| v.abs()).fold(0.0, f64::max) * scale(&y);
-    if !converged && !(residual <= 1e-9 * acceleration_scale) {
+    let settled = residual <= 1e-9 * acceleration_scale;
+    if !converged && !settled {
         return Err(LoopError::NoEquilibrium {
             theta_ref,
             residual,
