@@ -4,10 +4,11 @@
 //!
 //! The layout is chosen for what the engines read (docs/engines.md):
 //! - Every case is one `.ssv` holding the arm's parameters (those both FMUs declare), `law` and
-//!   the plant's `model` = 1 (the paper's equations: the FMU's default is `full`, and the system
-//!   is the paper's study), bound to both components: a value is given once and reaches plant
-//!   and controller alike. The plant has no `law` and the controller no `model`; SSP lets an
-//!   importer skip a parameter a component lacks (libcosim and ecos do, with a warning).
+//!   `model` = 1 (the paper's equations: the FMUs' default is `full`, and the system is the
+//!   paper's study; both FMUs declare `model`, the controller designing on the plant's
+//!   equations), bound to both components: a value is given once and reaches plant and
+//!   controller alike. The plant has no `law`; SSP lets an importer skip a parameter a
+//!   component lacks (libcosim and ecos do, with a warning).
 //! - ecos applies one parameter set by its name (`init(parameter_set=...)`); libcosim's Python
 //!   API applies the first binding of each component. So `SystemStructure.ssd` binds all four
 //!   cases, the default first, and one variant SSD per case (SSP 1.0, section 3: variants beside
@@ -35,7 +36,7 @@ struct Case {
     step: f64,
 }
 
-/// The plant's `model` in every case: 1 = paper, the equations the paper's numbers come from (the
+/// `model` in every case, for plant and controller: 1 = paper, the equations the paper's numbers come from (the
 /// FMU's own default is 2 = full, docs/FlexibleArm.html).
 const PAPER_MODEL: i32 = 1;
 
@@ -132,7 +133,8 @@ fn parameter_set(case: &Case, shared: &[(&str, VarType, f64)]) -> String {
 "#,
         case.name
     );
-    for &(name, ty, default) in shared {
+    // `model` is the case's (below), not the FMUs' default.
+    for &(name, ty, default) in shared.iter().filter(|p| p.0 != "model") {
         let value = if name == "J_h" { case.j_h } else { default };
         let typed = match ty {
             VarType::Integer | VarType::Enumeration => format!(r#"<ssv:Integer value="{value}"/>"#),

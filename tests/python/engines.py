@@ -30,7 +30,7 @@ RECORDED = ["theta", "theta_dot", "delta[1]", "delta[2]"]
 # The plant alone also reports its angular momentum, whose rate is the torque: a check of its own.
 PLANT_RECORDED = RECORDED + ["angular_momentum"]
 LAWS = {"computed_torque": 1, "composite": 2}
-# The plant's equations in the paper's cases: 1 = paper (the FMU's default is 2 = full; the SSP's
+# The equations of the paper's cases, for plant and controller: 1 = paper (the FMUs' default is 2 = full; the SSP's
 # parameter sets bind 1 too, packaging/src/ssp.rs).
 PAPER_MODEL = 1
 

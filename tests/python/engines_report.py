@@ -26,7 +26,7 @@ def main(fmus):
     for J_h, law, step, stop in cases:
         case = engines.case_name(J_h, law)
         parameters = {engines.PLANT: {"J_h": J_h, "model": engines.PAPER_MODEL},
-                      engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law]}}
+                      engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law], "model": engines.PAPER_MODEL}}
         runners = {"libcosim_ssp": lambda: engines.libcosim_ssp(ssp, case, step, stop, work / case),
                    "ecos_ssp": lambda: engines.ecos_ssp(ssp, case, step, stop)}
         if step >= 1e-4:  # the 2 us case: only the native engines (see test_the_slow_case_...)

@@ -66,7 +66,7 @@ def loop(request, plant, controller, ssp, tmp_path_factory):
     work = tmp_path_factory.mktemp("engines")
     case = engines.case_name(J_h, law)
     parameters = {engines.PLANT: {"J_h": J_h, "model": engines.PAPER_MODEL},
-                  engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law]}}
+                  engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law], "model": engines.PAPER_MODEL}}
     runs = {
         "libcosim": engines.libcosim(plant, controller, parameters, step, STOP),
         "libcosim_ssp": engines.libcosim_ssp(ssp, case, step, STOP, work),
