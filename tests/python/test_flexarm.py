@@ -240,9 +240,10 @@ def test_linearize_away_from_rest_takes_the_operating_point(plant):
 @pytest.mark.parametrize("law", ["computed_torque", "composite"])
 def test_linearize_the_controller_is_the_feedback_of_its_law(controller, law):
     J_h = 2.0
-    lin = flexarm.linearize(controller, parameters={"J_h": J_h, "law": flexarm.LAWS[law]})
+    # model = 1: the paper's diagonal K, the law study/stability.py writes out.
+    lin = flexarm.linearize(controller, parameters={"J_h": J_h, "law": flexarm.LAWS[law], "model": 1})
     assert lin.states == []
-    c = flexarm.closed_loop(parameters={"J_h": J_h}, stop=1e-3).attrs["calculated"]
+    c = flexarm.closed_loop(parameters={"J_h": J_h, "model": 1}, stop=1e-3).attrs["calculated"]
     gains = {"k_pf": [c["k_pf[1]"], c["k_pf[2]"]], "k_vf": [c["k_vf[1]"], c["k_vf[2]"]], "epsilon": c["epsilon"]}
     F = stability.feedback(law, J_h, gains)  # T = -F x + reference terms, written out from the paper
     row = lin.D[lin.outputs.index("torque")]
