@@ -252,3 +252,80 @@ pub fn check(
         fastest: lin.fastest(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::{ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
+    use crate::control::composite::ControlParams;
+
+    fn stiff_arm() -> ArmParams {
+        ArmParams {
+            ei: 1e7,
+            ..ArmParams::paper()
+        }
+    }
+
+    /// A nearly rigid beam under computed torque: the loop's slow poles are the rigid error
+    /// dynamics s^2 + k_v s + k_p = (s + 4)^2 (a double root, so perturbed by the square root of
+    /// the beam's compliance), the elastic ones far out.
+    #[test]
+    fn a_rigid_arm_has_the_rigid_error_dynamics() {
+        let p = stiff_arm();
+        let options = PhysicsOptions::default();
+        for variant in [ModelVariant::Paper, ModelVariant::Full] {
+            let d = CompositeDesign::for_plant(
+                &ArmMatrices::new(&p),
+                &ControlParams::paper(),
+                &options,
+                variant,
+                0.0,
+            )
+            .unwrap();
+            let plant = ArmDynamics::with_options(&p, variant, &options).unwrap();
+            for composite in [false, true] {
+                let lin = linearize(&d, composite, &plant, 0.7).unwrap();
+                let slow: Vec<_> = lin.poles.iter().filter(|l| l.norm() < 100.0).collect();
+                assert_eq!(slow.len(), 2, "{:?}", lin.poles);
+                // The sum and product of a pair, unlike a double root, move linearly.
+                let (sum, product) = (slow[0] + slow[1], slow[0] * slow[1]);
+                assert!(
+                    (sum.re + 8.0).abs() < 1e-2 && sum.im.abs() < 1e-9,
+                    "{slow:?}"
+                );
+                assert!(
+                    (product.re - 16.0).abs() < 2e-2 && product.im.abs() < 1e-9,
+                    "{slow:?}"
+                );
+                assert!(lin.is_stable());
+                assert_eq!(lin.equilibrium[0], 0.7);
+            }
+        }
+    }
+
+    /// With gravity the loop holds the target at the plant's static sag: every acceleration of
+    /// the plant's own equations vanishes there under the law's torque.
+    #[test]
+    fn the_equilibrium_holds_the_target_against_gravity() {
+        let p = ArmParams::paper();
+        let options = PhysicsOptions {
+            g: 9.81,
+            geometric_stiffening: true,
+            zeta: vec![0.02, 0.02],
+        };
+        let mats = ArmMatrices::new(&p);
+        let gains = ControlParams::paper();
+        let d =
+            CompositeDesign::for_plant(&mats, &gains, &options, ModelVariant::Full, 1.0).unwrap();
+        let plant = ArmDynamics::with_options(&p, ModelVariant::Full, &options).unwrap();
+        let lin = check(&d, true, &plant, 1.0).unwrap();
+        let y = &lin.equilibrium;
+        assert!((y[0] - 1.0).abs() < 1e-12, "{y:?}");
+        assert!(y[1].abs() > 1e-4, "the beam sags: {y:?}");
+        let mut p2 = plant.clone();
+        p2.torque = lin.torque;
+        let mut dy = vec![0.0; y.len()];
+        p2.rhs(y, &mut dy);
+        assert!(dy.iter().all(|v| v.abs() < 1e-9), "{dy:?}");
+    }
+}

@@ -9,9 +9,12 @@
 //! gravity is compensated by the slow law and loads the quasi-steady deflection, modal damping
 //! enters the boundary-layer system (19) the LQR is designed on, and geometric stiffening makes
 //! the quasi-steady deflection that of the rotating beam at the measured hub rate. The LQR is
-//! designed at rest and without gravity's geometric stiffness (theta_dot = 0 and the Gg term
-//! dropped), so the gains stay constants; the stiffness changes reach the law through the
-//! quasi-steady deflection, which is evaluated at the measured state.
+//! designed at rest (theta_dot = 0), with gravity's geometric stiffness at the target
+//! (`for_plant`), so the gains stay constants; the stiffness changes along the motion reach the
+//! law through the quasi-steady deflection, which is evaluated at the measured state.
+//!
+//! `CompositeDesign::for_plant` designs on the equations the plant integrates: the paper's
+//! diagonal K or the full model's coupled K (`ModelVariant`).
 
 use super::care::{lqr, CareError};
 use super::plant_model::{cholesky_solve, PlantTerms, QuasiSteadyError};
@@ -131,9 +134,8 @@ impl fmt::Display for DesignError {
 impl std::error::Error for DesignError {}
 
 /// The singular perturbation model of the arm at delta = 0: the pieces of (3)-(16) that the
-/// composite law needs. K enters through its diagonal only, as in (5)-(6) and the paper's plant
-/// equations: the off-diagonal coupling of the integrated K (under 0.2% for the paper's shapes)
-/// has no place in the scaling zeta = k k_tilde delta.
+/// composite law needs. `new` and `with_damping` take K's diagonal, as in (5)-(6) and the
+/// paper's plant equations; `with_stiffness` the coupled K of the full model.
 #[derive(Debug, Clone)]
 pub struct SingularPerturbation {
     /// M11, the rigid-arm inertia of (11)/(13).
