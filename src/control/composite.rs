@@ -249,37 +249,15 @@ impl SingularPerturbation {
                 }
                 b_fast[(n + i, 0)] = kh21[i];
             }
-            return Ok(SingularPerturbation {
-                m11: mats.mass[(0, 0)],
-                h21,
-                h22,
-                spring_constants,
-                k,
-                mu: 1.0 / k,
-                epsilon: (1.0 / k).sqrt(),
-                zeta_bar_gain: zeta_bar_gain.iter().copied().collect(),
-                a_fast,
-                b_fast,
-            });
-        }
-        for i in 0..n {
-            let k_tilde = spring_constants[i] / k;
-            a_fast[(i, n + i)] = 1.0;
-            for j in 0..n {
-                a_fast[(n + i, j)] = -k_tilde * h22[(i, j)];
-            }
-            b_fast[(n + i, 0)] = k_tilde * h21[i];
-        }
-        if let Some(c) = damping {
-            let epsilon = (1.0 / k).sqrt();
-            let h22_c = &h22 * c;
-            for i in 0..n {
-                let k_tilde = spring_constants[i] / k;
-                for j in 0..n {
-                    a_fast[(n + i, n + j)] =
-                        -k_tilde * h22_c[(i, j)] / (spring_constants[j] * epsilon);
-                }
-            }
+        } else {
+            Self::fill_diagonal(
+                &mut a_fast,
+                &mut b_fast,
+                &h21,
+                &h22,
+                &spring_constants,
+                damping,
+            );
         }
         Ok(SingularPerturbation {
             m11: mats.mass[(0, 0)],
@@ -293,6 +271,41 @@ impl SingularPerturbation {
             a_fast,
             b_fast,
         })
+    }
+
+    /// The boundary layer of the paper's diagonal K (`with_stiffness` without `coupled`).
+    fn fill_diagonal(
+        a_fast: &mut DMatrix<f64>,
+        b_fast: &mut DMatrix<f64>,
+        h21: &[f64],
+        h22: &DMatrix<f64>,
+        spring_constants: &[f64],
+        damping: Option<&DMatrix<f64>>,
+    ) {
+        let n = h21.len();
+        let k = spring_constants
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        for i in 0..n {
+            let k_tilde = spring_constants[i] / k;
+            a_fast[(i, n + i)] = 1.0;
+            for j in 0..n {
+                a_fast[(n + i, j)] = -k_tilde * h22[(i, j)];
+            }
+            b_fast[(n + i, 0)] = k_tilde * h21[i];
+        }
+        if let Some(c) = damping {
+            let epsilon = (1.0 / k).sqrt();
+            let h22_c = h22 * c;
+            for i in 0..n {
+                let k_tilde = spring_constants[i] / k;
+                for j in 0..n {
+                    a_fast[(n + i, n + j)] =
+                        -k_tilde * h22_c[(i, j)] / (spring_constants[j] * epsilon);
+                }
+            }
+        }
     }
 }
 
