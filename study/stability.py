@@ -4,11 +4,19 @@ The master holds the controller's torque over each communication step (zero-orde
 loop linearized about rest is then the discrete system x+ = (Phi(h) - Gamma(h) F) x, and it is
 stable while that matrix's spectral radius is below one. F is the feedback of either law, written
 out from eqs. (2), (17)-(20) with the controller FMU's own gains; Phi and Gamma come from an
-independent SciPy model of the arm (arm_reference)."""
+independent SciPy model of the arm (arm_reference); the radius and the scan for the largest
+stable step are flexarm's (flexarm.stability), applied here to that independent model."""
 import numpy as np
-from scipy.linalg import expm
 
 import arm_reference
+
+try:
+    from flexarm.stability import H_MIN, largest_stable_step_of, spectral_radius  # noqa: F401 (used by the study)
+except ImportError:  # not installed: the package of this tree
+    import pathlib
+    import sys
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
+    from flexarm.stability import H_MIN, largest_stable_step_of, spectral_radius  # noqa: F401
 
 
 def feedback(law, J_h, gains, k_p=16.0, k_v=8.0):
@@ -41,41 +49,11 @@ def plant_matrices(J_h):
     return A, B
 
 
-def spectral_radius(A, B, F, h):
-    m = A.shape[0]
-    aug = np.zeros((m + 1, m + 1))
-    aug[:m, :m], aug[:m, m] = A * h, B * h
-    E = expm(aug)
-    Phi, Gamma = E[:m, :m], E[:m, m]
-    return max(abs(np.linalg.eigvals(Phi - np.outer(Gamma, F))))
-
-
 def largest_stable_step(law, J_h, gains, h_min=1e-8, h_max=0.2):
     """Scans a log grid for the first unstable step, then bisects to 0.1 %."""
     A, B = plant_matrices(J_h)
     F = feedback(law, J_h, gains)
     return largest_stable_step_of(A, B, F, h_min, h_max), F
-
-
-H_MIN = 1e-8  # the scan's shortest step [s]; 0 is returned when the loop is unstable even there
-
-
-def largest_stable_step_of(A, B, F, h_min=H_MIN, h_max=0.2):
-    """The same for any loop dx/dt = A x + B T, T = -F x held over each step (h_max if stable
-    over the whole grid, 0 if unstable at h_min)."""
-    grid = np.geomspace(h_min, h_max, 400)
-    radii = [spectral_radius(A, B, F, h) for h in grid]
-    unstable = [i for i, r in enumerate(radii) if r >= 1.0]
-    if not unstable:
-        return h_max
-    i = unstable[0]
-    if i == 0:
-        return 0.0
-    lo, hi = grid[i - 1], grid[i]
-    while hi / lo > 1.001:
-        mid = np.sqrt(lo * hi)
-        lo, hi = (mid, hi) if spectral_radius(A, B, F, mid) < 1.0 else (lo, mid)
-    return lo
 
 
 def continuous_poles(law, J_h, gains):

@@ -2,11 +2,12 @@
 modes: the largest communication step at which the zero-order-hold sampled loop, linearized
 about its equilibrium, is stable.
 
-Everything comes from the FMUs themselves. The plant's A, B are the exact directional
-derivatives of its Model Exchange interface (flexarm.linearize); the controller's feedback F is
+Everything comes from the FMUs themselves, through the library function the package gives any
+user for their own arm, flexarm.max_stable_step (flexarm/stability.py): the plant's A, B are the
+exact directional derivatives of its Model Exchange interface; the controller's feedback F is
 minus the exact gradient of its `torque` with respect to its measured inputs (its
 fmi2GetDirectionalDerivative), taken at the same point. The loop x+ = (Phi(h) - Gamma(h) F) x is
-stable while the spectral radius is below one (study/stability.py: a log scan, then bisection).
+stable while the spectral radius is below one (a log scan, then bisection).
 
 The operating point. Without gravity it is rest (theta = 0, delta = 0, no motion), the
 equilibrium of every case; geometric stiffening then changes nothing in the linearization (its
@@ -22,7 +23,6 @@ little off 0 (3.4e-4 rad for J_h = 2).
     python study/step_guidance.py [--fmus fmus] [--modes-fmus DIR] [--out DIR]
 """
 import argparse
-import ctypes
 import itertools
 import json
 import math
@@ -30,9 +30,7 @@ import pathlib
 import sys
 import time
 
-import fmpy
 import numpy as np
-from fmpy.fmi2 import FMU2Model
 
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -41,8 +39,8 @@ try:
 except ImportError:  # not installed: the package of this tree
     sys.path.insert(0, str(HERE.parent / "python"))
     import flexarm
+import flexarm.stability  # noqa: E402
 import stability  # noqa: E402
-from flexarm.linearize import set_parameter  # noqa: E402
 
 G = 9.81
 OPTIONS = {"off": {}, "zeta = 0.05": "zeta", "geometric_stiffening": {"geometric_stiffening": True}, "g = 9.81": {"g": G}}
@@ -71,110 +69,18 @@ def fmu_pair(n, fmus, modes_fmus):
     return tuple(map(str, pair)) if all(p.exists() for p in pair) else None
 
 
-class _Instance:
-    """One Model Exchange instance of an FMU, initialized with `parameters`, for evaluations."""
-
-    def __init__(self, fmu, parameters):
-        md = fmpy.read_model_description(fmu)
-        self.variables = {v.name: v for v in md.modelVariables}
-        self.states = [d.variable.derivative.name for d in md.derivatives]
-        self.derivatives = [d.variable.name for d in md.derivatives]
-        self.fmu = FMU2Model(guid=md.guid, unzipDirectory=fmpy.extract(fmu),
-                             modelIdentifier=md.modelExchange.modelIdentifier, instanceName="guidance")
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
-        for name, value in parameters.items():
-            set_parameter(self.fmu, self.variables[name], value)
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
-        while self.fmu.newDiscreteStates()[0]:
-            pass
-        self.fmu.enterContinuousTimeMode()
-
-    def get(self, names):
-        return self.fmu.getReal([self.variables[n].valueReference for n in names])
-
-    def set(self, values):
-        names = [n for n in values if n not in self.states]
-        if names:
-            self.fmu.setReal([self.variables[n].valueReference for n in names], [values[n] for n in names])
-        if self.states and any(n in values for n in self.states):
-            nx = len(self.states)
-            x = (ctypes.c_double * nx)()
-            self.fmu.getContinuousStates(x, nx)
-            for i, n in enumerate(self.states):
-                if n in values:
-                    x[i] = values[n]
-            self.fmu.setContinuousStates(x, nx)
-
-    def close(self):
-        self.fmu.terminate()
-        self.fmu.fmi2FreeInstance(self.fmu.component)
-        self.fmu.freeLibrary()
-
-
-def _loop_matrices(plant, controller, plant_parameters, controller_parameters, point, reference):
-    """A, B of the plant and F of the controller (T = -F x + ...) at the state `point`."""
-    lin = flexarm.linearize(plant, operating_point=point, parameters=plant_parameters)
-    inputs = {**{s: point.get(s, 0.0) for s in lin.states}, **reference}
-    c = flexarm.linearize(controller, operating_point=inputs, parameters=controller_parameters, outputs=["torque"])
-    gradient = dict(zip(c.inputs, c.D[0]))
-    F = -np.array([gradient[s] for s in lin.states])
-    return lin.A, lin.B[:, 0], F, lin.states
-
-
-def equilibrium(plant, controller, plant_parameters, controller_parameters, reference, iterations=20):
-    """The closed loop's static equilibrium near rest: (theta, delta) with zero velocities at
-    which the plant's accelerations vanish under the controller's torque (Newton's method with
-    the exact Jacobians). Returns the state {name: value}, the torque and the residual."""
-    p, c = _Instance(plant, plant_parameters), _Instance(controller, controller_parameters)
-    try:
-        states, n = p.states, len(p.states) // 2
-        z = np.zeros(n)  # (theta, delta[1..]) in the plant's state order
-        inputs = list(reference) + states
-        for _ in range(iterations):
-            point = dict(zip(states, list(z) + [0.0] * n))
-            c.set({**point, **reference})
-            torque = c.get(["torque"])[0]
-            p.set({**point, "torque": torque})
-            residual = np.array(p.get(p.derivatives[n:]))
-            if np.max(np.abs(residual)) < 1e-12:
-                break
-            A, B, F, _ = _loop_matrices(plant, controller, plant_parameters, controller_parameters,
-                                        {**point, "torque": torque}, reference)
-            J = (A - np.outer(B, F))[n:, :n]
-            z = z - np.linalg.solve(J, residual)
-        del inputs
-        return dict(zip(states, list(z) + [0.0] * n)), torque, float(np.max(np.abs(residual)))
-    finally:
-        p.close()
-        c.close()
-
-
 def case(plant, controller, n, J_h, law, model, option):
-    options = option_parameters(option, n)
-    shared = {"J_h": J_h, **options}
-    plant_parameters = {**shared, "model": model}
-    controller_parameters = {**shared, "law": law, "model": model}
-    reference = {"theta_ref": 0.0, "theta_ref_dot": 0.0, "theta_ref_ddot": 0.0}
-    if options.get("g"):
-        point, torque, residual = equilibrium(plant, controller, plant_parameters, controller_parameters, reference)
-    else:
-        point, torque, residual = {}, 0.0, 0.0
-    A, B, F, states = _loop_matrices(plant, controller, plant_parameters, controller_parameters,
-                                     {**point, "torque": torque}, reference)
-    bound = stability.largest_stable_step_of(A, B, F, h_max=H_MAX)
-    c = _Instance(controller, controller_parameters)
-    try:
-        fast_pole_max = c.get(["fast_pole_max"])[0]
-    finally:
-        c.close()
+    """One entry of the table: flexarm.max_stable_step's scan, with the point and the loop's matrices."""
+    parameters = {"J_h": J_h, **option_parameters(option, n), "model": model, "law": law, "theta_ref": 0.0}
+    op = flexarm.stability.operating_point(plant, controller, parameters)
+    A, B, F = op["A"], op["B"], op["F"]
+    bound = flexarm.stability.largest_stable_step_of(A, B, F, h_max=H_MAX)
     poles = np.linalg.eigvals(A - np.outer(B, F))
     return {"n": n, "J_h": J_h, "law": LAWS[law], "model": MODELS[model], "option": option,
-            "stable_step": float(bound), "fast_pole_max": float(fast_pole_max), "fastest_pole": float(np.max(np.abs(poles))),
-            "continuous_stable": bool(np.max(poles.real) < 0), "A": A, "B": B, "F": F, "states": states,
-            "point": {k: float(v) for k, v in point.items()}, "torque": float(torque), "residual": residual,
-            "plant": plant, "controller": controller, "parameters": {**plant_parameters, "law": law}}
+            "stable_step": float(bound), "fast_pole_max": op["fast_pole_max"], "fastest_pole": float(np.max(np.abs(poles))),
+            "continuous_stable": bool(np.max(poles.real) < 0), "A": A, "B": B, "F": F, "states": op["states"],
+            "point": {k: float(v) for k, v in op["point"].items()}, "torque": op["torque"], "residual": op["residual"],
+            "plant": plant, "controller": controller, "parameters": parameters}
 
 
 def measure(fmus, modes_fmus=None, modes=MODES, log=print):

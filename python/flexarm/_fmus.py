@@ -50,3 +50,40 @@ def remove_stale(prefix):
 
 def digest(path):
     return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
+
+
+_EXTRACTED = {}
+_DESCRIPTIONS = {}
+
+
+def _file_key(path):
+    p = pathlib.Path(path).resolve()
+    s = p.stat()
+    return str(p), s.st_mtime_ns, s.st_size
+
+
+def model_description(path):
+    """fmpy's model description of an FMU, read once per file version and process."""
+    key = _file_key(path)
+    if key not in _DESCRIPTIONS:
+        import fmpy
+        _DESCRIPTIONS[key] = fmpy.read_model_description(str(path))
+    return _DESCRIPTIONS[key]
+
+
+def extracted(path):
+    """The folder an FMU is unzipped to, once per file version and process (removed at exit)."""
+    key = _file_key(path)
+    folder = _EXTRACTED.get(key)
+    if folder is None or not os.path.isdir(folder):
+        import atexit
+        import shutil
+        import tempfile
+        import zipfile
+        remove_stale("flexarm-fmu-")
+        folder = tempfile.mkdtemp(prefix=f"flexarm-fmu-{os.getpid()}-")
+        atexit.register(shutil.rmtree, folder, True)
+        with zipfile.ZipFile(path) as archive:
+            archive.extractall(folder)
+        _EXTRACTED[key] = folder
+    return folder

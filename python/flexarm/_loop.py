@@ -6,6 +6,10 @@ samples the outputs. One container is built per (plant, controller, step) and pr
 for the life of the process."""
 import atexit
 import ctypes
+import difflib
+import logging
+import math
+import numbers
 import os
 import pathlib
 import re
@@ -26,7 +30,7 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2Ca
 from fmpy.model_description import (CoSimulation, DefaultExperiment, ModelDescription, ModelVariable,
                                     write_model_description)
 
-from . import _fmus
+from . import _fmus, _native
 
 # The items of the two Integer options (names accepted wherever a value is).
 LAWS = {"computed_torque": 1, "composite": 2}
@@ -38,22 +42,46 @@ _LOOPS = {}
 
 
 _DISCARD = re.compile(r"-> fmi2Discard")
+_AT_TIME = re.compile(r"\bat t = ([-+0-9.eE]+)")
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+log = logging.getLogger("flexarm")
 
 
 class _Failed(Exception):
-    def __init__(self, call, status, k, data):
+    def __init__(self, call, status, k, data, reason=None):
         super().__init__(call)
-        self.call, self.status, self.k, self.data = call, status, k, data
+        self.call, self.status, self.k, self.data, self.reason = call, status, k, data, reason
 
 
 class SimulationError(RuntimeError):
     """An FMI call of the loop failed. `status` is the FMI status (2: fmi2Discard, the plant
-    stopped because its state ran away; 3: fmi2Error), `time` the last communication point
-    reached, `result` the samples up to it (a DataFrame)."""
+    stopped because its state ran away or left the model's validity; 3: fmi2Error), `time` the
+    last communication point reached, `result` the samples up to it (a DataFrame), `call` the
+    call that failed, `messages` what the FMUs logged (dicts: time, status, category, message),
+    `reason` the FMU's logged reason (its last message of status Warning or worse)."""
 
-    def __init__(self, message, status, time, result):
+    def __init__(self, message, status, time, result, call=None, messages=(), reason=None):
         super().__init__(message)
         self.status, self.time, self.result = status, time, result
+        self.call, self.messages, self.reason = call, list(messages), reason
+
+
+class ValidityError(SimulationError):
+    """A run left the model's validity (strict=True): a breach logged with status Warning (a
+    soft breach: the FMUs went on) or a step refused with fmi2Discard. `breaches` lists them
+    (time, status, category, message); `result` holds the samples (all of them after a soft
+    breach, up to the refused step after a hard one)."""
+
+    def __init__(self, message, status, time, result, breaches, call=None):
+        super().__init__(message, status, time, result, call=call, messages=breaches,
+                         reason=breaches[0]["message"] if breaches else None)
+        self.breaches = list(breaches)
+
+
+def describe_breach(b):
+    """One line for a breach record: its time, status and message."""
+    when = f"t = {b['time']:g} s" if b.get("time") is not None else "initialization"
+    return f"{when} ({b['status']}): {b['message']}"
 
 
 def _work_dir():
@@ -202,22 +230,60 @@ class Loop:
         self._raw_functions = None
         self._live = False
 
+    # How the outputs are sampled: "native" (the C loop of _sampler.c, if it can be had) or
+    # "python" (a ctypes call per sample); both make the same calls and give the same samples.
+    sampling = "native"
+
     def slave(self):
-        """The container's library, loaded once (each run instantiates a fresh instance)."""
+        """The container's library, loaded once (each run instantiates a fresh instance or resets it)."""
         if self._slave is None:
             self._slave = FMU2Slave(guid=self.guid, unzipDirectory=str(self.directory), modelIdentifier="container_fmu",
                                     instanceName="flexarm")
+            self._messages = []
+            self._progress = ctypes.c_long(0)
+            self._interval = 0.0
+            self._phase = "setup"
+            loop = self
+
+            def logger(env, name, status, category, message):
+                # Every message of either FMU (the container passes them on with their status).
+                text = message.decode(errors="replace") if message else ""
+                t = None
+                if loop._phase == "step":
+                    t = loop._progress.value * loop._interval
+                    m = _AT_TIME.search(text)
+                    if m:
+                        try:
+                            t = float(m.group(1))
+                        except ValueError:
+                            pass
+                elif loop._phase == "initialization":
+                    t = 0.0
+                loop._messages.append({"time": t, "status": STATUS_NAMES[status] if 0 <= status < 6 else str(status),
+                                       "level": int(status), "category": category.decode(errors="replace") if category else "",
+                                       "message": text, "phase": loop._phase})
+
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self._callbacks = callbacks  # kept alive as long as the library may call it
         return self._slave
 
-    def _execute(self, reals, ints, n, interval, vrs, messages=None):
-        """One run of the container; raises _Failed. With `messages` (a list), the FMUs log and
-        their messages of status fmi2Discard or worse are appended to it."""
+    def _instantiate(self, logging_on):
+        self.slave().instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+
+    def _execute(self, reals, ints, n, interval, vrs, logging_on=False, names=None):
+        """One run of the container; raises _Failed. The FMUs' messages are collected in
+        self._messages; with logging_on, the container logs every call of its FMUs too."""
         data = np.full((n + 1, len(vrs)), np.nan)
         slave = self.slave()
+        self._messages.clear()
+        self._phase, self._interval = "setup", interval
         fresh = True
         if self._live:
             self._live = False
-            if messages is None and self.reuse:
+            if not logging_on and self.reuse:
                 # fmi2Reset returns the container and both FMUs to their state after instantiation
                 # (every start value), at a twentieth of the cost of a new instance.
                 try:
@@ -227,57 +293,69 @@ class Loop:
                     slave.fmi2FreeInstance(slave.component)
             else:
                 slave.fmi2FreeInstance(slave.component)
-        if not fresh:
-            pass
-        elif messages is None:
-            slave.instantiate()
-        else:
-            def log(env, name, status, category, message):
-                if status >= 2:
-                    messages.append(message.decode(errors="replace"))
-            callbacks = fmi2CallbackFunctions()
-            callbacks.logger = fmi2CallbackLoggerTYPE(log)
-            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            slave.instantiate(callbacks=callbacks, loggingOn=True)
-        k, call = 0, "fmi2Instantiate"
+        if fresh:
+            self._instantiate(logging_on)
+        k, call = 0, "fmi2SetupExperiment"
+        calculated = {}
         try:
             slave.setupExperiment(startTime=0.0)
-            for vr, v in reals:
+            for vr, v, name in reals:
+                call = f"fmi2SetReal({name} = {v!r})"
                 slave.setReal([vr], [v])
-            for vr, v in ints:
+            for vr, v, name in ints:
+                call = f"fmi2Set{'Boolean' if isinstance(v, bool) else 'Integer'}({name} = {v!r})"
                 if isinstance(v, bool):
                     slave.setBoolean([vr], [v])
                 else:
                     slave.setInteger([vr], [v])
-            call = "initialization"
+            self._phase = "initialization"
+            call = "fmi2EnterInitializationMode"
             slave.enterInitializationMode()
+            call = "fmi2ExitInitializationMode"
             slave.exitInitializationMode()
             calc = [c for c in self.calculated.values() if c.type == "Real"]
             calculated = dict(zip([c.name for c in calc], slave.getReal([c.vr for c in calc]))) if calc else {}
             data[0] = slave.getReal(vrs)
+            self._phase = "step"
             call = "fmi2DoStep"
-            # The stepping loop calls the container's C functions directly (fmpy's wrappers cost
-            # a few microseconds a call, most of a run's time at fine sampling).
-            do_step, get_real = self._raw()
             component = slave.component
             refs = (ctypes.c_uint * len(vrs))(*vrs)
-            values = (ctypes.c_double * len(vrs))()
-            view = np.frombuffer(values, dtype=np.float64)
-            for k in range(n):
-                status = do_step(component, k * interval, interval, 1)
+            native = _native.sampler() if self.sampling == "native" else None
+            if native is not None:
+                failed = ctypes.c_int(0)
+                do_step, get_real = self._raw_addresses()
+                status = native(do_step, get_real, component, interval, n, refs, len(vrs),
+                                data.ctypes.data, ctypes.byref(self._progress), ctypes.byref(failed))
+                k = self._progress.value
                 if status > 1:
-                    raise FMICallException("fmi2DoStep", status)
-                status = get_real(component, refs, len(vrs), values)
-                if status > 1:
-                    raise FMICallException("fmi2GetReal", status)
-                data[k + 1] = view
-            k = n
+                    call = "fmi2DoStep" if failed.value == 0 else "fmi2GetReal"
+                    raise FMICallException(call, status)
+            else:
+                # ctypes calls of the container's C functions (fmpy's wrappers cost a few
+                # microseconds a call more).
+                do_step, get_real = self._raw()
+                values = (ctypes.c_double * len(vrs))()
+                view = np.frombuffer(values, dtype=np.float64)
+                for k in range(n):
+                    self._progress.value = k
+                    status = do_step(component, k * interval, interval, 1)
+                    if status > 1:
+                        raise FMICallException("fmi2DoStep", status)
+                    status = get_real(component, refs, len(vrs), values)
+                    if status > 1:
+                        call = "fmi2GetReal"
+                        raise FMICallException("fmi2GetReal", status)
+                    data[k + 1] = view
+                k = n
+            self._phase = "terminate"
+            call = "fmi2Terminate"
             slave.terminate()
         except FMICallException as e:
             slave.fmi2FreeInstance(slave.component)
             raise _Failed(call, getattr(e, "status", 3), k, data) from e
-        if self.reuse and messages is None:
+        finally:
+            self._phase = "setup"
+        if self.reuse and not logging_on:
             self._live = True  # kept for the next run (reset, not instantiated anew)
         else:
             slave.fmi2FreeInstance(slave.component)
@@ -285,83 +363,130 @@ class Loop:
 
     def _raw(self):
         if getattr(self, "_raw_functions", None) is None:
-            dll = self.slave().dll
-            address = lambda name: ctypes.cast(getattr(dll, name), ctypes.c_void_p).value  # noqa: E731
+            do_step_address, get_real_address = self._raw_addresses()
             do_step = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)(
-                address("fmi2DoStep"))
+                do_step_address)
             get_real = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
-                                        ctypes.POINTER(ctypes.c_double))(address("fmi2GetReal"))
+                                        ctypes.POINTER(ctypes.c_double))(get_real_address)
             self._raw_functions = (do_step, get_real)
         return self._raw_functions
 
+    def _raw_addresses(self):
+        dll = self.slave().dll
+        return tuple(ctypes.cast(getattr(dll, name), ctypes.c_void_p).value for name in ("fmi2DoStep", "fmi2GetReal"))
+
     def value(self, name, value):
-        """The value to set for parameter `name` (law and model accept their item names)."""
+        """The value to set for parameter `name`, checked: a finite number for a Real; an integer
+        or, for law and model, an item name for an Integer; True/False (also 0/1 and "true"/"false")
+        for a Boolean. Raises ValueError with one sentence naming the rule otherwise."""
         e = self.parameters[name]
         base = name.split(".", 1)[-1]
-        if isinstance(value, str):
-            if base not in _ITEMS or value not in _ITEMS[base]:
-                raise ValueError(f"{name}: {value!r} is not one of {sorted(_ITEMS.get(base, {}))}")
-            value = _ITEMS[base][value]
         if e.type == "Boolean":
-            if value not in (True, False, 0, 1):
-                raise ValueError(f"{name} is a Boolean parameter, got {value!r}")
-            return bool(value)
+            if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+                return value.strip().lower() == "true"
+            if isinstance(value, (bool, np.bool_)) or (isinstance(value, numbers.Integral) and value in (0, 1)):
+                return bool(value)
+            raise ValueError(f"{name} is a Boolean parameter: give True or False (or \"true\"/\"false\"), "
+                             f"got {value!r}")
         if e.type == "Integer":
-            if float(value) != int(value):
-                raise ValueError(f"{name} is an integer parameter, got {value!r}")
+            items = _ITEMS.get(base)
+            if isinstance(value, str):
+                if items and value in items:
+                    return items[value]
+                if items:
+                    choices = ", ".join(f"{k!r} ({v})" for k, v in items.items())
+                    raise ValueError(f"{name} = {value!r} is not one of its items: {choices}")
+                raise ValueError(f"{name} is an Integer parameter: give a whole number, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
+                    or float(value) != int(value):
+                raise ValueError(f"{name} is an Integer parameter: give a whole number"
+                                 + (f" or one of {sorted(items)}" if items else "") + f", got {value!r}")
             return int(value)
-        return float(value)
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f"{name} is a Real parameter: give a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"{name} = {value!r}: a parameter's value must be a finite number")
+        return value
 
-    def run(self, parameters=None, stop=5.0, output_interval=None, outputs=None):
-        parameters = dict(parameters or {})
-        unknown = sorted(set(parameters) - set(self.parameters))
+    def _check_names(self, given, known, what):
+        unknown = [n for n in given if n not in known]
         if unknown:
-            raise ValueError(f"unknown parameters {unknown}; the loop's are {sorted(self.parameters)}")
-        values = {n: self.value(n, v) for n, v in parameters.items()}
-        # A name shared by both FMUs is set before its qualified forms, so plant.X / controller.X win.
-        order = sorted(values, key=lambda n: "." in n)
+            hints = []
+            for n in unknown:
+                close = difflib.get_close_matches(str(n), list(known), n=1, cutoff=0.6)
+                hints.append(f"{n!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+            raise ValueError(f"unknown {what} {', '.join(hints)}: the loop's {what} are listed in "
+                             f"flexarm.loop(plant, controller, step).{'parameters' if what == 'parameters' else 'outputs'}")
+
+    def _sampling(self, stop, output_interval):
+        """(interval, number of samples) for a run to `stop`, checked."""
+        stop = _positive("stop", stop)
         if output_interval is None:
             # The multiple of the step nearest 0.2 ms that divides the horizon.
             steps = round(stop / self.step)
             if steps < 1 or abs(steps * self.step - stop) > 1e-9 * stop:
-                raise ValueError(f"stop {stop:g} is not a multiple of the step {self.step:g}")
+                raise ValueError(f"stop = {stop:g} s is not a whole number of steps of {self.step:g} s: give a stop "
+                                 "that is (or step='auto', which picks a step that divides it)")
             k = max(1, min(steps, round(2e-4 / self.step)))
             while steps % k:
                 k -= 1
             interval = self.step * k
         else:
-            interval = float(output_interval)
+            interval = _positive("output_interval", output_interval)
         per = interval / self.step
         if abs(per - round(per)) > 1e-9 * per or round(per) < 1:
-            raise ValueError(f"output_interval {interval:g} is not a multiple of the step {self.step:g}")
+            raise ValueError(f"output_interval = {interval:g} s is not a whole number of steps of {self.step:g} s")
         n = round(stop / interval)
         if n < 1 or abs(n * interval - stop) > 1e-9 * stop:
-            raise ValueError(f"stop {stop:g} is not a multiple of the output interval {interval:g}")
+            raise ValueError(f"stop = {stop:g} s is not a whole number of output intervals of {interval:g} s")
+        return stop, interval, n
+
+    def run(self, parameters=None, stop=5.0, output_interval=None, outputs=None, strict=False, echo=True):
+        """The run of closed_loop() on this container (see there)."""
+        parameters = dict(parameters or {})
+        self._check_names(parameters, self.parameters, "parameters")
+        values = {n: self.value(n, v) for n, v in parameters.items()}
+        # A name shared by both FMUs is set before its qualified forms, so plant.X / controller.X win.
+        order = sorted(values, key=lambda n: "." in n)
+        stop, interval, n = self._sampling(stop, output_interval)
         names = list(self.outputs) if outputs is None else list(outputs)
-        missing = [o for o in names if o not in self.outputs]
-        if missing:
-            raise ValueError(f"unknown outputs {missing}; the loop's are {sorted(self.outputs)}")
+        self._check_names(names, self.outputs, "outputs")
         vrs = [self.outputs[o].vr for o in names]
-        reals = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type == "Real"]
+        reals = [(self.parameters[n].vr, values[n], n) for n in order if self.parameters[n].type == "Real"]
         # Booleans travel with the Integers (the setter tells them apart by their Python type).
-        ints = [(self.parameters[n].vr, values[n]) for n in order if self.parameters[n].type in ("Integer", "Boolean")]
+        ints = [(self.parameters[n].vr, values[n], n) for n in order if self.parameters[n].type in ("Integer", "Boolean")]
         times = np.arange(n + 1) * interval
         try:
             data, calculated = self._execute(reals, ints, n, interval, vrs)
         except _Failed as failed:
-            # The container reports a component's fmi2Discard as fmi2Error. Run again (the same
-            # inputs fail the same way) with logging on to learn which FMU said what.
-            try:
-                self._execute(reals, ints, n, interval, vrs, messages := [])
-            except _Failed:
-                pass
-            discard = [m for m in messages if _DISCARD.search(m)]
-            status = 2 if discard else failed.status
-            detail = [m for m in messages if not _DISCARD.search(m)][-1:] + discard[-1:]
+            messages = list(self._messages)
+            status = failed.status
+            if failed.call == "fmi2DoStep" and not any(m["level"] == 2 for m in messages):
+                # The container reports a component's fmi2Discard as fmi2Error; its log of the
+                # FMUs' calls (logging on) tells them apart. The same inputs fail the same way.
+                try:
+                    self._execute(reals, ints, n, interval, vrs, logging_on=True)
+                except _Failed:
+                    pass
+                if any(_DISCARD.search(m["message"]) for m in self._messages):
+                    status = 2
+            else:
+                status = max([status] + [m["level"] for m in messages if m["level"] in (2, 3)])
+            reasons = [m for m in messages if m["level"] >= 1 and m["phase"] != "terminate"]
+            worst = [m for m in reasons if m["level"] >= 2] or reasons
+            reason = worst[-1]["message"] if worst else None
             frame = pd.DataFrame(failed.data[:failed.k + 1], columns=names)
             frame.insert(0, "time", times[:failed.k + 1])
-            raise SimulationError(f"{failed.call} failed at t = {failed.k * interval:g} s"
-                                  + (": " + "; ".join(detail) if detail else ""), status, failed.k * interval, frame)
+            when = failed.k * interval
+            text = f"{failed.call} failed" + (f" at t = {when:g} s" if failed.call.startswith("fmi2DoStep") else "")
+            text += f" ({'fmi2Discard' if status == 2 else STATUS_NAMES[min(status, 5)]})"
+            text += f": {reason}" if reason else ": the FMUs logged no reason"
+            breaches = [m for m in messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]
+            if status == 2 and strict:
+                raise ValidityError(text, status, when, frame, breaches, call=failed.call) from None
+            raise SimulationError(text, status, when, frame, call=failed.call, messages=messages,
+                                  reason=reason) from None
         frame = pd.DataFrame(data, columns=names)
         frame.insert(0, "time", times)
         settings = {n: _number(self.parameters[n].start) for n in self.parameters}
@@ -371,9 +496,27 @@ class Loop:
                 for r, _ in self.parameters[n].targets:
                     if f"{r}.{n}" in settings:
                         settings[f"{r}.{n}"] = values[n]
+        breaches = [m for m in self._messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]
         frame.attrs.update(parameters=settings, calculated=calculated, step=self.step, stop=float(stop),
-                           output_interval=interval)
+                           output_interval=interval, plant=self.plant, controller=self.controller,
+                           breaches=breaches, messages=list(self._messages))
+        if echo:
+            for b in breaches:
+                log.warning("flexarm: %s", describe_breach(b))
+        if strict and breaches:
+            more = f" (and {len(breaches) - 1} more)" if len(breaches) > 1 else ""
+            raise ValidityError(f"the run left the model's validity at {describe_breach(breaches[0])}{more}",
+                                1, breaches[0]["time"], frame, breaches)
         return frame
+
+
+def _positive(what, value):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{what} must be a number of seconds, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{what} must be a finite time > 0 s, got {value!r}")
+    return value
 
 
 def _number(text):
@@ -394,13 +537,38 @@ def loop(plant=None, controller=None, step=1e-3):
     """The Loop of these FMUs at this step, built once per process."""
     plant = plant or _fmus.plant_fmu()
     controller = controller or _fmus.controller_fmu()
-    key = (_key(plant), _key(controller), float(step))
+    step = _positive("step", step)
+    for role, path in (("plant", plant), ("controller", controller)):
+        if not pathlib.Path(path).is_file():
+            raise FileNotFoundError(f"{role} FMU {path} does not exist")
+    key = (_key(plant), _key(controller), step)
     if key not in _LOOPS:
         _LOOPS[key] = Loop(plant, controller, step)
     return _LOOPS[key]
 
 
-def closed_loop(plant=None, controller=None, parameters=None, step=1e-3, stop=5.0, output_interval=None, outputs=None):
+# closed_loop(step="auto") runs at this fraction of flexarm.max_stable_step, and never above
+# AUTO_STEP_MAX (the default step).
+AUTO_FRACTION = 1 / 3
+AUTO_STEP_MAX = 1e-3
+
+
+def auto_step(parameters=None, plant=None, controller=None, stop=5.0, output_interval=None):
+    """The step closed_loop(step="auto") takes: the largest that divides `output_interval` (or
+    `stop`) and is at most AUTO_FRACTION x max_stable_step and AUTO_STEP_MAX."""
+    from .stability import max_stable_step
+    bound = max_stable_step(parameters, plant=plant, controller=controller)
+    if bound <= 0:
+        raise ValueError("step='auto': the sampled loop of these parameters is unstable at every step down to "
+                         "1e-8 s (flexarm.max_stable_step is 0): the design cannot hold this arm")
+    target = min(AUTO_FRACTION * bound, AUTO_STEP_MAX)
+    span = _positive("output_interval" if output_interval is not None else "stop",
+                     output_interval if output_interval is not None else stop)
+    return span / math.ceil(span / target * (1 - 1e-12))
+
+
+def closed_loop(plant=None, controller=None, parameters=None, step=1e-3, stop=5.0, output_interval=None, outputs=None,
+                strict=False):
     """Runs plant and controller in closed loop at the fixed communication step `step` from 0 to
     `stop` and returns the sampled outputs as a pandas DataFrame (column `time` first).
 
@@ -410,11 +578,25 @@ def closed_loop(plant=None, controller=None, parameters=None, step=1e-3, stop=5.
     unless given in `parameters`.
     parameters: {name: value} for any parameter of either FMU. A name both declare (the arm's
     J_h, m_payload, ...) is set on both; `plant.J_h` or `controller.J_h` sets one only. `law` and
-    `model` also take their item names ("computed_torque", "composite"; "paper", "full").
+    `model` also take their item names ("computed_torque", "composite"; "paper", "full");
+    Booleans take True/False or "true"/"false".
+    step: the communication step [s], or "auto": AUTO_FRACTION (a third) of the largest stable
+    step of this arm's sampled loop (flexarm.max_stable_step), at most AUTO_STEP_MAX (1 ms), made
+    to divide the output interval (or stop).
     output_interval: sampling of the outputs, a multiple of `step` (default: the multiple of
     step nearest 0.2 ms that divides `stop`, at least step). outputs: names to sample (default: all).
+    strict: raise flexarm.ValidityError when the FMUs report a validity breach (a logged
+    Warning, or a step refused with fmi2Discard) instead of returning the run.
 
     The DataFrame's attrs hold the parameters in effect, the calculated parameters (the
-    controller's gains), step, stop and output_interval. Raises SimulationError if an FMI call
-    fails (its `result` holds the samples up to the failure)."""
-    return loop(plant, controller, step).run(parameters, stop=stop, output_interval=output_interval, outputs=outputs)
+    controller's gains), step, stop, output_interval, the FMUs' paths and `breaches`: the
+    validity breaches the FMUs logged (time, status, category, message; also logged to the
+    Python logger "flexarm"). Raises SimulationError if an FMI call fails (its message carries
+    the call and the FMU's logged reason; `result` holds the samples up to the failure) and
+    ValueError, with one sentence naming the rule, for a value the loop cannot take."""
+    if isinstance(step, str):
+        if step != "auto":
+            raise ValueError(f"step must be a number of seconds or 'auto', got {step!r}")
+        step = auto_step(parameters, plant, controller, stop=stop, output_interval=output_interval)
+    return loop(plant, controller, step).run(parameters, stop=stop, output_interval=output_interval, outputs=outputs,
+                                             strict=strict)

@@ -6,6 +6,9 @@ import fmpy
 import numpy as np
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 
+from . import _fmus
+from .stability import set_parameter  # noqa: F401 (part of this module's interface)
+
 
 @attrs.define
 class Linearization:
@@ -22,18 +25,6 @@ class Linearization:
 def provides_model_exchange(fmu):
     md = fmpy.read_model_description(str(fmu))
     return md.modelExchange is not None and bool(md.modelExchange.providesDirectionalDerivative)
-
-
-def set_parameter(instance, variable, value):
-    """Sets a Real, Integer (or Enumeration) or Boolean variable of an fmpy FMI 2.0 instance."""
-    if variable.type == "Real":
-        instance.setReal([variable.valueReference], [float(value)])
-    elif variable.type == "Boolean":
-        if value not in (True, False, 0, 1):
-            raise ValueError(f"{variable.name} is a Boolean parameter, got {value!r}")
-        instance.setBoolean([variable.valueReference], [bool(value)])
-    else:
-        instance.setInteger([variable.valueReference], [int(value)])
 
 
 def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=None, time=0.0):
@@ -63,7 +54,7 @@ def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=N
     unknown = sorted(set(point) - {v.name for v in states} - {v.name for v in inputs})
     if unknown:
         raise ValueError(f"operating point: {unknown} are neither states nor inputs")
-    unzipped = fmpy.extract(fmu)
+    unzipped = _fmus.extracted(fmu)
     if me:
         fmu_ = FMU2Model(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.modelExchange.modelIdentifier,
                          instanceName="linearize")
@@ -103,7 +94,7 @@ def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=N
         fmu_.terminate()
     finally:
         fmu_.fmi2FreeInstance(fmu_.component)
-        fmu_.freeLibrary()
+        fmu_.freeLibrary()  # one dlclose for its dlopen: the library stays loaded while others hold it
     return Linearization(A=J[:nx, :nx], B=J[:nx, nx:], C=J[nx:, :nx], D=J[nx:, nx:],
                          states=[s.name for s in states], inputs=[u.name for u in inputs],
                          outputs=[y.name for y in outputs])

@@ -1,0 +1,70 @@
+"""The native sampling loop (_sampler.c): built into the package by its install, else compiled
+once per machine with the C compiler on PATH (cc, or $CC) into the temporary folder. Without
+either, None: the loop then samples from Python, the same calls, slower."""
+import ctypes
+import hashlib
+import logging
+import os
+import pathlib
+import shutil
+import subprocess
+import tempfile
+
+_HERE = pathlib.Path(__file__).resolve().parent
+_SOURCE = _HERE / "_sampler.c"
+_LIBRARY = "_sampler.so"
+_loaded = None
+_tried = False
+log = logging.getLogger("flexarm")
+
+
+def _compile():
+    source = _SOURCE.read_bytes()
+    digest = hashlib.sha256(source).hexdigest()[:16]
+    folder = pathlib.Path(tempfile.gettempdir()) / f"flexarm_native_{os.getuid() if hasattr(os, 'getuid') else 0}"
+    target = folder / f"sampler-{digest}.so"
+    if target.is_file():
+        return target
+    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        return None
+    folder.mkdir(parents=True, exist_ok=True)
+    partial = folder / f"sampler-{digest}.{os.getpid()}.part"
+    result = subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(partial), str(_SOURCE)],
+                            capture_output=True, text=True)
+    if result.returncode != 0:
+        log.warning("flexarm: compiling the native sampling loop failed (%s); sampling from Python",
+                    result.stderr.strip()[:200])
+        return None
+    os.replace(partial, target)
+    return target
+
+
+def library_path():
+    """The shared library of the sampling loop: the installed one, else one compiled here."""
+    installed = _HERE / _LIBRARY
+    if installed.is_file():
+        return installed
+    if not _SOURCE.is_file():
+        return None
+    return _compile()
+
+
+def sampler():
+    """flexarm_sample from _sampler.c as a ctypes function, or None where it cannot be had."""
+    global _loaded, _tried
+    if not _tried:
+        _tried = True
+        try:
+            path = library_path()
+        except OSError as e:
+            log.warning("flexarm: no native sampling loop (%s); sampling from Python", e)
+            path = None
+        if path is not None:
+            function = ctypes.CDLL(str(path)).flexarm_sample
+            function.restype = ctypes.c_int
+            function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.c_long,
+                                 ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.c_void_p,
+                                 ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_int)]
+            _loaded = function
+    return _loaded
