@@ -51,9 +51,22 @@ def build_fmus(target):
         raise SystemExit(f"flexarm: packaging did not write {missing} into {target}")
 
 
+def build_sampler(target):
+    """The native sampling loop (python/flexarm/_sampler.c) as target/_sampler.so, with the C
+    compiler cargo links with; without one the package compiles it on first use, or samples from
+    Python."""
+    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        return
+    subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(target / "_sampler.so"),
+                    str(ROOT / "python" / "flexarm" / "_sampler.c")], check=True)
+
+
 class BuildWithFmus(build_py):
     def run(self):
         super().run()
+        if not getattr(self, "editable_mode", False):
+            build_sampler(pathlib.Path(self.build_lib) / "flexarm")
         # Editable installs use the tree's fmus/ (the package finds it there); others carry them.
         target = ROOT / "fmus" if getattr(self, "editable_mode", False) else pathlib.Path(self.build_lib) / "flexarm" / "fmus"
         build_fmus(target)

@@ -4,13 +4,16 @@
     run = flexarm.closed_loop(parameters={"J_h": 0.5, "law": "composite"}, step=1e-3, stop=5.0)
     table = flexarm.sweep({"J_h": [0, 0.5, 1, 2]}, laws=(1, 2), steps=(2e-4,))
     lin = flexarm.linearize(flexarm.plant_fmu())          # needs the FMU's Model Exchange interface
+    h = flexarm.max_stable_step({"J_h": 0.5}, law="composite")  # the largest stable step [s]
     flexarm.plot_run(run); flexarm.plot_sweep(table, "J_h")
 """
 from ._fmus import controller_fmu, fmu_dir, plant_fmu
-from ._loop import LAWS, MODELS, Loop, SimulationError, closed_loop, loop
+from . import stability
+from ._loop import AUTO_FRACTION, LAWS, MODELS, Loop, SimulationError, ValidityError, closed_loop, loop
 from .linearize import Linearization, linearize, provides_model_exchange
 from .metrics import NAMES as METRICS
-from .metrics import metrics
+from .metrics import metrics, verdict
+from .stability import max_stable_step
 from .plot import plot_run, plot_sweep
 from .report import Page, sweep_report
 from .sweep import runs, sweep
@@ -28,4 +31,5 @@ except Exception:  # not installed: used from the source tree, whose Cargo.toml 
         __version__ = "unknown"
 __all__ = ["closed_loop", "sweep", "runs", "metrics", "linearize", "Linearization", "provides_model_exchange",
            "plot_run", "plot_sweep", "sweep_report", "Page", "plant_fmu", "controller_fmu", "fmu_dir", "loop",
-           "Loop", "SimulationError", "LAWS", "MODELS", "METRICS"]
+           "Loop", "SimulationError", "ValidityError", "LAWS", "MODELS", "METRICS", "max_stable_step", "verdict",
+           "stability", "AUTO_FRACTION"]

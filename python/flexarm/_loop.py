@@ -497,7 +497,7 @@ class Loop:
                     if f"{r}.{n}" in settings:
                         settings[f"{r}.{n}"] = values[n]
         breaches = [m for m in self._messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]
-        frame.attrs.update(parameters=settings, calculated=calculated, step=self.step, stop=float(stop),
+        frame.attrs.update(parameters=settings, given=values, calculated=calculated, step=self.step, stop=float(stop),
                            output_interval=interval, plant=self.plant, controller=self.controller,
                            breaches=breaches, messages=list(self._messages))
         if echo:

@@ -14,10 +14,15 @@ import tempfile
 import pandas as pd
 
 from . import _fmus, _loop
-from .metrics import NAMES, metrics
+from .metrics import NAMES, metrics, modes, verdict
 
 PROGRESS_MIN_RUNS = 20  # a progress bar from this many runs on (progress=None)
-_OUTPUTS = ["theta", "delta[1]", "delta[2]", "torque"]
+
+
+def _outputs(lp):
+    """What a sweep samples: theta, every delta[j] of the FMUs (any number of modes), torque."""
+    names = ["theta"] + modes(lp.outputs) + ["torque"]
+    return [n for n in names if n in lp.outputs]
 
 
 def runs(parameters=None, laws=(1, 2), steps=(1e-3,)):
@@ -46,19 +51,30 @@ def runs(parameters=None, laws=(1, 2), steps=(1e-3,)):
 
 
 def _one(task):
-    """One run of a sweep: (index, row). Failures are rows too (status), never exceptions."""
+    """One run of a sweep: (index, row, breached). Failures are rows too (status), never
+    exceptions: a value the loop cannot take is an "error: ..." row like a failed FMI call."""
     index, plant, controller, run, stop, output_interval = task
     parameters = {k: v for k, v in run.items() if k != "step"}
     row = dict(run)
+    breached = False
     try:
-        frame = _loop.closed_loop(plant, controller, parameters, step=run["step"], stop=stop,
-                                  output_interval=output_interval, outputs=_OUTPUTS)
-        row.update(metrics(frame), status="ok")
+        lp = _loop.loop(plant, controller, run["step"])
+        frame = lp.run(parameters, stop=stop, output_interval=output_interval, outputs=_outputs(lp), echo=False)
+        m = metrics(frame)
+        row.update(m, status=verdict(frame, m))
+        breached = m["breaches"] > 0
     except _loop.SimulationError as e:
-        # fmi2Discard: the plant stopped because its state ran away (the loop diverged).
-        row.update({n: math.nan for n in NAMES}, stable=False,
-                   status="diverged" if e.status == 2 else f"error: {e}")
-    return index, row
+        # fmi2Discard: the plant refused the step, its state ran away or left the model's validity.
+        breaches = [b for b in e.messages if b["level"] >= 1 and b["phase"] in ("initialization", "step")]
+        row.update({n: math.nan for n in NAMES}, stable=False, breaches=len(breaches))
+        if e.status == 2:
+            row["status"] = f"diverged: t = {e.time:g} s: {e.reason or e}"
+            breached = True
+        else:
+            row["status"] = f"error: {e}"
+    except ValueError as e:
+        row.update({n: math.nan for n in NAMES}, stable=False, breaches=0, status=f"error: {e}")
+    return index, row, breached
 
 
 _BLOB_DIR = None
@@ -107,11 +123,16 @@ def _bar(total, progress):
 
 
 def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, controller=None, client=None,
-          processes=None, progress=None, output_interval=None):
+          processes=None, progress=None, output_interval=None, strict=False):
     """Runs the closed loop over a grid or list of parameter sets (see runs()) and returns a
     pandas DataFrame: one row per run, in the order of runs(), with the run's law, step and
-    parameters, then the study's metrics (flexarm.METRICS) and `status` ("ok",
-    "diverged": the plant stopped a step because its state ran away, or "error: ...").
+    parameters, then the study's metrics (flexarm.METRICS) and `status`: "ok" (stable, no
+    validity breach, theta at its target at the end), else what is wrong (flexarm.verdict):
+    "breach: t = ... s (Warning): <the FMU's message>", "unstable: ...", "off target: theta ends
+    at ... rad, target ... rad"; "diverged: t = ... s: <the FMU's message>" (the plant refused a
+    step with fmi2Discard) or "error: ..." (a failed call or a value the loop cannot take).
+    strict: raise flexarm.ValidityError for the first run (in the order of runs()) with a
+    validity breach, once all have run.
 
     Where it runs: `client` (a dask.distributed.Client) sends the runs to that cluster, with the
     FMUs shipped to the workers (they need flexarm installed, not the FMUs); else `processes`
@@ -133,8 +154,8 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
             workers = max(1, sum(client.nthreads().values()))
             futures = client.map(_batch_shipped, _batches(tasks, workers), blobs=shipped, pure=False)
             for future in as_completed(futures):
-                for i, row in future.result():
-                    rows[i] = row
+                for i, row, breached in future.result():
+                    rows[i] = (row, breached)
                     if bar is not None:
                         bar.update()
         else:
@@ -149,8 +170,8 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
                 pool = multiprocessing.get_context(method).Pool(processes)
                 results = pool.imap_unordered(_one, tasks, chunksize=len(_batches(tasks, processes)[0]))
             bar = _bar(len(tasks), progress)
-            for i, row in results:
-                rows[i] = row
+            for i, row, breached in results:
+                rows[i] = (row, breached)
                 if bar is not None:
                     bar.update()
     finally:
@@ -159,6 +180,14 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
             pool.join()
         if bar is not None:
             bar.close()
-    frame = pd.DataFrame(rows)
+    frame = pd.DataFrame([row for row, _ in rows])
     frame.attrs.update(stop=float(stop), plant=plant, controller=controller)
+    if strict:
+        first = next((i for i, (_, breached) in enumerate(rows) if breached), None)
+        if first is not None:
+            row = rows[first][0]
+            count = sum(1 for _, b in rows if b)
+            raise _loop.ValidityError(f"run {first} of the sweep ({ {k: row[k] for k in todo[first]} }) left the model's "
+                                      f"validity: {row['status']}" + (f"; {count - 1} more runs did" if count > 1 else ""),
+                                      2 if row["status"].startswith("diverged") else 1, None, frame, [])
     return frame

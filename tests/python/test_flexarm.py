@@ -157,12 +157,15 @@ def test_sweep_reports_a_diverging_loop_and_lists(plant, controller):
     frame = flexarm.sweep([{"J_h": 2.0, "law": 2, "model": 1, "step": 1e-3},
                            {"J_h": 2.0, "law": 2, "model": 1, "step": 0.0125}],
                           stop=2.5, plant=plant, controller=controller, processes=1)
-    assert list(frame["status"]) == ["ok", "diverged"]
+    assert frame["status"][0] == "ok"
+    # The diverged row names when and why: the plant's logged reason for its fmi2Discard.
+    assert frame["status"][1].startswith("diverged: t = 0.375 s: ") and "tip deflection" in frame["status"][1]
     assert list(frame["stable"]) == [True, False]
     assert list(frame["step"]) == [1e-3, 0.0125]
     with pytest.raises(flexarm.SimulationError) as failure:
         flexarm.closed_loop(plant, controller, {"J_h": 2.0, "law": 2, "model": 1}, step=0.0125, stop=2.5)
     assert failure.value.status == 2 and "fmi2Discard" in str(failure.value)
+    assert failure.value.call == "fmi2DoStep" and "tip deflection" in failure.value.reason
     assert 0 < failure.value.time < 2.5 and len(failure.value.result) > 1
 
 
