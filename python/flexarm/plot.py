@@ -17,7 +17,8 @@ LABELS = {
     "rise_time": "rise time 10-90 % [s]",
     "settling_time": "settling time of $\\delta_1$ (5 %) [s]",
     "torque_peak": "torque peak [N m]",
-    "growth": "growth of $|\\delta_1|$ (last / first quarter)",
+    "envelope_growth": "largest rise of the envelope",
+    "spectral_radius": "spectral radius of the sampled loop",
 }
 LINE = dict(lw=0.8)
 DPI = 110
@@ -39,11 +40,15 @@ def _values(frame, name):
     return np.degrees(y) if name == "theta" else y
 
 
-def plot_run(runs, quantities=("theta", "delta[1]", "delta[2]", "torque"), title=None):
-    """One panel per quantity against time. `runs`: a closed_loop() DataFrame, or {label: DataFrame}
-    to overlay several. Returns the matplotlib Figure."""
+def plot_run(runs, quantities=None, title=None):
+    """One panel per quantity against time (default: theta, delta[1], delta[2] where the arm has
+    a second mode, torque). `runs`: a closed_loop() DataFrame, or {label: DataFrame} to overlay
+    several. Returns the matplotlib Figure."""
     plt = _pyplot()
     runs = runs if isinstance(runs, dict) else {None: runs}
+    if quantities is None:
+        first = next(iter(runs.values()))
+        quantities = [q for q in ("theta", "delta[1]", "delta[2]", "torque") if q in first]
     fig, axes = plt.subplots(1, len(quantities), figsize=(5.5 * len(quantities), 4), squeeze=False)
     for ax, q in zip(axes[0], quantities):
         for label, frame in runs.items():
@@ -53,7 +58,7 @@ def plot_run(runs, quantities=("theta", "delta[1]", "delta[2]", "torque"), title
             if ref is not None:
                 ax.axhline(np.degrees(float(ref)), color="k", ls=":", lw=0.6)
         ax.set_xlabel("time [s]")
-        ax.set_ylabel(LABELS.get(q, q))
+        ax.set_ylabel(LABELS.get(q, _modal_label(q)))
         ax.grid(alpha=0.3)
         if any(label is not None for label in runs):
             ax.legend(fontsize=8)
@@ -61,6 +66,12 @@ def plot_run(runs, quantities=("theta", "delta[1]", "delta[2]", "torque"), title
         fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def _modal_label(name):
+    if name.startswith("delta[") and name.endswith("]"):
+        return f"Modal variable $\\delta_{{{name[6:-1]}}}$ [m]"
+    return name
 
 
 def plot_sweep(frame, x, y=("delta1_peak", "rise_time", "settling_time"), hue="law", title=None):
