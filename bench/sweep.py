@@ -91,10 +91,21 @@ def breakdown(n=20):
     # The native cost of the same 5000 closed-loop steps (container's C loop and both FMUs),
     # measured by running with one output sample at the end only.
     native = [cpu_timed(lambda: lp.run(params, stop=STOP, output_interval=STOP, outputs=["theta"]))[0] for _ in range(n)]
+    # The same sampling from Python, a ctypes call per step (the loop's other way, bit for bit the same).
+    python_loop = flexarm.Loop(lp.plant, lp.controller, STEP)
+    python_loop.sampling = "python"
+    per_step = [cpu_timed(lambda: python_loop.run(params, stop=STOP, output_interval=STEP,
+                                                  outputs=["theta", "delta[1]", "delta[2]", "torque"]))[0]
+                for _ in range(n)]
+    spectral = [cpu_timed(lambda: flexarm.metrics(frame, spectral=True))[0] for _ in range(n)]
+    no_spectral = [cpu_timed(lambda: flexarm.metrics(frame, spectral=False))[0] for _ in range(n)]
     design = fmu_alone(flexarm.controller_fmu(), n)
     plant_init = fmu_alone(flexarm.plant_fmu(), n)
     return {"controller_alone": design, "plant_alone": plant_init, "instantiate_initialize_one_step": statistics.median(init), "run_sampled_every_step": statistics.median([w for w, _ in full]),
-            "run_one_sample": statistics.median(native), "metrics": statistics.median(metric), "steps": steps}
+            "run_one_sample": statistics.median(native), "metrics": statistics.median(metric), "steps": steps,
+            "run_sampled_every_step_from_python": statistics.median(per_step),
+            "metrics_spectral_radius": statistics.median(spectral) - statistics.median(no_spectral),
+            "native_sampler": flexarm._native.sampler() is not None}
 
 
 def main():
@@ -139,8 +150,8 @@ def main():
         f"Load average before: {result['load_before'][0]:.2f} (1 min); {result.get('uptime', '')}.", "",
         "| where | wall | speedup over serial | target |", "|---|---|---|---|",
         f"| serial (1 process) | {wall1:.2f} s | 1 | |",
-        f"| 2 local processes | {wall2:.2f} s | {wall1 / wall2:.2f}x | >= 1.8x: {'met' if wall1 / wall2 >= 1.8 else 'NOT met'} |",
-        f"| Dask LocalCluster, 2 worker processes (warm) | {wall3:.2f} s | {wall1 / wall3:.2f}x | >= 1.6x: {'met' if wall1 / wall3 >= 1.6 else 'NOT met'} |",
+        f"| 2 local processes | {wall2:.2f} s | {wall1 / wall2:.2f}x | >= 1.85x: {'met' if wall1 / wall2 >= 1.85 else 'NOT met'} |",
+        f"| Dask LocalCluster, 2 worker processes (warm) | {wall3:.2f} s | {wall1 / wall3:.2f}x | >= 1.7x: {'met' if wall1 / wall3 >= 1.7 else 'NOT met'} |",
         f"| the same, first sweep (workers build their container) | {cold:.2f} s | {wall1 / cold:.2f}x | |", "",
         "The three DataFrames are identical bit for bit (pandas assert_frame_equal, check_exact).", "",
         "Wall-clock speedups need the machine to itself. What does not depend on the load is the CPU time each "
@@ -156,9 +167,14 @@ def main():
         "(the rest: the container and Python)",
         f"- the {b['steps']} steps with one output sample at the end (the container's C loop and both FMUs): "
         f"{b['run_one_sample'] * 1e3:.2f} ms",
-        f"- the same run sampling 4 outputs after every step (what the sweep does): {b['run_sampled_every_step'] * 1e3:.2f} ms, "
-        f"so Python's per-sample calls cost {(b['run_sampled_every_step'] - b['run_one_sample']) * 1e3:.2f} ms",
-        f"- the metrics: {b['metrics'] * 1e3:.2f} ms",
+        f"- the same run sampling 4 outputs after every step (what the sweep does), in the native sampling loop "
+        f"(python/flexarm/_sampler.c{'' if b['native_sampler'] else ': NOT available here, sampled from Python'}): "
+        f"{b['run_sampled_every_step'] * 1e3:.2f} ms, {b['run_sampled_every_step'] / b['run_one_sample']:.2f}x the native "
+        f"loop's (target <= 1.5x: {'met' if b['run_sampled_every_step'] <= 1.5 * b['run_one_sample'] else 'NOT met'})",
+        f"- the same sampling from Python (a ctypes call per step, the same samples bit for bit): "
+        f"{b['run_sampled_every_step_from_python'] * 1e3:.2f} ms, {b['run_sampled_every_step_from_python'] / b['run_one_sample']:.2f}x",
+        f"- the metrics and verdicts: {b['metrics'] * 1e3:.2f} ms, of which the sampled loop's spectral radius (both FMUs "
+        f"instantiated, initialized and differentiated at the target) {b['metrics_spectral_radius'] * 1e3:.2f} ms",
         f"- the whole sweep per run, serial: {cpu1 / n * 1e3:.2f} ms CPU ({per_run * 1e3:.2f} ms wall)", "",
         f"Load average after the serial, local and Dask sweeps: {result['load_after_serial'][0]:.2f}, "
         f"{result['load_after_local'][0]:.2f}, {result['load_after_dask'][0]:.2f}: other work on the machine's cores "

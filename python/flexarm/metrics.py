@@ -10,7 +10,7 @@ SETTLE_FRACTION = 0.05  # settled: |delta_1| stays below 5 % of its peak
 # (see envelope_growth): a decaying run stays below 1; the undamped modes of computed torque on
 # an 8-mode arm, beating, reach 1.12.
 GROWTH_TOLERANCE = 1.2
-WINDOWS = 10  # the envelope's windows over the run (each at least half the first mode's period)
+WINDOWS = 10  # the envelope's windows over the run (each at least half the slowest oscillation's period)
 # On target: the final |theta - theta_ref| at most this fraction of the commanded move (and 1e-3 rad).
 TARGET_FRACTION = 0.02
 
@@ -42,11 +42,14 @@ def modes(frame):
 def _window_length(frame, t):
     stop = float(t[-1] - t[0])
     length = stop / WINDOWS
-    omega = frame.attrs.get("calculated", {}).get("omega_clamped[1]")
-    if omega and omega > 0 and math.isfinite(omega):
-        # The first mode of the free-hub arm is faster than the clamped one: half a clamped period
-        # is at least half of any flexible mode's period.
-        length = max(length, math.pi / omega)
+    # Half the period of the slowest oscillation the loop can have: the first flexible mode's (the
+    # free-hub arm's first mode is faster than the clamped one, so half a clamped period is at least
+    # half of any flexible mode's) and the rigid loop's (omega = sqrt(k_p) under either law).
+    omegas = [frame.attrs.get("calculated", {}).get("omega_clamped[1]"),
+              math.sqrt(k) if isinstance(k := frame.attrs.get("parameters", {}).get("k_p"), (int, float)) and k > 0 else None]
+    for omega in omegas:
+        if omega and omega > 0 and math.isfinite(omega):
+            length = max(length, math.pi / omega)
     return length
 
 
@@ -58,11 +61,12 @@ def _columns(frame):
 
 def envelope_growth(frame, theta_ref, data=None):
     """The largest rise of the run's envelope anywhere: the samples are cut into windows (WINDOWS
-    of them, each at least half the first clamped mode's period, so a decaying oscillation's window
-    maxima decrease); for theta - theta_ref and each delta[j], the envelope of a window is its
+    of them, each at least half the period of the first clamped mode and of the rigid loop, so a
+    decaying oscillation's window maxima decrease); for theta - theta_ref and each delta[j], the envelope of a window is its
     largest magnitude. The growth is the largest ratio of a window's envelope to the lowest envelope
-    of the windows before it, from the second window on (the first holds the step's forced
-    transient). Magnitudes below 1e-6 of the signal's peak count as that floor (numerical noise of a
+    of the windows before it: from the first window on for theta - theta_ref (the commanded move
+    is its largest error), from the second on for the deflections (the first holds the forced
+    transient of the move, whose peak may come in the second). Magnitudes below 1e-6 of the signal's peak count as that floor (numerical noise of a
     settled run). NaN for runs shorter than three windows."""
     data = data if data is not None else _columns(frame)
     t = data["time"]
@@ -83,9 +87,13 @@ def envelope_growth(frame, theta_ref, data=None):
         np.maximum.at(envelope, index, magnitude)
         floor = 1e-6 * float(np.max(magnitude)) + 1e-300
         envelope = envelope + floor
-        lowest = np.minimum.accumulate(envelope[1:])
+        # theta's error is largest at the start (the commanded move) and, in a loop that holds,
+        # never comes back to it: its first window counts. A deflection's forced peak may fall in
+        # the second window: its envelope counts from there.
+        first = 0 if name == "theta" else 1
+        lowest = np.minimum.accumulate(envelope[first:])
         if len(lowest) > 1:
-            worst = max(worst, float(np.max(envelope[2:] / lowest[:-1])))
+            worst = max(worst, float(np.max(envelope[first + 1:] / lowest[:-1])))
     return worst
 
 

@@ -15,11 +15,13 @@ on the plant's accelerations with the exact Jacobians)."""
 import ctypes
 import math
 
-import fmpy
 import numpy as np
-from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Model, FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
 
 from . import _fmus
+from ._loop import STATUS_NAMES, SimulationError
 
 H_MIN = 1e-8  # the scan's shortest step [s]; 0 is returned when the loop is unstable even there
 H_MAX = 2.0  # the scan's longest step [s]; a bound equal to it means stable at every step scanned
@@ -110,18 +112,42 @@ class Instance:
             _LIBRARIES[key] = cls(guid=md.guid, unzipDirectory=_fmus.extracted(fmu), modelIdentifier=kind.modelIdentifier,
                                   instanceName="stability")
         self.fmu = _LIBRARIES[key]
-        self.fmu.instantiate()
+        self.messages = []
+
+        def logger(env, name, status, category, message):
+            self.messages.append({"time": 0.0, "status": STATUS_NAMES[status] if 0 <= status < 6 else str(status),
+                                  "level": int(status), "category": category.decode(errors="replace") if category else "",
+                                  "message": message.decode(errors="replace") if message else "", "phase": "initialization"})
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = callbacks
+        self.fmu.instantiate(callbacks=callbacks)
         self._open = True
+        call = "fmi2SetupExperiment"
         try:
             self.fmu.setupExperiment(startTime=0.0)
             for name, value in parameters.items():
+                call = f"fmi2Set{self.variables[name].type}({name} = {value!r})"
                 set_parameter(self.fmu, self.variables[name], value)
+            call = "fmi2EnterInitializationMode"
             self.fmu.enterInitializationMode()
+            call = "fmi2ExitInitializationMode"
             self.fmu.exitInitializationMode()
             if self.me:
+                call = "fmi2NewDiscreteStates"
                 while self.fmu.newDiscreteStates()[0]:
                     pass
                 self.fmu.enterContinuousTimeMode()
+        except FMICallException as e:
+            self.close()
+            reasons = [m for m in self.messages if m["level"] >= 1]
+            reason = reasons[-1]["message"] if reasons else None
+            status = getattr(e, "status", 3)
+            raise SimulationError(f"{md.modelName}: {call} failed ({STATUS_NAMES[min(status, 5)]}): "
+                                  + (reason or "the FMU logged no reason"), status, 0.0, None, call=call,
+                                  messages=self.messages, reason=reason) from None
         except Exception:
             self.close()
             raise
