@@ -25,11 +25,61 @@ def find(rows, J_h, law, model, option):
     return next(r for r in rows if (r["J_h"], r["law"], r["model"], r["option"]) == (J_h, law, model, option))
 
 
+def _derivatives_with_fmpy(plant, stiffening, state):
+    """The plant's derivatives at `state`, geometric_stiffening set through fmpy's own setBoolean
+    (not through flexarm)."""
+    import ctypes
+
+    import fmpy
+    from fmpy.fmi2 import FMU2Model
+    md = fmpy.read_model_description(plant)
+    variables = {v.name: v for v in md.modelVariables}
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=fmpy.extract(plant), modelIdentifier=md.modelExchange.modelIdentifier,
+                    instanceName="fd")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.setInteger([variables["model"].valueReference], [1])
+        fmu.setBoolean([variables["geometric_stiffening"].valueReference], [stiffening])
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        while fmu.newDiscreteStates()[0]:
+            pass
+        fmu.enterContinuousTimeMode()
+        names = [d.variable.derivative.name for d in md.derivatives]
+        x = (ctypes.c_double * len(names))(*[state.get(n, 0.0) for n in names])
+        fmu.setContinuousStates(x, len(names))
+        dx = (ctypes.c_double * len(names))()
+        fmu.getDerivatives(dx, len(names))
+        return names, np.array(dx)
+    finally:
+        fmu.terminate()
+        fmu.fmi2FreeInstance(fmu.component)
+
+
 def test_linearize_sets_a_boolean_parameter(plant):
+    """At rest the stiffening terms (quadratic in theta_dot) vanish to first order: A is the same
+    with and without. Spinning at theta_dot = 5 rad/s they stiffen the beam: the column of A for
+    delta[1] differs, and each equals the finite difference of the derivatives of an instance
+    whose Boolean fmpy set itself."""
     off = flexarm.linearize(plant, parameters={"model": 1})
     on = flexarm.linearize(plant, parameters={"model": 1, "geometric_stiffening": True})
-    # At rest the stiffening terms (quadratic in theta_dot) vanish to first order.
     np.testing.assert_array_equal(on.A, off.A)
+    spinning = {"theta_dot": 5.0}
+    columns = {}
+    for stiffening in (False, True):
+        lin = flexarm.linearize(plant, operating_point=spinning, parameters={"model": 1, "geometric_stiffening": stiffening})
+        j = lin.states.index("delta[1]")
+        eps = 1e-6
+        names, up = _derivatives_with_fmpy(plant, stiffening, {**spinning, "delta[1]": eps})
+        _, down = _derivatives_with_fmpy(plant, stiffening, {**spinning, "delta[1]": -eps})
+        assert names == lin.states
+        fd = (up - down) / (2 * eps)
+        np.testing.assert_allclose(lin.A[:, j], fd, rtol=1e-5, atol=1e-6 * np.max(np.abs(fd)))
+        columns[stiffening] = lin.A[:, j]
+    d_ddot = lin.states.index("delta_dot[1]")
+    # Stiffening adds stiffness: d(delta_ddot_1)/d(delta_1) is more negative, visibly.
+    assert columns[True][d_ddot] < columns[False][d_ddot] - 1.0
     with pytest.raises(ValueError):
         flexarm.linearize(plant, parameters={"geometric_stiffening": 2})
 
