@@ -375,11 +375,13 @@ def html_report(out, cases, sampling, figures_written, elapsed, step_table=None,
     if step_table is not None:
         page.paragraph(f"The same four cases swept over the communication step with flexarm.sweep ({len(step_table)} runs of "
                        f"{STEP_SWEEP_STOP:g} s on every core): below the stable bound the metrics converge as the step shrinks; "
-                       "past it the plant stops with fmi2Discard (diverged), except for the barely unstable computed torque "
-                       "with joint inertia, whose growth 2 s cannot show.")
+                       "past it the plant stops with fmi2Discard (diverged), or the run reads unstable (the sampled loop's "
+                       "spectral radius is 1 or more: the barely unstable computed torque with joint inertia, whose growth "
+                       "2 s cannot show).")
         page.figure(step_png, "delta_1 peak and rise time against the communication step, per case")
-        page.table(["J_h", "law", "step [s]", "delta1 peak", "rise time", "growth", "status"],
-                   [[f"{r.J_h:g}", r.law.replace("_", " "), f"{r.step:.4g}", r.delta1_peak, r.rise_time, r.growth, r.status]
+        page.table(["J_h", "law", "step [s]", "delta1 peak", "rise time", "envelope growth", "spectral radius", "status"],
+                   [[f"{r.J_h:g}", r.law.replace("_", " "), f"{r.step:.4g}", r.delta1_peak, r.rise_time, r.envelope_growth,
+                     r.spectral_radius, r.status]
                     for r in step_table.itertuples()], flag=lambda row: row[-1] != "ok")
     if guidance is not None:
         step_guidance.add_to_page(page, *guidance)

@@ -48,9 +48,9 @@ log = logging.getLogger("flexarm")
 
 
 class _Failed(Exception):
-    def __init__(self, call, status, k, data, reason=None):
+    def __init__(self, call, status, k, data):
         super().__init__(call)
-        self.call, self.status, self.k, self.data, self.reason = call, status, k, data, reason
+        self.call, self.status, self.k, self.data = call, status, k, data
 
 
 class SimulationError(RuntimeError):
@@ -273,7 +273,7 @@ class Loop:
     def _instantiate(self, logging_on):
         self.slave().instantiate(callbacks=self._callbacks, loggingOn=logging_on)
 
-    def _execute(self, reals, ints, n, interval, vrs, logging_on=False, names=None):
+    def _execute(self, reals, ints, n, interval, vrs, logging_on=False):
         """One run of the container; raises _Failed. The FMUs' messages are collected in
         self._messages; with logging_on, the container logs every call of its FMUs too."""
         data = np.full((n + 1, len(vrs)), np.nan)
@@ -462,17 +462,19 @@ class Loop:
         except _Failed as failed:
             messages = list(self._messages)
             status = failed.status
-            if failed.call == "fmi2DoStep" and not any(m["level"] == 2 for m in messages):
-                # The container reports a component's fmi2Discard as fmi2Error; its log of the
-                # FMUs' calls (logging on) tells them apart. The same inputs fail the same way.
-                try:
-                    self._execute(reals, ints, n, interval, vrs, logging_on=True)
-                except _Failed:
-                    pass
-                if any(_DISCARD.search(m["message"]) for m in self._messages):
+            if failed.call == "fmi2DoStep":
+                # The container reports a component's fmi2Discard as fmi2Error. A message the FMU
+                # logged with status Discard says so; else the container's log of the FMUs' calls
+                # (logging on) tells them apart: the same inputs fail the same way.
+                if any(m["level"] == 2 for m in messages):
                     status = 2
-            else:
-                status = max([status] + [m["level"] for m in messages if m["level"] in (2, 3)])
+                else:
+                    try:
+                        self._execute(reals, ints, n, interval, vrs, logging_on=True)
+                    except _Failed:
+                        pass
+                    if any(_DISCARD.search(m["message"]) for m in self._messages):
+                        status = 2
             reasons = [m for m in messages if m["level"] >= 1 and m["phase"] != "terminate"]
             worst = [m for m in reasons if m["level"] >= 2] or reasons
             reason = worst[-1]["message"] if worst else None
