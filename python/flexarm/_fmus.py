@@ -57,9 +57,11 @@ _DESCRIPTIONS = {}
 
 
 def _file_key(path):
-    p = pathlib.Path(path).resolve()
-    s = p.stat()
-    return str(p), s.st_mtime_ns, s.st_size
+    """(absolute path, mtime, size): a file version, with one stat and no symlink resolution (the
+    loops and instances are looked up by it for every run)."""
+    absolute = os.path.abspath(os.fspath(path))
+    s = os.stat(absolute)
+    return absolute, s.st_mtime_ns, s.st_size
 
 
 def model_description(path):

@@ -529,10 +529,7 @@ def _number(text):
     return int(value) if value.is_integer() and "." not in str(text) and "e" not in str(text).lower() else value
 
 
-def _key(path):
-    p = pathlib.Path(path).resolve()
-    s = p.stat()
-    return str(p), s.st_mtime_ns, s.st_size
+_key = _fmus._file_key
 
 
 def loop(plant=None, controller=None, step=1e-3):
@@ -540,10 +537,10 @@ def loop(plant=None, controller=None, step=1e-3):
     plant = plant or _fmus.plant_fmu()
     controller = controller or _fmus.controller_fmu()
     step = _positive("step", step)
-    for role, path in (("plant", plant), ("controller", controller)):
-        if not pathlib.Path(path).is_file():
-            raise FileNotFoundError(f"{role} FMU {path} does not exist")
-    key = (_key(plant), _key(controller), step)
+    try:
+        key = (_key(plant), _key(controller), step)
+    except FileNotFoundError as e:
+        raise FileNotFoundError(f"FMU {e.filename} does not exist") from None
     if key not in _LOOPS:
         _LOOPS[key] = Loop(plant, controller, step)
     return _LOOPS[key]
