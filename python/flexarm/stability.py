@@ -141,15 +141,15 @@ class Instance:
                     pass
                 self.fmu.enterContinuousTimeMode()
         except FMICallException as e:
-            self.close()
             reasons = [m for m in self.messages if m["level"] >= 1]
             reason = reasons[-1]["message"] if reasons else None
+            self.close(terminate=False)  # an instance in its Error state is freed, not terminated
             status = getattr(e, "status", 3)
             raise SimulationError(f"{md.modelName}: {call} failed ({STATUS_NAMES[min(status, 5)]}): "
                                   + (reason or "the FMU logged no reason"), status, 0.0, None, call=call,
                                   messages=self.messages, reason=reason) from None
         except Exception:
-            self.close()
+            self.close(terminate=False)
             raise
 
     def get(self, names):
@@ -176,13 +176,11 @@ class Instance:
             J[:, j] = self.fmu.getDirectionalDerivative(u, [self.variables[known].valueReference], [1.0])
         return J
 
-    def close(self):
+    def close(self, terminate=True):
         if self._open:
             self._open = False
-            try:
+            if terminate:
                 self.fmu.terminate()
-            except Exception:  # an instance that failed its initialization is freed all the same
-                pass
             self.fmu.fmi2FreeInstance(self.fmu.component)
 
 

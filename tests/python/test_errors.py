@@ -101,3 +101,12 @@ def test_every_n_mode_fmu_runs_through_metrics_sweep_plots_and_report(tmp_path, 
     assert page.is_file() and (tmp_path / "report" / "sweep_J_h.png").is_file()
     import matplotlib.pyplot as plt
     plt.close("all")
+
+
+def test_max_stable_step_carries_the_fmus_reason_for_a_refused_arm(plant, controller):
+    with pytest.raises(flexarm.SimulationError) as failure:
+        flexarm.max_stable_step({"L": -1.0}, law="composite", plant=plant, controller=controller)
+    assert "parameter L = -1 must be finite and > 0" in failure.value.reason
+    assert failure.value.call == "fmi2SetReal(L = -1.0)" and "fmi2SetReal(L = -1.0) failed" in str(failure.value)
+    with pytest.raises(ValueError, match="unknown parameters 'm_paylod' \\(did you mean 'm_payload'\\?\\)"):
+        flexarm.max_stable_step({"m_paylod": 0.3}, plant=plant, controller=controller)
