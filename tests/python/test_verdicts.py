@@ -109,9 +109,11 @@ def test_the_verdict_agrees_with_the_run_on_the_gravity_and_stiffening_arm():
     if swing > 0.1:
         assert not m["stable"] and flexarm.verdict(r, m) != "ok"
     else:
-        assert swing < 1e-3
-        assert m["stable"] == (m["breaches"] == 0 or m["stable"])
-        assert flexarm.verdict(r, m).startswith("ok") or m["breaches"] > 0
+        assert swing < 1e-3, f"neither a cycle nor settled: theta swings {swing:.3g} rad over the last 2 s"
+        status = flexarm.verdict(r, m)
+        assert m["stable"], status
+        # Settled: nothing but a logged breach may keep it from "ok".
+        assert status == "ok" or (status.startswith("breach: ") and "unstable" not in status), status
 
 
 def test_a_sweep_does_not_call_ok_a_run_that_misses_its_target_or_breaches(plant, controller):
