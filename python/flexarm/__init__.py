@@ -9,10 +9,10 @@
 """
 from ._fmus import controller_fmu, fmu_dir, plant_fmu
 from . import stability
-from ._loop import AUTO_FRACTION, LAWS, MODELS, Loop, SimulationError, ValidityError, closed_loop, loop
+from ._loop import AUTO_FRACTION, AUTO_STEP_MAX, LAWS, MODELS, Loop, SimulationError, ValidityError, closed_loop, loop
 from .linearize import Linearization, linearize, provides_model_exchange
 from .metrics import NAMES as METRICS
-from .metrics import metrics, verdict
+from .metrics import GROWTH_TOLERANCE, metrics, verdict
 from .stability import max_stable_step
 from .plot import plot_run, plot_sweep
 from .report import Page, sweep_report
@@ -32,4 +32,4 @@ except Exception:  # not installed: used from the source tree, whose Cargo.toml 
 __all__ = ["closed_loop", "sweep", "runs", "metrics", "linearize", "Linearization", "provides_model_exchange",
            "plot_run", "plot_sweep", "sweep_report", "Page", "plant_fmu", "controller_fmu", "fmu_dir", "loop",
            "Loop", "SimulationError", "ValidityError", "LAWS", "MODELS", "METRICS", "max_stable_step", "verdict",
-           "stability", "AUTO_FRACTION"]
+           "stability", "AUTO_FRACTION", "AUTO_STEP_MAX", "GROWTH_TOLERANCE"]

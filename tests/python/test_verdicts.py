@@ -84,7 +84,7 @@ def test_a_loop_just_past_its_largest_stable_step_oscillates_without_decay(plant
         m = flexarm.metrics(r)
         assert (late < 0.5 * early) == decays, (factor, early, late)
         assert m["stable"] == decays and (m["spectral_radius"] < 1.0) == decays
-        assert (m["envelope_growth"] > flexarm.metrics.__globals__["GROWTH_TOLERANCE"]) == (not decays)
+        assert (m["envelope_growth"] > flexarm.GROWTH_TOLERANCE) == (not decays)
         assert (flexarm.verdict(r, m) == "ok") == decays
 
 
