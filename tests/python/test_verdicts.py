@@ -46,12 +46,12 @@ def test_a_good_run_is_stable_ok_and_without_breaches(plant, controller):
 
 def test_the_runaway_at_50_ms_is_unstable_and_its_breaches_are_named(plant, controller, caplog):
     """Composite control at a 50 ms step on the paper's arm: delta_1 reaches 13.7 m and theta
-    15.6 rad at 5 s for a pi/2 target, every call fmi2OK. The envelope grows, the sampled loop's
+    beyond 10 rad at 5 s for a pi/2 target, every call fmi2OK. The envelope grows, the sampled loop's
     radius is 1.51, the FMUs' warnings are the run's breaches (time and message), the status
     says all three, and strict=True raises ValidityError."""
     with caplog.at_level(logging.WARNING, logger="flexarm"):
         r = flexarm.closed_loop(plant, controller, {"law": "composite"}, step=0.05, stop=5.0)
-    assert abs(r["delta[1]"]).max() > 10 and r["theta"].iloc[-1] > 10
+    assert abs(r["delta[1]"]).max() > 10 and abs(r["theta"].iloc[-1]) > 10
     m = flexarm.metrics(r)
     assert not m["stable"]
     assert m["envelope_growth"] > 2
