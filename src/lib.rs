@@ -1,8 +1,9 @@
-//! flexarm-fmu: the one-link flexible arm of the paper and its controllers as FMI 2.0 FMUs,
-//! Model Exchange and Co-Simulation from one continuous-model core (`model::Model`).
+//! flexarm-fmu: the one-link flexible arm of the paper and its controllers as FMI 2.0 and
+//! FMI 3.0 FMUs, Model Exchange and Co-Simulation from one continuous-model core
+//! (`model::Model`).
 //!
 //! The physics (`arm`, `control`, `integrator`) is safe Rust that knows nothing of FMI;
-//! `fmi2` is the FMI layer, and `fmi2::exports` the one boundary with C.
+//! `fmi2` and `fmi3` are the FMI layers, and their `exports` the boundaries with C.
 
 // Index loops read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
@@ -12,7 +13,9 @@
 
 pub mod arm;
 pub mod control;
+pub mod cosim;
 pub mod fmi2;
+pub mod fmi3;
 pub mod integrator;
 pub mod interface;
 pub mod model;

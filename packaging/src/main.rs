@@ -7,10 +7,14 @@
 //!
 //! Usage: cargo run --release --bin package [-- [OUT_DIR] [--modes N]]   (default OUT_DIR: fmus)
 //!
-//! Without `--modes`: the two-mode FlexibleArm.fmu and ArmController.fmu and the SSP system.
+//! Without `--modes`: the two-mode FlexibleArm.fmu and ArmController.fmu and the SSP system, and
+//! the FMI 3.0 FMUs `fmus/fmi3/FlexibleArm.fmu` and `fmus/fmi3/ArmController.fmu` (any number of
+//! modes: the structural parameter `n_modes`), binaries in `binaries/<arch>-<os>/` (FMI 3.0
+//! platform tuple), the same documentation page, and the LICENSE in `documentation/licenses/`.
 //! With `--modes N` (1 to 8): FlexibleArm_<N>modes.fmu and ArmController_<N>modes.fmu, the same
 //! binary and models with N assumed modes (their variables `delta[1]` ... `delta[N]` and so on).
 
+use flexarm_fmu::fmi3::interface::{Fmi3Causality, Fmi3Interface};
 use flexarm_fmu::interface::{Causality, Interface, Start, Variable};
 use flexarm_fmu::models::REGISTRY;
 use std::io::Write;
@@ -58,6 +62,20 @@ fn platform_folder() -> &'static str {
         // FMI 2.0 has one macOS folder; importers (fmpy among them) use it on arm64 as well.
         ("macos", _) => "darwin64",
         (os, arch) => panic!("no FMI 2.0 platform folder for {os} on {arch}"),
+    }
+}
+
+/// The FMI 3.0 platform tuple (2.5.1: `<arch>-<sys>`) of the host.
+fn platform_tuple() -> &'static str {
+    match (std::env::consts::OS, std::env::consts::ARCH) {
+        ("linux", "x86_64") => "x86_64-linux",
+        ("linux", "x86") => "x86-linux",
+        ("linux", "aarch64") => "aarch64-linux",
+        ("windows", "x86_64") => "x86_64-windows",
+        ("windows", "x86") => "x86-windows",
+        ("macos", "x86_64") => "x86_64-darwin",
+        ("macos", "aarch64") => "aarch64-darwin",
+        (os, arch) => panic!("no FMI 3.0 platform tuple for {os} on {arch}"),
     }
 }
 
@@ -124,6 +142,101 @@ fn documentation(interface: &Interface) -> String {
         modes = interface.modes,
         guid = interface.guid,
     )
+}
+
+fn causality3(c: Fmi3Causality) -> &'static str {
+    match c {
+        Fmi3Causality::StructuralParameter => "structural parameter",
+        Fmi3Causality::Parameter => "parameter",
+        Fmi3Causality::CalculatedParameter => "calculated parameter",
+        Fmi3Causality::Input => "input",
+        Fmi3Causality::Output => "output",
+        Fmi3Causality::Local => "local",
+        Fmi3Causality::Independent => "independent",
+    }
+}
+
+/// documentation/index.html of an FMI 3.0 FMU: the model's page, how n_modes sizes it, and its
+/// variable table with each array's dimension.
+fn documentation3(iface: &Fmi3Interface) -> String {
+    let id = iface.model_identifier;
+    let page = root().join("docs").join(format!("{id}.html"));
+    let body = std::fs::read_to_string(&page).unwrap_or_else(|e| panic!("{}: {e}", page.display()));
+    let xml = iface.model_description;
+    let mut rows = String::new();
+    for v in iface.variables {
+        let element = xml
+            .split("\n    <")
+            .find(|e| {
+                e.contains(&format!(
+                    " name=\"{}\"",
+                    html_escape(v.name).replace('"', "&quot;")
+                ))
+            })
+            .unwrap_or("");
+        let attr = |key: &str| {
+            element
+                .split(&format!(" {key}=\""))
+                .nth(1)
+                .and_then(|rest| rest.split('"').next())
+                .unwrap_or("")
+                .to_string()
+        };
+        let size = match v.pattern {
+            Some(_) => "[n_modes]",
+            None => "",
+        };
+        rows.push_str(&format!(
+            "<tr><td><code>{}{size}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            html_escape(v.name),
+            v.vr,
+            v.ty.name(),
+            causality3(v.causality),
+            attr("unit"),
+            attr("start"),
+            attr("description")
+        ));
+    }
+    let (lo, hi) = iface.n_modes_range;
+    format!(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{id} (FMI 3.0)</title>\n<style>body{{font-family:sans-serif;max-width:60em;margin:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px}}</style></head><body>\n{body}\n<h2>FMI 3.0: one FMU for any number of modes</h2>\n<p>This FMU is FMI 3.0, Model Exchange and Co-Simulation. Every per-mode variable is a Float64 array whose dimension is the structural parameter <code>n_modes</code> ({lo} to {hi}, default {start}): set it with <code>fmi3SetUInt64</code> between <code>fmi3EnterConfigurationMode</code> and <code>fmi3ExitConfigurationMode</code>, right after instantiation. Changing it gives every array its start values for that many modes (the scalars keep theirs). The equations are those of the FMI 2.0 FMU with the same number of modes.</p>\n<h2>Variables</h2>\n<p>instantiationToken <code>{token}</code></p>\n<table><tr><th>name</th><th>value reference</th><th>type</th><th>causality</th><th>unit</th><th>start (n_modes = {start})</th><th>description</th></tr>\n{rows}</table>\n</body></html>\n",
+        start = iface.n_modes_start,
+        token = iface.instantiation_token,
+    )
+}
+
+fn package3(iface: &Fmi3Interface, library: &[u8], out_dir: &Path) -> PathBuf {
+    let dir = out_dir.join("fmi3");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{}.fmu", iface.model_identifier));
+    let file = std::fs::File::create(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let doc = documentation3(iface);
+    let license = std::fs::read(root().join("LICENSE")).expect("LICENSE");
+    let entries: [(String, &[u8]); 4] = [
+        (
+            "modelDescription.xml".into(),
+            iface.model_description.as_bytes(),
+        ),
+        (
+            format!(
+                "binaries/{}/{}{}",
+                platform_tuple(),
+                iface.model_identifier,
+                std::env::consts::DLL_SUFFIX
+            ),
+            library,
+        ),
+        ("documentation/index.html".into(), doc.as_bytes()),
+        ("documentation/licenses/LICENSE.txt".into(), &license),
+    ];
+    for (name, bytes) in entries {
+        zip.start_file(name, options).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap();
+    path
 }
 
 fn package(interface: &Interface, library: &[u8], out_dir: &Path) -> PathBuf {
@@ -217,5 +330,10 @@ fn main() {
     match ssp::write(&out_dir, (plant, plant_fmu), (controller, controller_fmu)) {
         Ok(path) => println!("wrote {}", path.display()),
         Err(e) => panic!("{}: {e}", ssp::FILE_NAME),
+    }
+    for iface in flexarm_fmu::fmi3::interface::ALL {
+        let path = package3(iface, &library, &out_dir);
+        let (id, token) = (iface.model_identifier, iface.instantiation_token);
+        println!("wrote {} ({id} FMI 3.0 {token})", path.display());
     }
 }

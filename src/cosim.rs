@@ -1,0 +1,75 @@
+//! What the Co-Simulation step of both FMI layers shares: the model's f(x, u) as the integrator
+//! sees it, and the checks of a step's arguments against the FMU's time (FMI 2.0 4.2.2,
+//! FMI 3.0 4.2.1: the communication point is the FMU's time; the step ends later and finitely,
+//! and not past a defined stop time).
+
+use crate::integrator::OdeSystem;
+use crate::model::Model;
+
+/// How far `currentCommunicationPoint` may differ from the FMU's time, relative to
+/// max(1, |time|): room for a master that sums its steps while the FMU assigns tc + h.
+pub const TIME_MATCH_TOLERANCE: f64 = 1e-9;
+
+/// The model's f(x, u) as the integrator sees it.
+pub struct Equations<'a>(pub &'a dyn Model);
+
+impl OdeSystem for Equations<'_> {
+    fn dim(&self) -> usize {
+        self.0.interface().states.len()
+    }
+
+    #[inline]
+    fn rhs(&self, y: &[f64], dy: &mut [f64]) {
+        self.0.derivatives(y, dy)
+    }
+}
+
+/// The end time of a step from `tc` by `h` for an FMU at `time`, or the broken rule.
+pub fn step_end(tc: f64, h: f64, time: f64, stop: Option<f64>) -> Result<f64, String> {
+    if !(h.is_finite() && h > 0.0) {
+        return Err(format!(
+            "communicationStepSize = {h} must be finite and > 0"
+        ));
+    }
+    if !tc.is_finite() || (tc - time).abs() > TIME_MATCH_TOLERANCE * time.abs().max(1.0) {
+        return Err(format!(
+            "currentCommunicationPoint = {tc} is not the FMU's time {time} (tc must be the time the last step ended at)"
+        ));
+    }
+    let end = tc + h;
+    if !(end.is_finite() && end > tc) {
+        return Err(format!(
+            "the step from tc = {tc} by h = {h} does not end at a finite later time"
+        ));
+    }
+    if let Some(stop) = stop {
+        if end > stop + TIME_MATCH_TOLERANCE * stop.abs().max(1.0) {
+            return Err(format!(
+                "the step to {end} passes stopTime = {stop} (computing past a defined stopTime is an error)"
+            ));
+        }
+    }
+    Ok(end)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn step_end_accepts_a_step_from_the_time_and_refuses_each_broken_rule() {
+        assert_eq!(step_end(1.0, 0.5, 1.0, None), Ok(1.5));
+        assert_eq!(step_end(1.0 + 1e-12, 0.5, 1.0, Some(1.5)), Ok(1.5 + 1e-12));
+        assert!(step_end(1.0, 0.0, 1.0, None).unwrap_err().contains("> 0"));
+        assert!(step_end(1.0, f64::NAN, 1.0, None).is_err());
+        assert!(step_end(1.1, 0.5, 1.0, None)
+            .unwrap_err()
+            .contains("not the FMU's time"));
+        assert!(step_end(f64::MAX, f64::MAX, f64::MAX, None)
+            .unwrap_err()
+            .contains("finite later"));
+        assert!(step_end(1.0, 0.6, 1.0, Some(1.5))
+            .unwrap_err()
+            .contains("stopTime"));
+    }
+}

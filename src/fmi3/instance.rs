@@ -1,0 +1,879 @@
+//! One FMI 3.0 instance, safe: the structural parameter n_modes and the model of that many
+//! modes, the clock, the continuous state x, the state machine, argument and access checks,
+//! logging. The model is the FMI 2.0 FMUs' (`models::with_modes(n)`): an array element of the
+//! FMI 3.0 description is the member of its family in the N-mode variant, so the same value
+//! references reach the same physics. Model Exchange, Co-Simulation, derivatives and FMU states
+//! are in `me.rs`, `cs.rs`, `derivatives.rs` and `fmu_state.rs`; the C boundary is `exports`.
+
+use super::interface::{Fmi3Causality, Fmi3Interface, Fmi3Type, Fmi3Variable};
+use super::state::{Func, Kind, State, VType};
+use crate::integrator::Dopri5;
+use crate::interface::{Initial, Interface, Variability};
+use crate::model::{Model, Rejection};
+use std::collections::HashMap;
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Status {
+    Ok = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+}
+
+/// The importer's logger, wrapped by the boundary: (status, category, message).
+pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Clock {
+    pub time: f64,
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+    pub tolerance: f64,
+    /// Co-Simulation: where the last step ended or stopped. Model Exchange: the last completed
+    /// integrator step or event, before which fmi3SetTime may not go.
+    pub last_successful_time: f64,
+}
+
+impl Clock {
+    pub fn new(variant: &Interface) -> Self {
+        Clock {
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            tolerance: variant.default_tolerance,
+            last_successful_time: 0.0,
+        }
+    }
+}
+
+/// What one element is to the layer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Role {
+    Independent,
+    State(usize),
+    Derivative(usize),
+    /// The n_modes structural parameter.
+    Structural,
+    Model,
+}
+
+/// The model of one n_modes and everything sized by it, built at instantiation and whenever
+/// fmi3ExitConfigurationMode changes n_modes; nothing in it is allocated per call.
+pub(super) struct Core {
+    pub n: usize,
+    /// The FMI 2.0 description of the N-mode variant: the model's value references.
+    pub variant: &'static Interface,
+    pub create: fn(&'static Interface) -> Box<dyn Model>,
+    pub model: Box<dyn Model>,
+    pub x: Vec<f64>,
+    pub solver: Dopri5,
+    /// Per FMI 3.0 variable (in the description's order): the variant's value references of
+    /// its elements (one for a scalar).
+    pub elements: Vec<Vec<u32>>,
+    /// Per element of `elements`: its role.
+    pub roles: Vec<Vec<Role>>,
+    /// The variant's value reference -> (FMI 3.0 variable index, element index from 0).
+    pub owner: HashMap<u32, (usize, usize)>,
+    pub dx: Vec<f64>,
+    pub seed_x: Vec<f64>,
+    pub seed_u: Vec<f64>,
+    pub d_der: Vec<f64>,
+}
+
+impl Core {
+    pub fn new(iface: &'static Fmi3Interface, n: usize) -> Core {
+        let pair = crate::models::with_modes(n).expect("n_modes is checked against its range");
+        let registered = pair
+            .iter()
+            .find(|r| {
+                r.interface.model_identifier == format!("{}_{n}modes", iface.model_identifier)
+            })
+            .copied()
+            .expect("every FMI 3.0 FMU has its FMI 2.0 variants");
+        let variant = registered.interface;
+        let model = (registered.create)(variant);
+        Core::with_model(iface, n, variant, registered.create, model)
+    }
+
+    fn with_model(
+        iface: &'static Fmi3Interface,
+        n: usize,
+        variant: &'static Interface,
+        create: fn(&'static Interface) -> Box<dyn Model>,
+        model: Box<dyn Model>,
+    ) -> Core {
+        let mut elements = Vec::with_capacity(iface.variables.len());
+        let mut roles = Vec::with_capacity(iface.variables.len());
+        let mut owner = HashMap::new();
+        for (k, v) in iface.variables.iter().enumerate() {
+            let refs: Vec<u32> = match (v.causality, v.pattern) {
+                (Fmi3Causality::StructuralParameter, _) => vec![v.vr],
+                (_, None) => vec![v.vr],
+                (_, Some(pattern)) => (1..=n)
+                    .map(|j| {
+                        let name = pattern.replace('#', &j.to_string());
+                        variant
+                            .by_name(&name)
+                            .unwrap_or_else(|| panic!("the {n}-mode variant declares {name}"))
+                            .vr
+                    })
+                    .collect(),
+            };
+            let role_of = |vr: u32| -> Role {
+                let real = v.ty == Fmi3Type::Float64;
+                match v.causality {
+                    Fmi3Causality::StructuralParameter => Role::Structural,
+                    Fmi3Causality::Independent => Role::Independent,
+                    _ if real => match (
+                        variant.states.iter().position(|&r| r == vr),
+                        variant.derivatives.iter().position(|&r| r == vr),
+                    ) {
+                        (Some(i), _) => Role::State(i),
+                        (_, Some(i)) => Role::Derivative(i),
+                        _ => Role::Model,
+                    },
+                    _ => Role::Model,
+                }
+            };
+            roles.push(refs.iter().map(|&r| role_of(r)).collect());
+            if v.causality != Fmi3Causality::StructuralParameter {
+                for (e, &r) in refs.iter().enumerate() {
+                    owner.insert(r, (k, e));
+                }
+            }
+            elements.push(refs);
+        }
+        let nx = variant.states.len();
+        let mut x = vec![0.0; nx];
+        model.start_states(&mut x);
+        Core {
+            n,
+            variant,
+            create,
+            model,
+            x,
+            solver: Dopri5::new(nx),
+            elements,
+            roles,
+            owner,
+            dx: vec![0.0; nx],
+            seed_x: vec![0.0; nx],
+            seed_u: vec![0.0; variant.inputs.len()],
+            d_der: vec![0.0; nx],
+        }
+    }
+
+    /// The same core with another model (an FMU state of the same n_modes).
+    pub fn replace_model(&mut self, model: Box<dyn Model>) {
+        self.model = model;
+    }
+
+    pub fn rebuild_with(iface: &'static Fmi3Interface, n: usize, model: Box<dyn Model>) -> Core {
+        let fresh = Core::new(iface, n);
+        Core::with_model(iface, n, fresh.variant, fresh.create, model)
+    }
+}
+
+pub struct Instance {
+    pub name: String,
+    pub kind: Kind,
+    pub(super) iface: &'static Fmi3Interface,
+    /// Co-Simulation with eventModeUsed: Event Mode between steps.
+    pub(super) event_mode: bool,
+    pub(super) core: Core,
+    /// n_modes as set in Configuration Mode, applied by fmi3ExitConfigurationMode.
+    pub(super) n_pending: usize,
+    pub(super) clock: Clock,
+    /// Whether the state was outside the model's validity at the last check (warned once).
+    pub(super) outside: bool,
+    pub state: State,
+    logger: Logger,
+    categories: Vec<bool>,
+    calls_on: bool,
+    /// FMI 3.0 value reference -> index of its variable.
+    by_vr: HashMap<u32, usize>,
+    pub(super) snapshots: HashMap<usize, Box<super::fmu_state::Snapshot>>,
+    #[cfg(feature = "test-hooks")]
+    pub panic_on_next_call: bool,
+}
+
+fn vtype_of(t: Fmi3Type) -> VType {
+    match t {
+        Fmi3Type::Float64 => VType::Float64,
+        Fmi3Type::Int32 => VType::Int32,
+        Fmi3Type::UInt64 => VType::UInt64,
+        Fmi3Type::Boolean => VType::Boolean,
+        Fmi3Type::String => VType::String,
+    }
+}
+
+impl Instance {
+    pub fn new(
+        name: &str,
+        kind: Kind,
+        iface: &'static Fmi3Interface,
+        event_mode: bool,
+        logger: Logger,
+        logging_on: bool,
+    ) -> Self {
+        let core = Core::new(iface, iface.n_modes_start);
+        let categories = core.variant.log_categories;
+        Instance {
+            name: name.to_owned(),
+            kind,
+            iface,
+            event_mode,
+            n_pending: core.n,
+            clock: Clock::new(core.variant),
+            outside: false,
+            state: State::Instantiated,
+            logger,
+            categories: vec![logging_on; categories.len()],
+            calls_on: logging_on && categories.contains(&"logCalls"),
+            by_vr: iface
+                .variables
+                .iter()
+                .enumerate()
+                .map(|(k, v)| (v.vr, k))
+                .collect(),
+            snapshots: HashMap::new(),
+            core,
+            #[cfg(feature = "test-hooks")]
+            panic_on_next_call: false,
+        }
+    }
+
+    pub fn interface(&self) -> &'static Fmi3Interface {
+        self.iface
+    }
+
+    pub fn n_modes(&self) -> usize {
+        self.core.n
+    }
+
+    fn category_on(&self, name: &str) -> bool {
+        let cats = self.core.variant.log_categories;
+        cats.iter()
+            .position(|c| *c == name)
+            .is_some_and(|i| self.categories[i])
+    }
+
+    /// A message reaches the logger only when its category is on: with loggingOn = false the
+    /// FMU must not call logMessage at all (2.3, fmi3Instantiate), errors included.
+    pub fn log(&self, status: Status, message: &str) {
+        let category = match status {
+            Status::Ok => "logCalls",
+            Status::Warning => "logStatusWarning",
+            Status::Discard => "logStatusDiscard",
+            Status::Error => "logStatusError",
+            Status::Fatal => "logStatusFatal",
+        };
+        if self.category_on(category) {
+            (self.logger)(status, category, message);
+        }
+    }
+
+    pub fn trace(&self, f: Func, status: Status) {
+        if self.calls_on {
+            (self.logger)(
+                Status::Ok,
+                "logCalls",
+                &format!("{} -> fmi3{status:?}", f.name()),
+            );
+        }
+    }
+
+    /// A broken rule: fmi3Error, and the instance enters Terminated (2.3).
+    pub fn fail(&mut self, f: Func, message: &str) -> Status {
+        self.log(Status::Error, &format!("{}: {message}", f.name()));
+        if self.state != State::Fatal {
+            self.state = State::Terminated;
+        }
+        Status::Error
+    }
+
+    pub fn fatal(&mut self, f: Func, message: &str) -> Status {
+        self.log(Status::Fatal, &format!("{}: {message}", f.name()));
+        self.state = State::Fatal;
+        Status::Fatal
+    }
+
+    /// The call-order check every function starts with.
+    pub fn enter(&mut self, f: Func) -> Result<(), Status> {
+        if f.allowed_in(self.kind, self.event_mode, self.state) {
+            return Ok(());
+        }
+        if self.state == State::Fatal {
+            self.log(
+                Status::Fatal,
+                &format!("{}: illegal call sequence: the instance is in state Fatal; only fmi3FreeInstance remains", f.name()),
+            );
+            return Err(Status::Fatal);
+        }
+        let msg = if let Some(why) = f.not_provided() {
+            format!("not provided: {why}")
+        } else if let Some(kind) = f.only_for().filter(|&k| k != self.kind) {
+            format!(
+                "illegal call sequence: a {} function, and this instance was instantiated for {}",
+                kind.name(),
+                self.kind.name()
+            )
+        } else if f == Func::EnterConfigurationMode
+            && matches!(self.state, State::EventMode | State::StepMode)
+        {
+            "illegal call sequence: Reconfiguration Mode must not be entered, the FMU has no tunable structural parameter (2.3); n_modes is fixed: set it in Configuration Mode, from Instantiated".into()
+        } else if f == Func::EnterEventMode && self.kind == Kind::CoSimulation && !self.event_mode {
+            "illegal call sequence: Event Mode of Co-Simulation needs eventModeUsed = true at fmi3InstantiateCoSimulation".into()
+        } else {
+            format!(
+                "illegal call sequence: not allowed in {} (allowed in: {})",
+                self.state.name(),
+                f.allowed_states(self.kind, self.event_mode)
+            )
+        };
+        Err(self.fail(f, &msg))
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status {
+        let known = self.core.variant.log_categories;
+        let mut flags = self.categories.clone();
+        if categories.is_empty() {
+            flags.iter_mut().for_each(|c| *c = on);
+        }
+        for name in categories {
+            match known.iter().position(|c| c == name) {
+                Some(i) => flags[i] = on,
+                None => {
+                    return self.fail(
+                        Func::SetDebugLogging,
+                        &format!(
+                            "unknown log category \"{name}\" (the modelDescription declares {})",
+                            known.join(", ")
+                        ),
+                    )
+                }
+            }
+        }
+        self.categories = flags;
+        self.calls_on = self.category_on("logCalls");
+        Status::Ok
+    }
+
+    pub fn enter_configuration_mode(&mut self) -> Status {
+        self.n_pending = self.core.n;
+        self.state = State::ConfigurationMode;
+        Status::Ok
+    }
+
+    /// Resizes every array to the n_modes set: a new model of that many modes, with the scalar
+    /// parameters and inputs set so far carried over and the arrays at the N-mode start values.
+    pub fn exit_configuration_mode(&mut self) -> Status {
+        let n = self.n_pending;
+        if n != self.core.n {
+            let mut core = Core::new(self.iface, n);
+            for (k, v) in self.iface.variables.iter().enumerate() {
+                let settable =
+                    matches!(v.causality, Fmi3Causality::Parameter | Fmi3Causality::Input);
+                if v.pattern.is_some() || !settable {
+                    continue;
+                }
+                let vr = self.core.elements[k][0];
+                let old = self.core.model.as_mut();
+                let carried = match v.ty {
+                    Fmi3Type::Float64 => old
+                        .get_real(vr, &self.core.x)
+                        .map(|x| core.model.set_real(vr, x)),
+                    Fmi3Type::Int32 => old.get_integer(vr).map(|x| core.model.set_integer(vr, x)),
+                    Fmi3Type::Boolean => old.get_boolean(vr).map(|x| core.model.set_boolean(vr, x)),
+                    _ => None,
+                };
+                if let Some(Err(e)) = carried {
+                    return self.fail(
+                        Func::ExitConfigurationMode,
+                        &format!(
+                            "{} could not be carried over to n_modes = {n}: {e:?}",
+                            v.name
+                        ),
+                    );
+                }
+            }
+            core.model.start_states(&mut core.x);
+            self.core = core;
+        }
+        self.state = State::Instantiated;
+        Status::Ok
+    }
+
+    pub fn enter_initialization_mode(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Status {
+        let f = Func::EnterInitializationMode;
+        if !start.is_finite() {
+            return self.fail(f, &format!("startTime = {start} must be finite"));
+        }
+        if let Some(tol) = tolerance {
+            if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+                return self.fail(f, &format!("tolerance = {tol} must lie in (0, 1)"));
+            }
+        }
+        if let Some(stop) = stop {
+            if !(stop.is_finite() && stop >= start) {
+                return self.fail(
+                    f,
+                    &format!("stopTime = {stop} must be finite and >= startTime = {start}"),
+                );
+            }
+        }
+        self.clock.tolerance = tolerance.unwrap_or(self.core.variant.default_tolerance);
+        self.clock.start_time = start;
+        self.clock.stop_time = stop;
+        self.clock.time = start;
+        self.clock.last_successful_time = start;
+        self.state = State::InitializationMode;
+        Status::Ok
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Status {
+        match self.core.model.exit_initialization() {
+            Ok(()) => {
+                let core = &mut self.core;
+                core.model.start_states(&mut core.x);
+                self.clock.last_successful_time = self.clock.time;
+                // 2.3: Model Exchange goes on in Event Mode; Co-Simulation in Step Mode, or in
+                // Event Mode with eventModeUsed.
+                self.state = match (self.kind, self.event_mode) {
+                    (Kind::ModelExchange, _) | (Kind::CoSimulation, true) => State::EventMode,
+                    (Kind::CoSimulation, false) => State::StepMode,
+                };
+                Status::Ok
+            }
+            Err(why) => self.fail(Func::ExitInitializationMode, &why),
+        }
+    }
+
+    pub fn enter_event_mode(&mut self) -> Status {
+        self.clock.last_successful_time = self.clock.time;
+        self.state = State::EventMode;
+        Status::Ok
+    }
+
+    pub fn terminate(&mut self) -> Status {
+        self.state = State::Terminated;
+        Status::Ok
+    }
+
+    /// 2.3: the same state as after instantiation, every variable at its default (n_modes too).
+    pub fn reset(&mut self) -> Status {
+        self.core = Core::new(self.iface, self.iface.n_modes_start);
+        self.n_pending = self.core.n;
+        self.clock = Clock::new(self.core.variant);
+        self.outside = false;
+        self.state = State::Instantiated;
+        Status::Ok
+    }
+
+    /// After an accepted step: a state that has just left the model's validity is fmi3Warning
+    /// with the reason; not repeated until it comes back.
+    pub(super) fn check_validity(&mut self, f: Func) -> Status {
+        let core = &mut self.core;
+        match core.model.outside_validity(self.clock.time, &core.x) {
+            Some(why) if !self.outside => {
+                self.outside = true;
+                let t = self.clock.time;
+                self.log(Status::Warning, &format!("{}: at t = {t}, {why}", f.name()));
+                Status::Warning
+            }
+            Some(_) => Status::Ok,
+            None => {
+                self.outside = false;
+                Status::Ok
+            }
+        }
+    }
+
+    pub(super) fn variable(
+        &mut self,
+        f: Func,
+        vr: u32,
+    ) -> Result<(usize, &'static Fmi3Variable), Status> {
+        match self.by_vr.get(&vr) {
+            Some(&k) => Ok((k, &self.iface.variables[k])),
+            None => Err(self.fail(
+                f,
+                &format!("unknown value reference {vr} (not in the modelDescription)"),
+            )),
+        }
+    }
+
+    /// The variable `vr` of the type the function reads or writes.
+    fn typed(
+        &mut self,
+        f: Func,
+        t: VType,
+        vr: u32,
+    ) -> Result<(usize, &'static Fmi3Variable), Status> {
+        let (k, v) = self.variable(f, vr)?;
+        if vtype_of(v.ty) != t {
+            return Err(self.fail(
+                f,
+                &format!(
+                    "{} (value reference {vr}) is a {} variable, not {t:?}",
+                    v.name,
+                    v.ty.name()
+                ),
+            ));
+        }
+        Ok((k, v))
+    }
+
+    /// The number of values of variable k: its elements (n_modes for an array).
+    pub(super) fn size(&self, k: usize) -> usize {
+        self.core.elements[k].len()
+    }
+
+    /// nValues against the values the references hold (2.2.6: arrays are serialized).
+    fn check_count(
+        &mut self,
+        f: Func,
+        t: VType,
+        vrs: &[u32],
+        n_values: usize,
+    ) -> Result<(), Status> {
+        let mut total = 0;
+        for &vr in vrs {
+            let (k, _) = self.typed(f, t, vr)?;
+            total += self.size(k);
+        }
+        if total != n_values {
+            return Err(self.fail(
+                f,
+                &format!("nValues = {n_values}, the {} value references hold {total} values (arrays count every element)", vrs.len()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether variable `v` may be set in the present state (the tables of 2.3).
+    fn may_set(&self, v: &Fmi3Variable) -> Result<(), String> {
+        use Fmi3Causality as C;
+        let structural = v.causality == C::StructuralParameter;
+        let calculated = matches!(
+            v.causality,
+            C::Output | C::Local | C::CalculatedParameter | C::Independent
+        );
+        if calculated {
+            let what = match v.causality {
+                C::Independent => "is the independent variable",
+                _ => "is calculated by the FMU",
+            };
+            return Err(format!("{} {what} and can never be set", v.name));
+        }
+        let ok = match self.state {
+            State::Instantiated => !structural && v.variability != Variability::Constant,
+            State::ConfigurationMode => structural,
+            State::InitializationMode => {
+                !structural
+                    && (v.causality == C::Input
+                        || (v.variability != Variability::Constant && v.initial == Initial::Exact))
+            }
+            State::EventMode | State::StepMode => {
+                v.causality == C::Input
+                    || (v.causality == C::Parameter && v.variability == Variability::Tunable)
+            }
+            State::ContinuousTimeMode => {
+                v.causality == C::Input && v.variability == Variability::Continuous
+            }
+            _ => false,
+        };
+        if ok {
+            return Ok(());
+        }
+        let state = self.state.name();
+        Err(match (structural, v.variability) {
+            (true, _) => format!("{} is a structural parameter: settable only in Configuration Mode (2.3), this is {state}", v.name),
+            (false, _) if self.state == State::ConfigurationMode => format!("{} is not a structural parameter: Configuration Mode sets only those (2.3)", v.name),
+            (false, Variability::Fixed) => format!("{} is a fixed parameter: settable only in Instantiated and Initialization Mode (2.3), this is {state}", v.name),
+            (false, Variability::Tunable) => format!("{} is a tunable parameter: not settable in {state} (2.3: Instantiated, Initialization, Event and Step Mode)", v.name),
+            _ => format!("{} cannot be set in {state} (2.3: Continuous-Time Mode sets continuous inputs only)", v.name),
+        })
+    }
+
+    fn rejected(&mut self, f: Func, name: &str, r: Rejection) -> Status {
+        match r {
+            Rejection::Discard(msg) => {
+                self.log(Status::Discard, &format!("{}: {name}: {msg}", f.name()));
+                Status::Discard
+            }
+            Rejection::Error(msg) => self.fail(f, &msg),
+        }
+    }
+
+    /// fmi3GetFloat64: time from the clock, states from x, derivatives evaluated at x, the rest
+    /// from the model at x.
+    pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
+        let f = Func::Get(VType::Float64);
+        if let Err(s) = self.check_count(f, VType::Float64, vrs, out.len()) {
+            return s;
+        }
+        let mut status = Status::Ok;
+        let mut evaluated = false;
+        let mut i = 0;
+        for &vr in vrs {
+            let k = self.by_vr[&vr];
+            if let Err(why) = self.may_get(k) {
+                return self.fail(f, &why);
+            }
+            for e in 0..self.core.elements[k].len() {
+                let evr = self.core.elements[k][e];
+                let value = match self.core.roles[k][e] {
+                    Role::Independent => Some(self.clock.time),
+                    Role::State(j) => Some(self.core.x[j]),
+                    Role::Derivative(j) if evaluated => Some(self.core.dx[j]),
+                    Role::Derivative(j) => match self.evaluate_derivatives(f) {
+                        Ok(()) => {
+                            evaluated = true;
+                            Some(self.core.dx[j])
+                        }
+                        Err(s) => return s,
+                    },
+                    Role::Structural => Some(self.core.n as f64),
+                    Role::Model => self.core.model.get_real(evr, &self.core.x),
+                };
+                match value {
+                    Some(v) if v.is_finite() => out[i] = v,
+                    Some(v) => {
+                        out[i] = v;
+                        let name = self.iface.variables[k].name;
+                        let t = self.clock.time;
+                        self.log(Status::Discard, &format!("{}: {name}[{}] = {v} at t = {t}: the state is outside the range the equations can be evaluated in", f.name(), e + 1));
+                        status = status.max(Status::Discard);
+                    }
+                    None => return self.unavailable(f, k, evr),
+                }
+                i += 1;
+            }
+        }
+        status
+    }
+
+    /// Before Initialization Mode only the values an importer can set have a value (their
+    /// start values, 2.3 Instantiated: "Get variable start values").
+    fn may_get(&self, k: usize) -> Result<(), String> {
+        let v = &self.iface.variables[k];
+        let before = matches!(self.state, State::Instantiated | State::ConfigurationMode);
+        let has_start = matches!(
+            v.causality,
+            Fmi3Causality::Parameter | Fmi3Causality::Input | Fmi3Causality::StructuralParameter
+        ) || v.causality == Fmi3Causality::Independent;
+        if before && !has_start {
+            return Err(format!(
+                "{} is calculated and has no value in {} (2.3: only start values before Initialization Mode)",
+                v.name,
+                self.state.name()
+            ));
+        }
+        Ok(())
+    }
+
+    fn unavailable(&mut self, f: Func, k: usize, evr: u32) -> Status {
+        let name = self.iface.variables[k].name;
+        let why = match self.core.model.prepare() {
+            Err(why) => why,
+            Ok(()) => match self.core.model.why_unavailable(evr) {
+                Some(why) => {
+                    self.log(
+                        Status::Discard,
+                        &format!("{}: {name} is not available: {why}", f.name()),
+                    );
+                    return Status::Discard;
+                }
+                None => format!("no value in {}", self.state.name()),
+            },
+        };
+        self.fail(f, &format!("{name} is not available: {why}"))
+    }
+
+    pub(super) fn evaluate_derivatives(&mut self, f: Func) -> Result<(), Status> {
+        if let Err(why) = self.core.model.prepare() {
+            return Err(self.fail(f, &format!("the equations cannot be evaluated: {why}")));
+        }
+        let core = &mut self.core;
+        core.model.derivatives(&core.x, &mut core.dx);
+        Ok(())
+    }
+
+    /// fmi3SetFloat64/Int32/Boolean: every reference, count and value checked before any is
+    /// set, so a call that breaks a rule sets nothing; a discarded value leaves the others set.
+    fn set_values<T: Copy>(
+        &mut self,
+        t: VType,
+        vrs: &[u32],
+        values: &[T],
+        check: fn(&dyn Model, u32, T) -> Result<(), Rejection>,
+        set: fn(&mut dyn Model, u32, T) -> Result<(), Rejection>,
+    ) -> Status {
+        let f = Func::Set(t);
+        if let Err(s) = self.check_count(f, t, vrs, values.len()) {
+            return s;
+        }
+        for &vr in vrs {
+            let k = self.by_vr[&vr];
+            if let Err(why) = self.may_set(&self.iface.variables[k]) {
+                return self.fail(f, &why);
+            }
+        }
+        let mut i = 0;
+        for &vr in vrs {
+            let k = self.by_vr[&vr];
+            for &evr in &self.core.elements[k] {
+                if let Err(Rejection::Error(msg)) = check(self.core.model.as_ref(), evr, values[i])
+                {
+                    return self.fail(f, &msg);
+                }
+                i += 1;
+            }
+        }
+        let mut worst = Status::Ok;
+        let mut i = 0;
+        for &vr in vrs {
+            let k = self.by_vr[&vr];
+            for e in 0..self.core.elements[k].len() {
+                let evr = self.core.elements[k][e];
+                if let Err(r) = set(self.core.model.as_mut(), evr, values[i]) {
+                    let s = self.rejected(f, self.iface.variables[k].name, r);
+                    if s >= Status::Error {
+                        return s;
+                    }
+                    worst = worst.max(s);
+                }
+                i += 1;
+            }
+        }
+        if matches!(self.state, State::Instantiated | State::InitializationMode) {
+            // Until initialization ends, the states are the ones the parameters start from.
+            let core = &mut self.core;
+            core.model.start_states(&mut core.x);
+        }
+        worst
+    }
+
+    pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        self.set_values(
+            VType::Float64,
+            vrs,
+            values,
+            |m, vr, x| m.check_real(vr, x),
+            |m, vr, x| m.set_real(vr, x),
+        )
+    }
+
+    pub fn set_int32(&mut self, vrs: &[u32], values: &[i32]) -> Status {
+        self.set_values(
+            VType::Int32,
+            vrs,
+            values,
+            |m, vr, x| m.check_integer(vr, x),
+            |m, vr, x| m.set_integer(vr, x),
+        )
+    }
+
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Status {
+        self.set_values(
+            VType::Boolean,
+            vrs,
+            values,
+            |_, _, _| Ok(()),
+            |m, vr, x| m.set_boolean(vr, x),
+        )
+    }
+
+    pub fn get_int32(&mut self, vrs: &[u32], out: &mut [i32]) -> Status {
+        let f = Func::Get(VType::Int32);
+        if let Err(s) = self.check_count(f, VType::Int32, vrs, out.len()) {
+            return s;
+        }
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let k = self.by_vr[&vr];
+            let evr = self.core.elements[k][0];
+            match self.core.model.get_integer(evr) {
+                Some(v) => *slot = v,
+                None => return self.unavailable(f, k, evr),
+            }
+        }
+        Status::Ok
+    }
+
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Status {
+        let f = Func::Get(VType::Boolean);
+        if let Err(s) = self.check_count(f, VType::Boolean, vrs, out.len()) {
+            return s;
+        }
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let k = self.by_vr[&vr];
+            let evr = self.core.elements[k][0];
+            match self.core.model.get_boolean(evr) {
+                Some(v) => *slot = v,
+                None => return self.unavailable(f, k, evr),
+            }
+        }
+        Status::Ok
+    }
+
+    /// fmi3GetUInt64: n_modes, the one UInt64 (in Configuration Mode, the value set there).
+    pub fn get_uint64(&mut self, vrs: &[u32], out: &mut [u64]) -> Status {
+        let f = Func::Get(VType::UInt64);
+        if let Err(s) = self.check_count(f, VType::UInt64, vrs, out.len()) {
+            return s;
+        }
+        let n = match self.state {
+            State::ConfigurationMode => self.n_pending,
+            _ => self.core.n,
+        };
+        out.iter_mut().for_each(|v| *v = n as u64);
+        Status::Ok
+    }
+
+    /// fmi3SetUInt64: n_modes, in Configuration Mode, within its range.
+    pub fn set_uint64(&mut self, vrs: &[u32], values: &[u64]) -> Status {
+        let f = Func::Set(VType::UInt64);
+        if let Err(s) = self.check_count(f, VType::UInt64, vrs, values.len()) {
+            return s;
+        }
+        for &vr in vrs {
+            let k = self.by_vr[&vr];
+            if let Err(why) = self.may_set(&self.iface.variables[k]) {
+                return self.fail(f, &why);
+            }
+        }
+        let (lo, hi) = self.iface.n_modes_range;
+        if let Some(&bad) = values.iter().find(|&&v| v < lo as u64 || v > hi as u64) {
+            return self.fail(
+                f,
+                &format!("n_modes = {bad} is outside its range {lo}..{hi} (min and max of the modelDescription)"),
+            );
+        }
+        if let Some(&n) = values.last() {
+            self.n_pending = n as usize;
+        }
+        Status::Ok
+    }
+
+    /// The types no variable has: references are still checked, and only an empty call is OK.
+    pub fn check_untyped(&mut self, f: Func, t: VType, vrs: &[u32]) -> Status {
+        for &vr in vrs {
+            if let Err(s) = self.typed(f, t, vr) {
+                return s;
+            }
+        }
+        Status::Ok
+    }
+
+    pub fn unsupported(&mut self, f: Func, why: &str) -> Status {
+        self.fail(f, &format!("not supported: {why}"))
+    }
+}
