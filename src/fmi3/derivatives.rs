@@ -160,7 +160,7 @@ impl Instance {
     ) -> Status {
         let f = Func::GetAdjointDerivative;
         let run = |s: &mut Self, sensitivity: &mut [f64]| -> Result<(), Status> {
-            s.check_lengths(f, unknowns, knowns, sensitivity.len(), seed.len())?;
+            s.check_lengths(f, unknowns, knowns, seed.len(), sensitivity.len())?;
             s.prepared(f)?;
             let mut unit = vec![0.0; sensitivity.len()];
             let mut column = vec![0.0; seed.len()];
