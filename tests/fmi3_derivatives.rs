@@ -6,8 +6,8 @@
 #[path = "common/fmi3.rs"]
 mod fmi3h;
 
-use fmi3h::*;
 use flexarm_fmu::fmi3::interface::{ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3};
+use fmi3h::*;
 
 const PLANT_UNKNOWNS: [&str; 9] = [
     "der(theta)",
@@ -40,14 +40,40 @@ fn count(fmu: &Fmu3, names: &[&str]) -> usize {
 }
 
 /// J w and v' J through the FMU.
-fn products(fmu: &Fmu3, unknowns: &[&str], knowns: &[&str], w: &[f64], v: &[f64]) -> (Vec<f64>, Vec<f64>) {
+fn products(
+    fmu: &Fmu3,
+    unknowns: &[&str],
+    knowns: &[&str],
+    w: &[f64],
+    v: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
     let (u, k) = (vrs(fmu, unknowns), vrs(fmu, knowns));
     let mut jw = vec![0.0; v.len()];
     let mut vj = vec![0.0; w.len()];
     unsafe {
-        let s = x::fmi3GetDirectionalDerivative(fmu.c, u.as_ptr(), u.len(), k.as_ptr(), k.len(), w.as_ptr(), w.len(), jw.as_mut_ptr(), jw.len());
+        let s = x::fmi3GetDirectionalDerivative(
+            fmu.c,
+            u.as_ptr(),
+            u.len(),
+            k.as_ptr(),
+            k.len(),
+            w.as_ptr(),
+            w.len(),
+            jw.as_mut_ptr(),
+            jw.len(),
+        );
         assert_eq!(s, OK, "{:?}", fmu.messages());
-        let s = x::fmi3GetAdjointDerivative(fmu.c, u.as_ptr(), u.len(), k.as_ptr(), k.len(), v.as_ptr(), v.len(), vj.as_mut_ptr(), vj.len());
+        let s = x::fmi3GetAdjointDerivative(
+            fmu.c,
+            u.as_ptr(),
+            u.len(),
+            k.as_ptr(),
+            k.len(),
+            v.as_ptr(),
+            v.len(),
+            vj.as_mut_ptr(),
+            vj.len(),
+        );
         assert_eq!(s, OK, "{:?}", fmu.messages());
     }
     (jw, vj)
@@ -59,10 +85,14 @@ fn values(fmu: &Fmu3, names: &[&str]) -> Vec<f64> {
 
 /// A deterministic sequence in (-1, 1).
 fn pseudo(seed: u64, n: usize) -> Vec<f64> {
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (0..n)
         .map(|_| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         })
         .collect()
@@ -98,7 +128,11 @@ fn plant_at(n: u64) -> (Fmu3, Vec<f64>) {
 /// enough for round-off to stay below the comparison's tolerance.
 fn plant_column_fd(fmu: &Fmu3, x0: &[f64], k: usize) -> Vec<f64> {
     let nx = x0.len();
-    let h = if k < nx { 1e-4 * x0[k].abs().max(1e-2) } else { 1e-4 };
+    let h = if k < nx {
+        1e-4 * x0[k].abs().max(1e-2)
+    } else {
+        1e-4
+    };
     let eval = |d: f64| {
         let mut x1 = x0.to_vec();
         let mut torque = 0.8;
@@ -122,7 +156,10 @@ fn plant_column_fd(fmu: &Fmu3, x0: &[f64], k: usize) -> Vec<f64> {
 fn close(a: &[f64], b: &[f64], rtol: f64, what: &str) {
     let scale = a.iter().chain(b).fold(1e-12f64, |m, v| m.max(v.abs()));
     for (i, (p, q)) in a.iter().zip(b).enumerate() {
-        assert!((p - q).abs() <= rtol * scale, "{what}[{i}]: {p} vs {q} (scale {scale})");
+        assert!(
+            (p - q).abs() <= rtol * scale,
+            "{what}[{i}]: {p} vs {q} (scale {scale})"
+        );
     }
 }
 
@@ -156,7 +193,10 @@ fn the_adjoint_is_the_transpose_product_of_the_same_jacobian() {
             let a: f64 = v.iter().zip(&jw).map(|(a, b)| a * b).sum();
             let b: f64 = vj.iter().zip(&w).map(|(a, b)| a * b).sum();
             let scale = v.iter().zip(&jw).map(|(a, b)| (a * b).abs()).sum::<f64>();
-            assert!((a - b).abs() <= 1e-13 * scale.max(1e-300), "n_modes = {n}: v'(Jw) = {a}, (v'J)w = {b}");
+            assert!(
+                (a - b).abs() <= 1e-13 * scale.max(1e-300),
+                "n_modes = {n}: v'(Jw) = {a}, (v'J)w = {b}"
+            );
         }
     }
 }
@@ -198,12 +238,21 @@ fn the_controllers_derivatives_against_central_differences_and_each_other() {
             set_all(&up);
             let minus = fmu.get("torque")[0];
             set_all(&u0);
-            close(&column, &[(plus - minus) / (2.0 * h)], 1e-6, &format!("controller n_modes = {n}, input {k}"));
+            close(
+                &column,
+                &[(plus - minus) / (2.0 * h)],
+                1e-6,
+                &format!("controller n_modes = {n}, input {k}"),
+            );
         }
         let w = pseudo(300 + n, nk);
         let (jw, vj) = products(&fmu, &["torque"], &CONTROLLER_KNOWNS, &w, &[1.7]);
         let b: f64 = vj.iter().zip(&w).map(|(a, b)| a * b).sum();
-        assert!((1.7 * jw[0] - b).abs() <= 1e-13 * b.abs().max(1e-12), "{} vs {b}", 1.7 * jw[0]);
+        assert!(
+            (1.7 * jw[0] - b).abs() <= 1e-13 * b.abs().max(1e-12),
+            "{} vs {b}",
+            1.7 * jw[0]
+        );
     }
 }
 
@@ -231,10 +280,26 @@ fn variable_dependencies_cover_every_nonzero_of_the_jacobian_element_by_element(
         for name in PLANT_UNKNOWNS {
             let vr = fmu.vr(name);
             let mut count = 0;
-            assert_eq!(unsafe { x::fmi3GetNumberOfVariableDependencies(fmu.c, vr, &mut count) }, OK);
-            let (mut de, mut ind, mut ie, mut kind) = (vec![0; count], vec![0; count], vec![0; count], vec![0; count]);
+            assert_eq!(
+                unsafe { x::fmi3GetNumberOfVariableDependencies(fmu.c, vr, &mut count) },
+                OK
+            );
+            let (mut de, mut ind, mut ie, mut kind) = (
+                vec![0; count],
+                vec![0; count],
+                vec![0; count],
+                vec![0; count],
+            );
             let s = unsafe {
-                x::fmi3GetVariableDependencies(fmu.c, vr, de.as_mut_ptr(), ind.as_mut_ptr(), ie.as_mut_ptr(), kind.as_mut_ptr(), count)
+                x::fmi3GetVariableDependencies(
+                    fmu.c,
+                    vr,
+                    de.as_mut_ptr(),
+                    ind.as_mut_ptr(),
+                    ie.as_mut_ptr(),
+                    kind.as_mut_ptr(),
+                    count,
+                )
             };
             assert_eq!(s, OK);
             assert!(kind.iter().all(|&k| k == 5), "fmi3Dependent");
@@ -244,12 +309,20 @@ fn variable_dependencies_cover_every_nonzero_of_the_jacobian_element_by_element(
                 let dependent = if array { e + 1 } else { 0 };
                 for (k, column) in columns.iter().enumerate() {
                     let (kvr, kel) = known_elements[k];
-                    let listed = (0..count).any(|i| de[i] == dependent && ind[i] == kvr && ie[i] == kel);
+                    let listed =
+                        (0..count).any(|i| de[i] == dependent && ind[i] == kvr && ie[i] == kel);
                     if column[row].abs() > 0.0 {
-                        assert!(listed, "n_modes = {n}: d {name}[{dependent}] / d known {k} = {} is not listed", column[row]);
+                        assert!(
+                            listed,
+                            "n_modes = {n}: d {name}[{dependent}] / d known {k} = {} is not listed",
+                            column[row]
+                        );
                     }
                     if listed {
-                        assert!(listed_in_xml.contains(&kvr), "{name}: {kvr} not in the XML's dependencies");
+                        assert!(
+                            listed_in_xml.contains(&kvr),
+                            "{name}: {kvr} not in the XML's dependencies"
+                        );
                     }
                 }
                 row += 1;
@@ -264,7 +337,10 @@ fn xml_dependencies(xml: &str, vr: u32) -> Vec<u32> {
         let key = format!("<{tag} valueReference=\"{vr}\" dependencies=\"");
         if let Some(at) = xml.find(&key) {
             let rest = &xml[at + key.len()..];
-            return rest[..rest.find('"').unwrap()].split_whitespace().map(|v| v.parse().unwrap()).collect();
+            return rest[..rest.find('"').unwrap()]
+                .split_whitespace()
+                .map(|v| v.parse().unwrap())
+                .collect();
         }
     }
     panic!("{vr} has no dependencies in the XML")
