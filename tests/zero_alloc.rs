@@ -1,9 +1,12 @@
-//! No heap allocation inside fmi2DoStep, fmi2SetReal and fmi2GetReal after initialization: a
+//! No heap allocation inside fmi2DoStep, fmi2SetReal and fmi2GetReal after initialization (and
+//! fmi3DoStep, fmi3SetFloat64, fmi3GetFloat64 and the FMI 3.0 Model Exchange calls): a
 //! counting global allocator (this test binary's own) counts what the calling thread allocates
 //! while a closed loop of both FMUs runs through the exported functions, and while the safe
 //! controller core evaluates its laws and gradient with every plant option, for up to 8 modes.
 
 mod common;
+#[path = "common/fmi3.rs"]
+mod fmi3h;
 
 use common::{fmi2DoStep, fmi2EnterInitializationMode, fmi2GetReal, fmi2SetReal};
 use common::{Fmu, OK};
@@ -303,5 +306,71 @@ fn laws_and_gradients_with_all_options_do_not_allocate() {
             let fine = ei == 60.0;
             assert_eq!(outcomes, (Some(fine), Some(fine)), "n = {n}, EI = {ei}");
         }
+    }
+}
+
+/// The FMI 3.0 closed loop of both FMUs with `n` modes (arrays read and written whole), and the
+/// plant's Model Exchange calls: allocations after the first steps.
+fn fmi3_allocations(n: u64) -> (u64, u64) {
+    use fmi3h::{x, Fmu3, Iface};
+    use flexarm_fmu::fmi3::interface::{ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3};
+    let quiet = |fmu: &Fmu3| unsafe { x::fmi3SetDebugLogging(fmu.c, 0, 0, std::ptr::null()) };
+    let plant = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
+    let controller = Fmu3::new(&ARM_CONTROLLER_FMI3, Iface::CS);
+    assert_eq!(quiet(&plant), OK);
+    assert_eq!(quiet(&controller), OK);
+    assert_eq!(plant.set_n_modes(n), OK);
+    assert_eq!(controller.set_n_modes(n), OK);
+    plant.initialize();
+    controller.initialize();
+    let names = ["theta", "theta_dot", "delta", "delta_dot"];
+    let out: Vec<u32> = names.iter().map(|m| plant.vr(m)).collect();
+    let inp: Vec<u32> = names.iter().map(|m| controller.vr(m)).collect();
+    let (tp, tc) = (plant.vr("torque"), controller.vr("torque"));
+    let nv = 2 + 2 * n as usize;
+    let mut y = vec![0.0; nv];
+    let mut torque = 0.0;
+    let h = 1e-3;
+    let mut step = |i: usize| unsafe {
+        let t = i as f64 * h;
+        assert_eq!(x::fmi3GetFloat64(plant.c, out.as_ptr(), 4, y.as_mut_ptr(), nv), OK);
+        assert_eq!(x::fmi3SetFloat64(controller.c, inp.as_ptr(), 4, y.as_ptr(), nv), OK);
+        assert_eq!(x::fmi3GetFloat64(controller.c, &tc, 1, &mut torque, 1), OK);
+        // The controller's torque is read, the plant driven gently: a loop of 8 modes at this
+        // step would be unstable (the step guidance), and this test is about allocations.
+        let gentle = 0.05 * torque.signum() * (5.0 * t).sin().abs();
+        assert_eq!(x::fmi3SetFloat64(plant.c, &tp, 1, &gentle, 1), OK);
+        assert_eq!(plant.step(t, h), OK);
+        assert_eq!(controller.step(t, h), OK);
+    };
+    for i in 0..10 {
+        step(i);
+    }
+    let cs = allocations(|| (10..400).for_each(&mut step));
+    let me = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::ME);
+    assert_eq!(quiet(&me), OK);
+    assert_eq!(me.set_n_modes(n), OK);
+    me.initialize();
+    unsafe { assert_eq!(x::fmi3EnterContinuousTimeMode(me.c), OK) };
+    let mut xs = vec![0.0; nv];
+    let mut dx = vec![0.0; nv];
+    let (mut enter, mut terminate) = (0u8, 0u8);
+    let mut evaluate = |i: usize| unsafe {
+        xs[0] = 1e-3 * i as f64;
+        assert_eq!(x::fmi3SetTime(me.c, 1e-3 * i as f64), OK);
+        assert_eq!(x::fmi3SetContinuousStates(me.c, xs.as_ptr(), nv), OK);
+        assert_eq!(x::fmi3GetContinuousStateDerivatives(me.c, dx.as_mut_ptr(), nv), OK);
+        assert_eq!(x::fmi3GetFloat64(me.c, out.as_ptr(), 4, y.as_mut_ptr(), nv), OK);
+        assert_eq!(x::fmi3CompletedIntegratorStep(me.c, 1, &mut enter, &mut terminate), OK);
+    };
+    evaluate(0);
+    let me_count = allocations(|| (1..200).for_each(&mut evaluate));
+    (cs, me_count)
+}
+
+#[test]
+fn fmi3_steps_and_model_exchange_calls_allocate_nothing() {
+    for n in [1, 2, 5, 8] {
+        assert_eq!(fmi3_allocations(n), (0, 0), "n_modes = {n}: (CS loop, ME calls)");
     }
 }
