@@ -11,10 +11,17 @@
 //! fmi2GetDerivatives, fmi2GetDirectionalDerivative, fmi2CompletedIntegratorStep instead of
 //! fmi2DoStep).
 //!
+//! Each cycle also runs both FMI 3.0 FMUs (n_modes = 1 + cycle mod 8) the same way: instantiate,
+//! Configuration Mode, initialization, steps or the Model Exchange calls, directional and
+//! adjoint derivatives, variable dependencies, FMU states got, serialized, deserialized, set and
+//! freed (one left for fmi3FreeInstance), a logged error, fmi3Reset, fmi3FreeInstance.
+//!
 //! Usage: cargo run --release --example lifecycle -- [CYCLES]     (default 10000)
 
 #[path = "../tests/common/fmi.rs"]
 mod fmi;
+#[path = "../tests/common/fmi3.rs"]
+mod fmi3h;
 
 use flexarm_fmu::interface::{arm_controller, flexible_arm, BaseType, Causality, Interface};
 use fmi::*;
@@ -177,6 +184,68 @@ fn cycle(interface: &Interface, k: usize, recorder: &Recorder) {
     fmi2FreeInstance(c);
 }
 
+/// One FMI 3.0 lifecycle (see the module comment).
+fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize) {
+    use fmi3h::{x, Fmu3, Iface};
+    let me = k % 2 == 1;
+    let fmu = Fmu3::new(iface, if me { Iface::ME } else { Iface::CS });
+    let n = 1 + (k % 8) as u64;
+    check("n_modes", fmu.set_n_modes(n));
+    let plant = iface.model_identifier == "FlexibleArm";
+    let input = if plant { "torque" } else { "theta" };
+    check("fmi3SetFloat64", fmu.set(input, &[0.2]));
+    fmu.initialize();
+    let nx = if plant { 2 + 2 * n as usize } else { 0 };
+    let output = if plant { "delta" } else { "torque" };
+    unsafe {
+        if me {
+            check("fmi3EnterContinuousTimeMode", x::fmi3EnterContinuousTimeMode(fmu.c));
+            let (mut xs, mut dx) = (vec![0.0; nx], vec![0.0; nx]);
+            for i in 0..3 {
+                check("fmi3GetContinuousStates", x::fmi3GetContinuousStates(fmu.c, xs.as_mut_ptr(), nx));
+                check("fmi3GetContinuousStateDerivatives", x::fmi3GetContinuousStateDerivatives(fmu.c, dx.as_mut_ptr(), nx));
+                for (a, b) in xs.iter_mut().zip(&dx) {
+                    *a += 1e-3 * b;
+                }
+                check("fmi3SetTime", x::fmi3SetTime(fmu.c, 1e-3 * (i + 1) as f64));
+                check("fmi3SetContinuousStates", x::fmi3SetContinuousStates(fmu.c, xs.as_ptr(), nx));
+                let (mut a, mut b) = (0u8, 0u8);
+                check("fmi3CompletedIntegratorStep", x::fmi3CompletedIntegratorStep(fmu.c, 1, &mut a, &mut b));
+            }
+        } else {
+            for i in 0..3 {
+                check("fmi3DoStep", fmu.step(1e-3 * i as f64, 1e-3));
+            }
+        }
+        let values = fmu.get(output);
+        assert!(values.iter().all(|v| v.is_finite()));
+        let (u, kn) = (fmu.vr(output), fmu.vr(input));
+        let m = values.len();
+        let (seed, mut jw, mut vj) = (vec![1.0; m], vec![0.0; m], [0.0]);
+        check("fmi3GetDirectionalDerivative", x::fmi3GetDirectionalDerivative(fmu.c, &u, 1, &kn, 1, [1.0].as_ptr(), 1, jw.as_mut_ptr(), m));
+        check("fmi3GetAdjointDerivative", x::fmi3GetAdjointDerivative(fmu.c, &u, 1, &kn, 1, seed.as_ptr(), m, vj.as_mut_ptr(), 1));
+        let mut count = 0;
+        check("fmi3GetNumberOfVariableDependencies", x::fmi3GetNumberOfVariableDependencies(fmu.c, u, &mut count));
+        let (mut a, mut b, mut c, mut d) = (vec![0; count], vec![0; count], vec![0; count], vec![0; count]);
+        check("fmi3GetVariableDependencies", x::fmi3GetVariableDependencies(fmu.c, u, a.as_mut_ptr(), b.as_mut_ptr(), c.as_mut_ptr(), d.as_mut_ptr(), count));
+        let (mut s1, mut s2, mut left) = (null_mut(), null_mut(), null_mut());
+        check("fmi3GetFMUState", x::fmi3GetFMUState(fmu.c, &mut s1));
+        let mut size = 0;
+        check("fmi3SerializedFMUStateSize", x::fmi3SerializedFMUStateSize(fmu.c, s1, &mut size));
+        let mut bytes = vec![0u8; size];
+        check("fmi3SerializeFMUState", x::fmi3SerializeFMUState(fmu.c, s1, bytes.as_mut_ptr(), size));
+        check("fmi3DeserializeFMUState", x::fmi3DeserializeFMUState(fmu.c, bytes.as_ptr(), size, &mut s2));
+        check("fmi3SetFMUState", x::fmi3SetFMUState(fmu.c, s2));
+        check("fmi3FreeFMUState", x::fmi3FreeFMUState(fmu.c, &mut s1));
+        check("fmi3FreeFMUState", x::fmi3FreeFMUState(fmu.c, &mut s2));
+        check("fmi3GetFMUState", x::fmi3GetFMUState(fmu.c, &mut left));
+        // A logged error (Initialization Mode cannot be entered again), then a reset.
+        assert_eq!(fmu.enter_init(), 3);
+        check("fmi3Reset", x::fmi3Reset(fmu.c));
+    }
+    fmu.free();
+}
+
 fn main() {
     let cycles: usize = std::env::args()
         .nth(1)
@@ -191,9 +260,12 @@ fn main() {
             messages += recorder.len();
             recorder.clear();
         }
+        for iface in flexarm_fmu::fmi3::interface::ALL {
+            cycle3(iface, k);
+        }
     }
     println!(
-        "lifecycle: {cycles} cycles x 2 FMUs in {:.2?} ({messages} log messages)",
+        "lifecycle: {cycles} cycles x 2 FMI 2.0 + 2 FMI 3.0 FMUs in {:.2?} ({messages} FMI 2.0 log messages)",
         started.elapsed()
     );
 }
