@@ -8,6 +8,8 @@
 
 #[path = "../tests/common/mod.rs"]
 mod common;
+#[path = "../tests/common/fmi3.rs"]
+mod fmi3h;
 
 use common::{fmi2DoStep, fmi2GetReal, fmi2SetReal, Fmu, OK};
 use flexarm_fmu::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant};
@@ -343,8 +345,75 @@ fn f(v: f64) -> String {
     }
 }
 
+/// FMI 3.0 against FMI 2.0 on the same plant (the default FMUs: full model, 2 modes), the same
+/// torques (the composite law on the FMI 2.0 plant's outputs): fmi2DoStep and fmi3DoStep timed
+/// alternately, step by step, the first of the two swapped every step. Returns the samples of
+/// (fmi2DoStep, fmi3DoStep) in seconds.
+fn fmi2_vs_fmi3(h: f64, steps: usize) -> (Vec<f64>, Vec<f64>) {
+    use flexarm_fmu::fmi3::interface::FLEXIBLE_ARM_FMI3;
+    let p = ArmParams::paper();
+    let design = CompositeDesign::new(&ArmMatrices::new(&p), &ControlParams::paper()).unwrap();
+    let two = Fmu::instantiate(fa::INTERFACE.guid).unwrap();
+    two.initialize();
+    let three = fmi3h::Fmu3::new(&FLEXIBLE_ARM_FMI3, fmi3h::Iface::CS);
+    // SAFETY: a live instance; logging off as an importer's default.
+    assert_eq!(
+        unsafe { fmi3h::x::fmi3SetDebugLogging(three.c, 0, 0, std::ptr::null()) },
+        OK
+    );
+    three.initialize();
+    let vr2 = fa::vr::TORQUE;
+    let mut y = [0.0; 6];
+    let (mut a, mut b) = (Vec::with_capacity(steps), Vec::with_capacity(steps));
+    let (mut e, mut term, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
+    for i in 0..steps {
+        assert_eq!(
+            fmi2GetReal(two.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+            OK
+        );
+        let torque = law_torque(&design, 2, &y);
+        assert_eq!(fmi2SetReal(two.c, &vr2, 1, &torque), OK);
+        assert_eq!(three.set("torque", &[torque]), OK);
+        let t = i as f64 * h;
+        let mut time2 = || {
+            let t0 = Instant::now();
+            let s = fmi2DoStep(two.c, t, h, 1);
+            let d = t0.elapsed().as_secs_f64();
+            assert_eq!(s, OK);
+            d
+        };
+        let mut time3 = || {
+            let t0 = Instant::now();
+            // SAFETY: a live instance and valid output pointers.
+            let s = unsafe {
+                fmi3h::x::fmi3DoStep(three.c, t, h, 1, &mut e, &mut term, &mut early, &mut last)
+            };
+            let d = t0.elapsed().as_secs_f64();
+            assert_eq!(s, OK);
+            d
+        };
+        if i % 2 == 0 {
+            a.push(time2());
+            b.push(time3());
+        } else {
+            b.push(time3());
+            a.push(time2());
+        }
+    }
+    // The same model and stepper: the same state at the end.
+    assert_eq!(three.get("theta")[0], two.get_real(fa::vr::THETA));
+    (a, b)
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    if std::env::args().any(|a| a == "--fmi3") {
+        // The FMI 3.0 against FMI 2.0 step alone (section 6 below).
+        let mut report = String::new();
+        fmi3_section(quick, &mut report, &mut Vec::new());
+        print!("{report}");
+        return;
+    }
     if std::env::args().any(|a| a == "--profile") {
         // For valgrind --tool=callgrind: the J_h = 0 composite loop alone, 20000 steps.
         let r = run_loop(0.0, 2, 2e-6, 0.04, None);
@@ -674,6 +743,10 @@ fn main() {
     json.kv("sweep", sweep_json);
     json.kv("sweep_jobs", format!("[{}]", steps_json.join(", ")));
 
+    // 6. FMI 3.0 against FMI 2.0, side by side.
+    let fmi3_json = fmi3_section(quick, &mut report, &mut targets);
+    json.kv("fmi3_vs_fmi2", fmi3_json);
+
     let _ = writeln!(report, "\ntargets:");
     let mut tj = String::from("[");
     for (name, met, value) in &targets {
@@ -698,6 +771,52 @@ fn main() {
     std::fs::write(dir.join("native.json"), &json.0).unwrap();
     std::fs::write(dir.join("native.txt"), &report).unwrap();
     println!("wrote {}", dir.join("native.json").display());
+}
+
+/// Section 6: fmi3DoStep against fmi2DoStep at 1 ms and 0.1 ms, three runs pooled, medians
+/// and their ratio; the target: the FMI 3.0 step within 5 % of the FMI 2.0 step.
+fn fmi3_section(
+    quick: bool,
+    report: &mut String,
+    targets: &mut Vec<(String, bool, String)>,
+) -> String {
+    let _ = writeln!(report, "\nFMI 3.0 against FMI 2.0 (plant, default FMUs, 2 modes, composite-law torque), DoStep per communication step, timed alternately, median [p90]:");
+    let mut out = String::from("[");
+    for (h, steps) in [(1e-3, 5000usize), (1e-4, 50_000)] {
+        let steps = if quick { steps / 5 } else { steps };
+        let (mut two, mut three) = (Vec::new(), Vec::new());
+        for _ in 0..3 {
+            let (a, b) = fmi2_vs_fmi3(h, steps);
+            two.extend(a);
+            three.extend(b);
+        }
+        let ((m2, p2), (m3, p3)) = (stats(&mut two), stats(&mut three));
+        let ratio = m3 / m2;
+        let _ = writeln!(
+            report,
+            "  h = {h:7.0e}: fmi2DoStep {:7.1} ns [{:7.1}], fmi3DoStep {:7.1} ns [{:7.1}], ratio {ratio:.3}",
+            m2 * 1e9, p2 * 1e9, m3 * 1e9, p3 * 1e9
+        );
+        let _ = write!(
+            out,
+            "{{\"h\": {}, \"samples\": {}, \"fmi2_median\": {}, \"fmi3_median\": {}, \"fmi2_p90\": {}, \"fmi3_p90\": {}, \"ratio\": {}}},",
+            f(h), two.len(), f(m2), f(m3), f(p2), f(p3), f(ratio)
+        );
+        if h == 1e-3 {
+            targets.push((
+                "fmi3DoStep median within 5 % of fmi2DoStep (1 ms, side by side)".into(),
+                ratio <= 1.05,
+                format!(
+                    "{:.3} us against {:.3} us, ratio {ratio:.3}",
+                    m3 * 1e6,
+                    m2 * 1e6
+                ),
+            ));
+        }
+    }
+    out.pop();
+    out.push(']');
+    out
 }
 
 /// The plant alone through the FMI functions: torque 1 N m held for 5 s, 50 steps of 0.1 s.

@@ -199,18 +199,33 @@ fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize)
     let output = if plant { "delta" } else { "torque" };
     unsafe {
         if me {
-            check("fmi3EnterContinuousTimeMode", x::fmi3EnterContinuousTimeMode(fmu.c));
+            check(
+                "fmi3EnterContinuousTimeMode",
+                x::fmi3EnterContinuousTimeMode(fmu.c),
+            );
             let (mut xs, mut dx) = (vec![0.0; nx], vec![0.0; nx]);
             for i in 0..3 {
-                check("fmi3GetContinuousStates", x::fmi3GetContinuousStates(fmu.c, xs.as_mut_ptr(), nx));
-                check("fmi3GetContinuousStateDerivatives", x::fmi3GetContinuousStateDerivatives(fmu.c, dx.as_mut_ptr(), nx));
+                check(
+                    "fmi3GetContinuousStates",
+                    x::fmi3GetContinuousStates(fmu.c, xs.as_mut_ptr(), nx),
+                );
+                check(
+                    "fmi3GetContinuousStateDerivatives",
+                    x::fmi3GetContinuousStateDerivatives(fmu.c, dx.as_mut_ptr(), nx),
+                );
                 for (a, b) in xs.iter_mut().zip(&dx) {
                     *a += 1e-3 * b;
                 }
                 check("fmi3SetTime", x::fmi3SetTime(fmu.c, 1e-3 * (i + 1) as f64));
-                check("fmi3SetContinuousStates", x::fmi3SetContinuousStates(fmu.c, xs.as_ptr(), nx));
+                check(
+                    "fmi3SetContinuousStates",
+                    x::fmi3SetContinuousStates(fmu.c, xs.as_ptr(), nx),
+                );
                 let (mut a, mut b) = (0u8, 0u8);
-                check("fmi3CompletedIntegratorStep", x::fmi3CompletedIntegratorStep(fmu.c, 1, &mut a, &mut b));
+                check(
+                    "fmi3CompletedIntegratorStep",
+                    x::fmi3CompletedIntegratorStep(fmu.c, 1, &mut a, &mut b),
+                );
             }
         } else {
             for i in 0..3 {
@@ -222,19 +237,63 @@ fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize)
         let (u, kn) = (fmu.vr(output), fmu.vr(input));
         let m = values.len();
         let (seed, mut jw, mut vj) = (vec![1.0; m], vec![0.0; m], [0.0]);
-        check("fmi3GetDirectionalDerivative", x::fmi3GetDirectionalDerivative(fmu.c, &u, 1, &kn, 1, [1.0].as_ptr(), 1, jw.as_mut_ptr(), m));
-        check("fmi3GetAdjointDerivative", x::fmi3GetAdjointDerivative(fmu.c, &u, 1, &kn, 1, seed.as_ptr(), m, vj.as_mut_ptr(), 1));
+        check(
+            "fmi3GetDirectionalDerivative",
+            x::fmi3GetDirectionalDerivative(
+                fmu.c,
+                &u,
+                1,
+                &kn,
+                1,
+                [1.0].as_ptr(),
+                1,
+                jw.as_mut_ptr(),
+                m,
+            ),
+        );
+        check(
+            "fmi3GetAdjointDerivative",
+            x::fmi3GetAdjointDerivative(fmu.c, &u, 1, &kn, 1, seed.as_ptr(), m, vj.as_mut_ptr(), 1),
+        );
         let mut count = 0;
-        check("fmi3GetNumberOfVariableDependencies", x::fmi3GetNumberOfVariableDependencies(fmu.c, u, &mut count));
-        let (mut a, mut b, mut c, mut d) = (vec![0; count], vec![0; count], vec![0; count], vec![0; count]);
-        check("fmi3GetVariableDependencies", x::fmi3GetVariableDependencies(fmu.c, u, a.as_mut_ptr(), b.as_mut_ptr(), c.as_mut_ptr(), d.as_mut_ptr(), count));
+        check(
+            "fmi3GetNumberOfVariableDependencies",
+            x::fmi3GetNumberOfVariableDependencies(fmu.c, u, &mut count),
+        );
+        let (mut a, mut b, mut c, mut d) = (
+            vec![0; count],
+            vec![0; count],
+            vec![0; count],
+            vec![0; count],
+        );
+        check(
+            "fmi3GetVariableDependencies",
+            x::fmi3GetVariableDependencies(
+                fmu.c,
+                u,
+                a.as_mut_ptr(),
+                b.as_mut_ptr(),
+                c.as_mut_ptr(),
+                d.as_mut_ptr(),
+                count,
+            ),
+        );
         let (mut s1, mut s2, mut left) = (null_mut(), null_mut(), null_mut());
         check("fmi3GetFMUState", x::fmi3GetFMUState(fmu.c, &mut s1));
         let mut size = 0;
-        check("fmi3SerializedFMUStateSize", x::fmi3SerializedFMUStateSize(fmu.c, s1, &mut size));
+        check(
+            "fmi3SerializedFMUStateSize",
+            x::fmi3SerializedFMUStateSize(fmu.c, s1, &mut size),
+        );
         let mut bytes = vec![0u8; size];
-        check("fmi3SerializeFMUState", x::fmi3SerializeFMUState(fmu.c, s1, bytes.as_mut_ptr(), size));
-        check("fmi3DeserializeFMUState", x::fmi3DeserializeFMUState(fmu.c, bytes.as_ptr(), size, &mut s2));
+        check(
+            "fmi3SerializeFMUState",
+            x::fmi3SerializeFMUState(fmu.c, s1, bytes.as_mut_ptr(), size),
+        );
+        check(
+            "fmi3DeserializeFMUState",
+            x::fmi3DeserializeFMUState(fmu.c, bytes.as_ptr(), size, &mut s2),
+        );
         check("fmi3SetFMUState", x::fmi3SetFMUState(fmu.c, s2));
         check("fmi3FreeFMUState", x::fmi3FreeFMUState(fmu.c, &mut s1));
         check("fmi3FreeFMUState", x::fmi3FreeFMUState(fmu.c, &mut s2));

@@ -312,8 +312,8 @@ fn laws_and_gradients_with_all_options_do_not_allocate() {
 /// The FMI 3.0 closed loop of both FMUs with `n` modes (arrays read and written whole), and the
 /// plant's Model Exchange calls: allocations after the first steps.
 fn fmi3_allocations(n: u64) -> (u64, u64) {
-    use fmi3h::{x, Fmu3, Iface};
     use flexarm_fmu::fmi3::interface::{ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3};
+    use fmi3h::{x, Fmu3, Iface};
     let quiet = |fmu: &Fmu3| unsafe { x::fmi3SetDebugLogging(fmu.c, 0, 0, std::ptr::null()) };
     let plant = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let controller = Fmu3::new(&ARM_CONTROLLER_FMI3, Iface::CS);
@@ -333,8 +333,14 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
     let h = 1e-3;
     let mut step = |i: usize| unsafe {
         let t = i as f64 * h;
-        assert_eq!(x::fmi3GetFloat64(plant.c, out.as_ptr(), 4, y.as_mut_ptr(), nv), OK);
-        assert_eq!(x::fmi3SetFloat64(controller.c, inp.as_ptr(), 4, y.as_ptr(), nv), OK);
+        assert_eq!(
+            x::fmi3GetFloat64(plant.c, out.as_ptr(), 4, y.as_mut_ptr(), nv),
+            OK
+        );
+        assert_eq!(
+            x::fmi3SetFloat64(controller.c, inp.as_ptr(), 4, y.as_ptr(), nv),
+            OK
+        );
         assert_eq!(x::fmi3GetFloat64(controller.c, &tc, 1, &mut torque, 1), OK);
         // The controller's torque is read, the plant driven gently: a loop of 8 modes at this
         // step would be unstable (the step guidance), and this test is about allocations.
@@ -359,9 +365,18 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
         xs[0] = 1e-3 * i as f64;
         assert_eq!(x::fmi3SetTime(me.c, 1e-3 * i as f64), OK);
         assert_eq!(x::fmi3SetContinuousStates(me.c, xs.as_ptr(), nv), OK);
-        assert_eq!(x::fmi3GetContinuousStateDerivatives(me.c, dx.as_mut_ptr(), nv), OK);
-        assert_eq!(x::fmi3GetFloat64(me.c, out.as_ptr(), 4, y.as_mut_ptr(), nv), OK);
-        assert_eq!(x::fmi3CompletedIntegratorStep(me.c, 1, &mut enter, &mut terminate), OK);
+        assert_eq!(
+            x::fmi3GetContinuousStateDerivatives(me.c, dx.as_mut_ptr(), nv),
+            OK
+        );
+        assert_eq!(
+            x::fmi3GetFloat64(me.c, out.as_ptr(), 4, y.as_mut_ptr(), nv),
+            OK
+        );
+        assert_eq!(
+            x::fmi3CompletedIntegratorStep(me.c, 1, &mut enter, &mut terminate),
+            OK
+        );
     };
     evaluate(0);
     let me_count = allocations(|| (1..200).for_each(&mut evaluate));
@@ -371,6 +386,10 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
 #[test]
 fn fmi3_steps_and_model_exchange_calls_allocate_nothing() {
     for n in [1, 2, 5, 8] {
-        assert_eq!(fmi3_allocations(n), (0, 0), "n_modes = {n}: (CS loop, ME calls)");
+        assert_eq!(
+            fmi3_allocations(n),
+            (0, 0),
+            "n_modes = {n}: (CS loop, ME calls)"
+        );
     }
 }
