@@ -375,7 +375,7 @@ fn fmi2_vs_fmi3(h: f64, steps: usize) -> (Vec<f64>, Vec<f64>) {
         assert_eq!(fmi2SetReal(two.c, &vr2, 1, &torque), OK);
         assert_eq!(three.set("torque", &[torque]), OK);
         let t = i as f64 * h;
-        let mut time2 = || {
+        let time2 = || {
             let t0 = Instant::now();
             let s = fmi2DoStep(two.c, t, h, 1);
             let d = t0.elapsed().as_secs_f64();
