@@ -11,7 +11,9 @@
 //! fmi2GetDerivatives, fmi2GetDirectionalDerivative, fmi2CompletedIntegratorStep instead of
 //! fmi2DoStep).
 //!
-//! Each cycle also runs both FMI 3.0 FMUs (n_modes = 1 + cycle mod 8) the same way: instantiate,
+//! Every fifth cycle also runs both FMI 3.0 FMUs the same way (n_modes = 8 in the first, then 1,
+//! 2, 3 in turn: building the equations of many modes costs tens of milliseconds, a hundred times
+//! that under valgrind, and the memory handled is the same at every N): instantiate,
 //! Configuration Mode, initialization, steps or the Model Exchange calls, directional and
 //! adjoint derivatives, variable dependencies, FMU states got, serialized, deserialized, set and
 //! freed (one left for fmi3FreeInstance), a logged error, fmi3Reset, fmi3FreeInstance.
@@ -185,11 +187,10 @@ fn cycle(interface: &Interface, k: usize, recorder: &Recorder) {
 }
 
 /// One FMI 3.0 lifecycle (see the module comment).
-fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize) {
+fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize, n: u64) {
     use fmi3h::{x, Fmu3, Iface};
     let me = k % 2 == 1;
     let fmu = Fmu3::new(iface, if me { Iface::ME } else { Iface::CS });
-    let n = 1 + (k % 8) as u64;
     check("n_modes", fmu.set_n_modes(n));
     let plant = iface.model_identifier == "FlexibleArm";
     let input = if plant { "torque" } else { "theta" };
@@ -228,8 +229,10 @@ fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize)
                 );
             }
         } else {
+            // Short steps: the stepper's own steps follow the fastest mode (thousands of rad/s
+            // with 8 modes), and this is a memory check, not a simulation.
             for i in 0..3 {
-                check("fmi3DoStep", fmu.step(1e-3 * i as f64, 1e-3));
+                check("fmi3DoStep", fmu.step(1e-5 * i as f64, 1e-5));
             }
         }
         let values = fmu.get(output);
@@ -319,12 +322,16 @@ fn main() {
             messages += recorder.len();
             recorder.clear();
         }
-        for iface in flexarm_fmu::fmi3::interface::ALL {
-            cycle3(iface, k);
+        if k % 5 == 0 {
+            let n = if k == 0 { 8 } else { [1, 2, 3][(k / 5) % 3] };
+            for iface in flexarm_fmu::fmi3::interface::ALL {
+                cycle3(iface, k / 5, n);
+            }
         }
     }
     println!(
-        "lifecycle: {cycles} cycles x 2 FMI 2.0 + 2 FMI 3.0 FMUs in {:.2?} ({messages} FMI 2.0 log messages)",
+        "lifecycle: {cycles} cycles x 2 FMI 2.0 FMUs, {} x 2 FMI 3.0 FMUs, in {:.2?} ({messages} FMI 2.0 log messages)",
+        cycles.div_ceil(5),
         started.elapsed()
     );
 }
