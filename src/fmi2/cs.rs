@@ -1,58 +1,20 @@
 //! The Co-Simulation stepper: fmi2DoStep integrates the model's continuous equations from the
 //! communication point tc to tc + h with the inputs held, by Dormand-Prince 5(4) with error
-//! control (`integrator`), landing on tc + h exactly.
+//! control (`integrator`), landing on tc + h exactly. The argument checks and the equations'
+//! adapter are shared with the FMI 3.0 layer (`crate::cosim`).
 
-use super::instance::{Instance, Status, TIME_MATCH_TOLERANCE};
+use super::instance::{Instance, Status};
 use super::state::{Func, State};
-use crate::integrator::{OdeSystem, Tolerance};
-use crate::model::Model;
-
-/// The model's f(x, u) as the integrator sees it.
-struct Equations<'a>(&'a dyn Model);
-
-impl OdeSystem for Equations<'_> {
-    fn dim(&self) -> usize {
-        self.0.interface().states.len()
-    }
-
-    #[inline]
-    fn rhs(&self, y: &[f64], dy: &mut [f64]) {
-        self.0.derivatives(y, dy)
-    }
-}
+use crate::cosim::{step_end, Equations};
+use crate::integrator::Tolerance;
 
 impl Instance {
     pub fn do_step(&mut self, tc: f64, h: f64) -> Status {
         let f = Func::DoStep;
-        let time = self.clock.time;
-        if !(h.is_finite() && h > 0.0) {
-            return self.fail(
-                f,
-                &format!("communicationStepSize = {h} must be finite and > 0"),
-            );
-        }
-        if !tc.is_finite() || (tc - time).abs() > TIME_MATCH_TOLERANCE * time.abs().max(1.0) {
-            return self.fail(
-                f,
-                &format!("currentCommunicationPoint = {tc} is not the FMU's time {time} (4.2.2: tc must match the state)"),
-            );
-        }
-        let end = tc + h;
-        // Found by the fuzzer: tc = h = f64::MAX made the end time infinite.
-        if !(end.is_finite() && end > tc) {
-            return self.fail(
-                f,
-                &format!("the step from tc = {tc} by h = {h} does not end at a finite later time"),
-            );
-        }
-        if let Some(stop) = self.clock.stop_time {
-            if end > stop + TIME_MATCH_TOLERANCE * stop.abs().max(1.0) {
-                return self.fail(
-                    f,
-                    &format!("the step to {end} passes stopTime = {stop} (2.1.6: an error)"),
-                );
-            }
-        }
+        let end = match step_end(tc, h, self.clock.time, self.clock.stop_time) {
+            Ok(end) => end,
+            Err(why) => return self.fail(f, &why),
+        };
         if self.x.is_empty() {
             // Nothing to integrate (the controller): its outputs follow the inputs.
             self.clock.time = end;

@@ -23,9 +23,7 @@ pub enum Status {
 /// The importer's logger, wrapped by the boundary: (status, category, message).
 pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
 
-/// How far `currentCommunicationPoint` may differ from the FMU's time, relative to
-/// max(1, |time|): room for a master that sums its steps while the FMU assigns tc + h.
-pub const TIME_MATCH_TOLERANCE: f64 = 1e-9;
+pub use crate::cosim::TIME_MATCH_TOLERANCE;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Clock {
