@@ -52,15 +52,7 @@ struct Template {
 }
 
 fn attr_list(e: &quick_xml::events::BytesStart) -> Vec<(String, String)> {
-    e.attributes()
-        .map(|a| {
-            let a = a.expect("well-formed attribute");
-            (
-                String::from_utf8_lossy(a.key.as_ref()).into_owned(),
-                a.unescape_value().expect("attribute value").into_owned(),
-            )
-        })
-        .collect()
+    super::attrs(e).into_iter().collect()
 }
 
 fn section(text: &str, tag: &str) -> String {

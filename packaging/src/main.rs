@@ -205,13 +205,22 @@ fn documentation3(iface: &Fmi3Interface) -> String {
     )
 }
 
+/// Writes the archive `path` with these entries (name, bytes), deflated.
+fn zip_to(path: &Path, entries: &[(String, &[u8])]) {
+    let file = std::fs::File::create(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut zip = zip::ZipWriter::new(file);
+    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    for (name, bytes) in entries {
+        zip.start_file(name.as_str(), options).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap();
+}
+
 fn package3(iface: &Fmi3Interface, library: &[u8], out_dir: &Path) -> PathBuf {
     let dir = out_dir.join("fmi3");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(format!("{}.fmu", iface.model_identifier));
-    let file = std::fs::File::create(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut zip = zip::ZipWriter::new(file);
-    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
     let doc = documentation3(iface);
     let license = std::fs::read(root().join("LICENSE")).expect("LICENSE");
     let entries: [(String, &[u8]); 4] = [
@@ -231,19 +240,12 @@ fn package3(iface: &Fmi3Interface, library: &[u8], out_dir: &Path) -> PathBuf {
         ("documentation/index.html".into(), doc.as_bytes()),
         ("documentation/licenses/LICENSE.txt".into(), &license),
     ];
-    for (name, bytes) in entries {
-        zip.start_file(name, options).unwrap();
-        zip.write_all(bytes).unwrap();
-    }
-    zip.finish().unwrap();
+    zip_to(&path, &entries);
     path
 }
 
 fn package(interface: &Interface, library: &[u8], out_dir: &Path) -> PathBuf {
     let path = out_dir.join(format!("{}.fmu", interface.model_identifier));
-    let file = std::fs::File::create(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut zip = zip::ZipWriter::new(file);
-    let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
     let doc = documentation(interface);
     let entries: [(String, &[u8]); 3] = [
         (
@@ -261,11 +263,7 @@ fn package(interface: &Interface, library: &[u8], out_dir: &Path) -> PathBuf {
         ),
         ("documentation/index.html".into(), doc.as_bytes()),
     ];
-    for (name, bytes) in entries {
-        zip.start_file(name, options).unwrap();
-        zip.write_all(bytes).unwrap();
-    }
-    zip.finish().unwrap();
+    zip_to(&path, &entries);
     path
 }
 

@@ -76,7 +76,7 @@ impl CLogger {
 
 /// # Safety
 /// `p` is NULL or a NUL-terminated string that outlives `'a`.
-unsafe fn text<'a>(p: Fmi2String) -> Option<&'a str> {
+pub(crate) unsafe fn text<'a>(p: Fmi2String) -> Option<&'a str> {
     if p.is_null() {
         None
     } else {
@@ -97,7 +97,7 @@ unsafe fn instance<'a>(c: Fmi2Component) -> Option<&'a mut Instance> {
 ///
 /// # Safety
 /// A non-NULL `p` points to `n` valid elements that outlive `'a`.
-pub(super) unsafe fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
+pub(crate) unsafe fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
     if n == 0 {
         Some(&[])
     } else if p.is_null() {
@@ -110,7 +110,7 @@ pub(super) unsafe fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
 
 /// # Safety
 /// As for `slice`, and nothing else refers to the elements while `'a` lasts.
-pub(super) unsafe fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
+pub(crate) unsafe fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
     if n == 0 {
         Some(&mut [])
     } else if p.is_null() {

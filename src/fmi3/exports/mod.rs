@@ -10,11 +10,13 @@
 
 #![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
 
+// The pointer checks of the FMI 2.0 boundary (a C string, an array of n elements).
 use super::instance::{Instance, Status};
 use super::interface::ALL;
 use super::state::{Func, Kind, State, VType};
+use crate::fmi2::exports::{slice, slice_mut, text};
 use libc::{c_char, c_int, c_void, size_t};
-use std::ffi::{CStr, CString};
+use std::ffi::CString;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 pub type Fmi3Instance = *mut c_void;
@@ -68,48 +70,11 @@ impl CLogger {
 }
 
 /// # Safety
-/// `p` is NULL or a NUL-terminated string that outlives `'a`.
-unsafe fn text<'a>(p: Fmi3String) -> Option<&'a str> {
-    if p.is_null() {
-        None
-    } else {
-        // SAFETY: a non-NULL fmi3String is NUL-terminated.
-        unsafe { CStr::from_ptr(p) }.to_str().ok()
-    }
-}
-
-/// # Safety
 /// `c` is NULL or a live instance of this library.
 unsafe fn instance<'a>(c: Fmi3Instance) -> Option<&'a mut Instance> {
     // SAFETY: a non-NULL instance is one fmi3Instantiate... returned and fmi3FreeInstance has
     // not released (the importer's obligation).
     unsafe { (c as *mut Instance).as_mut() }
-}
-
-/// # Safety
-/// A non-NULL `p` points to `n` valid elements that outlive `'a`.
-unsafe fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if p.is_null() {
-        None
-    } else {
-        // SAFETY: the importer passes arrays of at least n elements.
-        Some(unsafe { std::slice::from_raw_parts(p, n) })
-    }
-}
-
-/// # Safety
-/// As for `slice`, and nothing else refers to the elements while `'a` lasts.
-unsafe fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if p.is_null() {
-        None
-    } else {
-        // SAFETY: as for `slice`, and the array is the importer's to be written.
-        Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
-    }
 }
 
 fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
