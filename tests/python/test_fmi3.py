@@ -3,8 +3,8 @@ FMI 3.0 schema and fmpy's rules, n_modes set in Configuration Mode, and the same
 the FMI 2.0 FMUs of the same N (fmus/FlexibleArm_<N>modes.fmu, `package --modes N`) in
 Co-Simulation and in Model Exchange with CVode, for 1, 2, 5 and 8 modes.
 
-fmpy's simulate_fmu does not enter Configuration Mode itself: `configured` below instantiates the
-FMU, sets n_modes there, resizes the model description's arrays to match, and hands both to
+fmpy's simulate_fmu does not enter Configuration Mode itself: flexarm.fmi3.simulate instantiates
+the FMU, sets n_modes there, resizes the model description's arrays to match, and hands both to
 simulate_fmu (its fmu_instance and model_description arguments)."""
 import pathlib
 import shutil
@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 from fmpy import fmi3
 from fmpy.validation import validate_fmu
+
+from flexarm import fmi3 as flexfmi3
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMI3 = ROOT / "fmus" / "fmi3"
@@ -31,6 +33,12 @@ def fmi3_path(model):
     return str(path)
 
 
+def test_the_package_finds_the_fmi3_fmus_and_checks_n_modes():
+    assert pathlib.Path(flexfmi3.fmu_path("FlexibleArm")).samefile(fmi3_path("FlexibleArm"))
+    with pytest.raises(ValueError, match="outside 1..8"):
+        flexfmi3.simulate(fmi3_path("FlexibleArm"), n_modes=9)
+
+
 @pytest.fixture(scope="module")
 def variants(tmp_path_factory):
     out = tmp_path_factory.mktemp("fmi2modes")
@@ -40,37 +48,9 @@ def variants(tmp_path_factory):
     return out
 
 
-def configured(path, n, fmi_type):
-    """An instance with n_modes = n, and the model description sized for it."""
-    md = fmpy.read_model_description(path)
-    n_modes = next(v for v in md.modelVariables if v.name == "n_modes")
-    n_modes.start = str(n)
-    for v in md.modelVariables:
-        if v.dimensions:
-            v.shape = (n,)
-    md.numberOfContinuousStates = sum(int(np.prod(u.variable.shape or (1,))) for u in md.derivatives)
-    unzipdir = fmpy.extract(path)
-    cls = fmi3.FMU3Model if fmi_type == "ModelExchange" else fmi3.FMU3Slave
-    interface = md.modelExchange if fmi_type == "ModelExchange" else md.coSimulation
-    fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=interface.modelIdentifier, instanceName="fmi3")
-    fmu.instantiate()
-    fmu.enterConfigurationMode()
-    fmu.setUInt64([n_modes.valueReference], [n])
-    fmu.exitConfigurationMode()
-    return md, fmu, unzipdir
-
-
 def run3(n, fmi_type, outputs, model="FlexibleArm", **kwargs):
-    path = fmi3_path(model)
-    md, fmu, unzipdir = configured(path, n, fmi_type)
-    solver = dict(solver="CVode") if fmi_type == "ModelExchange" else {}
-    try:
-        return fmpy.simulate_fmu(unzipdir, model_description=md, fmu_instance=fmu, fmi_type=fmi_type,
-                                 stop_time=2.0, output_interval=1e-3, output=outputs, relative_tolerance=1e-8,
-                                 **solver, **kwargs)
-    finally:
-        fmu.freeInstance()
-        shutil.rmtree(unzipdir, ignore_errors=True)
+    return flexfmi3.simulate(fmi3_path(model), n_modes=n, fmi_type=fmi_type, stop_time=2.0, output_interval=1e-3,
+                             output=outputs, relative_tolerance=1e-8, **kwargs)
 
 
 def run2(path, fmi_type, outputs, **kwargs):

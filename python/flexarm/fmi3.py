@@ -1,0 +1,77 @@
+"""The FMI 3.0 FMUs (fmus/fmi3/) through fmpy, for any number of modes.
+
+fmpy's simulate_fmu neither enters Configuration Mode nor resizes arrays: `simulate` instantiates
+the FMU, sets the structural parameter n_modes there, sizes the model description's arrays for
+it, and hands both to simulate_fmu. Array variables come back as columns of shape (n_modes,).
+
+    from flexarm import fmi3
+    r = fmi3.simulate(fmi3.fmu_path("FlexibleArm"), n_modes=5, stop_time=2.0,
+                      start_values={"torque": 0.5}, output=["theta", "delta"])
+    r["delta"][:, 4]      # the fifth mode's deflection
+
+closed_loop, sweep and linearize drive the FMI 2.0 FMUs (docs/fmi3.md says which tool takes which).
+"""
+import pathlib
+import re
+import shutil
+import zipfile
+
+import fmpy
+import numpy as np
+from fmpy import fmi3 as _fmi3
+
+from ._fmus import fmu_dir
+
+
+def fmu_path(model):
+    """Path of the FMI 3.0 FMU of `model` ("FlexibleArm" or "ArmController"), beside the FMI 2.0 ones."""
+    path = pathlib.Path(fmu_dir()) / "fmi3" / f"{model}.fmu"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is missing: run scripts/build-fmus.sh in the repository")
+    return str(path)
+
+
+def _range(path):
+    """n_modes' min and max, from the XML (fmpy 0.3 does not read them for UInt64)."""
+    with zipfile.ZipFile(path) as z:
+        xml = z.read("modelDescription.xml").decode()
+    element = re.search(r'<UInt64 name="n_modes"[^>]*>', xml).group(0)
+    return tuple(int(re.search(f'{key}="([0-9]+)"', element).group(1)) for key in ("min", "max"))
+
+
+def configured(path, n_modes, fmi_type="CoSimulation"):
+    """(model description sized for n_modes, an fmpy instance with n_modes set, its unzip folder)."""
+    md = fmpy.read_model_description(path)
+    structural = next(v for v in md.modelVariables if v.name == "n_modes")
+    lo, hi = _range(path)
+    if not lo <= n_modes <= hi:
+        raise ValueError(f"n_modes = {n_modes} is outside {lo}..{hi}")
+    structural.start = str(n_modes)
+    for v in md.modelVariables:
+        if v.dimensions:
+            v.shape = (n_modes,)
+    md.numberOfContinuousStates = sum(int(np.prod(u.variable.shape or (1,))) for u in md.derivatives)
+    unzipdir = fmpy.extract(path)
+    me = fmi_type == "ModelExchange"
+    cls = _fmi3.FMU3Model if me else _fmi3.FMU3Slave
+    interface = md.modelExchange if me else md.coSimulation
+    fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=interface.modelIdentifier,
+              instanceName=interface.modelIdentifier)
+    fmu.instantiate()
+    fmu.enterConfigurationMode()
+    fmu.setUInt64([structural.valueReference], [n_modes])
+    fmu.exitConfigurationMode()
+    return md, fmu, unzipdir
+
+
+def simulate(path, n_modes=2, fmi_type="CoSimulation", **kwargs):
+    """fmpy.simulate_fmu of the FMI 3.0 FMU at `path` with `n_modes` modes (keyword arguments as
+    simulate_fmu's; Model Exchange uses CVode unless `solver` says otherwise)."""
+    md, fmu, unzipdir = configured(path, n_modes, fmi_type)
+    if fmi_type == "ModelExchange":
+        kwargs.setdefault("solver", "CVode")
+    try:
+        return fmpy.simulate_fmu(unzipdir, model_description=md, fmu_instance=fmu, fmi_type=fmi_type, **kwargs)
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(unzipdir, ignore_errors=True)
