@@ -1,18 +1,23 @@
 //! fmus/FlexibleArmSystem.ssp: plant and controller as one SSP 1.0 system, with the paper's four
-//! cases as parameter sets. Written from the two FMUs' interfaces, so the connectors, the
-//! connections and the arm's parameter values follow the modelDescriptions.
+//! cases as variants. Written from the two FMUs' interfaces, so the connectors, the connections
+//! and the arm's parameter values follow the modelDescriptions.
 //!
-//! The layout is chosen for what the engines read (docs/engines.md):
-//! - Every case is one `.ssv` holding the arm's parameters (those both FMUs declare), `law` and
-//!   `model` = 1 (the paper's equations: the FMUs' default is `full`, and the system is the
-//!   paper's study; both FMUs declare `model`, the controller designing on the plant's
-//!   equations), bound to both components: a value is given once and reaches plant and
-//!   controller alike. The plant has no `law`; SSP lets an importer skip a parameter a
-//!   component lacks (libcosim and ecos do, with a warning).
-//! - ecos applies one parameter set by its name (`init(parameter_set=...)`); libcosim's Python
-//!   API applies the first binding of each component. So `SystemStructure.ssd` binds all four
-//!   cases, the default first, and one variant SSD per case (SSP 1.0, section 3: variants beside
-//!   the default `SystemStructure.ssd`) binds that case alone, with its communication step.
+//! The layout gives the system one meaning in every engine (docs/engines.md):
+//! - Each component has one ParameterBinding, so no importer has to choose among several (SSP
+//!   applies bindings in order; libcosim applied the first, OMSimulator the last by file name).
+//!   `SystemStructure.ssd` binds the default case, `Jh2_composite` (the FMUs' own defaults but
+//!   for `model`).
+//! - A case's values are split into one `.ssv` per component (`resources/<case>_plant.ssv`,
+//!   `resources/<case>_controller.ssv`), each holding only names its component declares: the
+//!   arm's parameters both FMUs declare, `J_h`, `law` where declared and `model` = 1 for both
+//!   (the paper's equations: the FMUs' default is `full`, the system is the paper's study, and
+//!   the controller designs on the plant's equations). Both sets carry the case's name, which
+//!   ecos selects a set by.
+//! - Each case is a variant SSD at the archive's root (`<case>.ssd`, named
+//!   `FlexibleArmSystem_<case>`; SSP 1.0, section 3) binding that case alone, with its
+//!   communication step: libcosim loads it by path, OMSimulator activates it by name.
+//! - OMSimulator's `org.openmodelica` annotation beside the standard content tells it the
+//!   system is a co-simulation (weakly coupled) system; it refuses an SSD without it.
 //! - Only connected variables and the plant's outputs are connectors: fmpy writes every declared
 //!   input connector at every step, so a declared but unconnected `theta_ref` would become 0.
 
@@ -125,7 +130,18 @@ fn shared_parameters(
     Ok(shared)
 }
 
-fn parameter_set(case: &Case, shared: &[(&str, VarType, f64)]) -> String {
+/// The values of `case` a component with interface `interface` declares, as one `.ssv` named
+/// after the case: the arm's parameters both FMUs declare, `J_h`, `law` and `model` where the
+/// component has them. A set never holds a name its component lacks, so no importer meets one.
+fn parameter_set(case: &Case, interface: &Interface, shared: &[(&str, VarType, f64)]) -> String {
+    // `model` is the case's (below), not the FMUs' default.
+    let mut values: Vec<(&str, f64)> = shared
+        .iter()
+        .filter(|p| p.0 != "model")
+        .map(|&(name, _, default)| (name, if name == "J_h" { case.j_h } else { default }))
+        .collect();
+    values.push(("law", f64::from(case.law)));
+    values.push(("model", f64::from(PAPER_MODEL)));
     let mut s = format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <ssv:ParameterSet xmlns:ssv="{SSV}" version="1.0" name="{}">
@@ -133,10 +149,15 @@ fn parameter_set(case: &Case, shared: &[(&str, VarType, f64)]) -> String {
 "#,
         case.name
     );
-    // `model` is the case's (below), not the FMUs' default.
-    for &(name, ty, default) in shared.iter().filter(|p| p.0 != "model") {
-        let value = if name == "J_h" { case.j_h } else { default };
-        let typed = match ty {
+    for (name, value) in values {
+        let Some(v) = interface
+            .variables
+            .iter()
+            .find(|v| v.name == name && v.causality == Causality::Parameter)
+        else {
+            continue;
+        };
+        let typed = match v.ty {
             VarType::Integer | VarType::Enumeration => format!(r#"<ssv:Integer value="{value}"/>"#),
             VarType::Boolean => format!(r#"<ssv:Boolean value="{}"/>"#, value != 0.0),
             _ => format!(r#"<ssv:Real value="{value:?}"/>"#),
@@ -147,17 +168,14 @@ fn parameter_set(case: &Case, shared: &[(&str, VarType, f64)]) -> String {
             r#"    <ssv:Parameter name="{name}">{typed}</ssv:Parameter>"#
         );
     }
-    let law = case.law;
-    let _ = writeln!(
-        s,
-        r#"    <ssv:Parameter name="law"><ssv:Integer value="{law}"/></ssv:Parameter>"#
-    );
-    let _ = writeln!(
-        s,
-        r#"    <ssv:Parameter name="model"><ssv:Integer value="{PAPER_MODEL}"/></ssv:Parameter>"#
-    );
     s.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
     s
+}
+
+/// The file of the parameter set of `case` for component `component`. Flat in `resources/`:
+/// OMSimulator copies a variant's resources by file name alone.
+fn set_file(case: &Case, component: &str) -> String {
+    format!("resources/{}_{component}.ssv", case.name)
 }
 
 struct Component<'a> {
@@ -166,22 +184,30 @@ struct Component<'a> {
     connectors: Vec<(&'static str, &'static str)>,
 }
 
-/// The system description `name` binding `cases` (the first is the default), run at `step`.
+/// The tolerance OMSimulator passes to fmi2SetupExperiment (it passes 0, which the FMUs refuse,
+/// when the annotation gives none): the plant's default experiment's.
+const TOLERANCE: f64 = 1e-6;
+const OMS: &str =
+    "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd";
+
+/// The system description `name` of `case`: each component bound to that case's set alone,
+/// run at the case's communication step.
 fn system_structure(
     name: &str,
     components: &[Component],
     connections: &[(&str, &str, &str, &str)],
-    cases: &[&Case],
-    step: f64,
+    case: &Case,
 ) -> String {
+    let step = case.step;
     let mut s = format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssc="{SSC}" xmlns:ssd="{SSD}" xmlns:osp="{OSP}"
-    name="{name}" version="1.0">
+    xmlns:oms="{OMS}" name="{name}" version="1.0">
   <ssd:System name="{SYSTEM}"
-      description="One-link flexible arm (FlexibleArm) under ArmController, connected by name">
+      description="One-link flexible arm (FlexibleArm) under ArmController, connected by name; the paper's case {}">
     <ssd:Elements>
-"#
+"#,
+        case.name
     );
     for c in components {
         let (name, id) = (c.name, c.interface.model_identifier);
@@ -197,15 +223,16 @@ fn system_structure(
                 r#"          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>"#
             );
         }
-        s.push_str("        </ssd:Connectors>\n        <ssd:ParameterBindings>\n");
-        for case in cases {
-            let set = case.name;
-            let _ = writeln!(
-                s,
-                r#"          <ssd:ParameterBinding source="resources/{set}.ssv"/>"#
-            );
-        }
-        s.push_str("        </ssd:ParameterBindings>\n      </ssd:Component>\n");
+        let _ = write!(
+            s,
+            r#"        </ssd:Connectors>
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding source="{}"/>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+"#,
+            set_file(case, c.name)
+        );
     }
     s.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
     for (from, output, to, input) in connections {
@@ -216,10 +243,22 @@ fn system_structure(
           endElement="{to}" endConnector="{input}"/>"#
         );
     }
-    // libcosim takes its fixed step from this annotation when the caller gives none.
+    // OMSimulator learns a system's kind (here weakly coupled: a co-simulation master) only
+    // from its own annotation and refuses a system without it; libcosim takes its fixed step
+    // from its annotation when the caller gives none.
     let _ = write!(
         s,
         r#"    </ssd:Connections>
+    <ssd:Annotations>
+      <ssc:Annotation type="org.openmodelica">
+        <oms:Annotations>
+          <oms:SimulationInformation>
+            <oms:FixedStepMaster description="oms-ma" stepSize="{step:?}"
+                relativeTolerance="{TOLERANCE:?}" absoluteTolerance="{TOLERANCE:?}"/>
+          </oms:SimulationInformation>
+        </oms:Annotations>
+      </ssc:Annotation>
+    </ssd:Annotations>
   </ssd:System>
   <ssd:DefaultExperiment startTime="0" stopTime="5">
     <ssd:Annotations>
@@ -288,22 +327,24 @@ pub fn write(
     connections.extend(actuated.iter().map(|&n| (CONTROLLER, n, PLANT, n)));
 
     let mut entries: Vec<(String, Vec<u8>)> = Vec::new();
-    let all: Vec<&Case> = CASES.iter().collect();
+    let default = &CASES[0];
     entries.push((
         "SystemStructure.ssd".into(),
-        system_structure(SYSTEM, &components, &connections, &all, CASES[0].step).into_bytes(),
+        system_structure(SYSTEM, &components, &connections, default).into_bytes(),
     ));
     for case in &CASES {
-        // SSP 1.0 (section 3): tools present variants by this name.
+        // SSP 1.0 (section 3): a variant beside the default, presented by this name.
         let variant = format!("{SYSTEM}_{}", case.name);
         entries.push((
             format!("{}.ssd", case.name),
-            system_structure(&variant, &components, &connections, &[case], case.step).into_bytes(),
+            system_structure(&variant, &components, &connections, case).into_bytes(),
         ));
-        entries.push((
-            format!("resources/{}.ssv", case.name),
-            parameter_set(case, &shared).into_bytes(),
-        ));
+        for c in &components {
+            entries.push((
+                set_file(case, c.name),
+                parameter_set(case, c.interface, &shared).into_bytes(),
+            ));
+        }
     }
     for (interface, fmu) in [plant, controller] {
         let bytes = std::fs::read(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
