@@ -2,7 +2,8 @@
 //! interface. This script
 //!   - computes the GUID from the file's text (any change to the interface changes it),
 //!   - checks ModelStructure against ModelVariables (every output listed, the continuous states
-//!     and their derivatives, dependencies only on inputs and states, InitialUnknowns complete),
+//!     and their derivatives, dependencies only on inputs and states, InitialUnknowns complete
+//!     with dependencies only on their knowns),
 //!   - writes `$OUT_DIR/<Model>.xml` (the packaged modelDescription, GUID filled in) and
 //!     `$OUT_DIR/interfaces.rs` (value references, the variable table, the GUID) for the crate.
 //!
@@ -45,7 +46,7 @@ struct Description {
     vars: Vec<Var>,
     outputs: Vec<(usize, Option<String>)>,
     derivatives: Vec<(usize, Option<String>)>,
-    initial_unknowns: Vec<usize>,
+    initial_unknowns: Vec<(usize, Option<String>)>,
 }
 
 fn attrs(e: &BytesStart) -> HashMap<String, String> {
@@ -115,7 +116,9 @@ fn parse(text: &str) -> Description {
                             "Derivatives" => {
                                 d.derivatives.push((index, a.get("dependencies").cloned()))
                             }
-                            "InitialUnknowns" => d.initial_unknowns.push(index),
+                            "InitialUnknowns" => d
+                                .initial_unknowns
+                                .push((index, a.get("dependencies").cloned())),
                             _ => panic!("Unknown in unsupported section {section}"),
                         }
                     }
@@ -238,6 +241,27 @@ fn check(model: &str, d: &Description) {
             }
         }
     }
+    // Knowns of InitialUnknowns (2.2.8): the inputs, the variables with initial = "exact" (the
+    // parameters) and the independent variable. Without the attribute an importer must assume
+    // every known, which OMSimulator and PyFMI read as an algebraic loop through the inputs.
+    for (index, deps) in &d.initial_unknowns {
+        let Some(deps) = deps else {
+            fail(format!(
+                "initial unknown {index} needs its exact dependencies"
+            ));
+        };
+        for dep in deps.split_whitespace() {
+            let i: usize = dep.parse().expect("dependency index");
+            let known = d.vars.get(i - 1).is_some_and(|v| {
+                v.causality == "input" || v.causality == "independent" || v.initial == "exact"
+            });
+            if !known {
+                fail(format!(
+                    "initial unknown {index} depends on {i}, which is not an input, an exact variable or the independent variable"
+                ));
+            }
+        }
+    }
     let expected: BTreeSet<usize> = d
         .vars
         .iter()
@@ -259,7 +283,10 @@ fn check(model: &str, d: &Description) {
             "Derivatives",
             d.derivatives.iter().map(|(i, _)| *i).collect(),
         ),
-        ("InitialUnknowns", d.initial_unknowns.clone()),
+        (
+            "InitialUnknowns",
+            d.initial_unknowns.iter().map(|(i, _)| *i).collect(),
+        ),
     ];
     for (name, list) in lists {
         if list.windows(2).any(|w| w[0] >= w[1]) {
@@ -268,7 +295,7 @@ fn check(model: &str, d: &Description) {
             ));
         }
     }
-    let initial: BTreeSet<usize> = d.initial_unknowns.iter().copied().collect();
+    let initial: BTreeSet<usize> = d.initial_unknowns.iter().map(|(i, _)| *i).collect();
     if expected != initial {
         fail(format!(
             "ModelStructure/InitialUnknowns lists {initial:?}, FMI 2.0 requires {expected:?}"
@@ -398,7 +425,7 @@ fn emit(model: &str, text: &str, out_dir: &str, rust: &mut String) {
     let unknowns: Vec<String> = d
         .initial_unknowns
         .iter()
-        .map(|i| d.vars[i - 1].vr.to_string())
+        .map(|(i, _)| d.vars[i - 1].vr.to_string())
         .collect();
     writeln!(
         rust,

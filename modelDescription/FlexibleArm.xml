@@ -184,29 +184,29 @@
       <Unknown index="30" dependencies="2 3 4 5 6 7 8"/>
     </Derivatives>
     <InitialUnknowns>
-      <Unknown index="3"/>
-      <Unknown index="4"/>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
-      <Unknown index="9"/>
-      <Unknown index="10"/>
-      <Unknown index="11"/>
-      <Unknown index="25"/>
-      <Unknown index="26"/>
-      <Unknown index="27"/>
-      <Unknown index="28"/>
-      <Unknown index="29"/>
-      <Unknown index="30"/>
-      <Unknown index="31"/>
-      <Unknown index="32"/>
-      <Unknown index="42"/>
-      <Unknown index="43"/>
-      <Unknown index="44"/>
-      <Unknown index="45"/>
-      <Unknown index="46"/>
-      <Unknown index="47"/>
+      <Unknown index="3" dependencies="22"/>
+      <Unknown index="4" dependencies="23"/>
+      <Unknown index="5" dependencies="37"/>
+      <Unknown index="6" dependencies="38"/>
+      <Unknown index="7" dependencies="39"/>
+      <Unknown index="8" dependencies="40"/>
+      <Unknown index="9" dependencies="15 16 17 18 20 21 22 37 38 41"/>
+      <Unknown index="10" dependencies="15 16 17 18 20 21 22 37 38 41"/>
+      <Unknown index="11" dependencies="15 16 17 18 20 21 37 38 41"/>
+      <Unknown index="25" dependencies="23"/>
+      <Unknown index="26" dependencies="39"/>
+      <Unknown index="27" dependencies="40"/>
+      <Unknown index="28" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="29" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="30" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="31" dependencies="15 16 17 18 20 21 23 39 40 41"/>
+      <Unknown index="32" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="42" dependencies="15 16 17 18 20 41"/>
+      <Unknown index="43" dependencies="15 16 17 18 21 41"/>
+      <Unknown index="44" dependencies="15 16 17 18 19 20 21 24 41"/>
+      <Unknown index="45" dependencies="15 16 17 18 19 20 21 24 41"/>
+      <Unknown index="46" dependencies="14 15 16 17 18 19 20 21 24 41"/>
+      <Unknown index="47" dependencies="14 15 16 17 18 19 20 21 24 41"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

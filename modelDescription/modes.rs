@@ -43,6 +43,17 @@ fn set_attr(block: &str, key: &str, value: &str) -> String {
     )
 }
 
+/// Dependencies the one-mode arm loses, physics the template's structure cannot show: with one
+/// mode the full model's stiffness and mass at rest equal the paper's (no mode couples to
+/// another), so the frequencies do not depend on `model`; and the fast subsystem, scaled by the
+/// only (so the softest) mode's stiffness, leaves the rate gain independent of `EI`. (model,
+/// unknown's family, known.)
+const ONE_MODE_INDEPENDENT: [(&str, &str, &str); 3] = [
+    ("FlexibleArm", "omega_clamped[#]", "model"),
+    ("FlexibleArm", "omega_free[#]", "model"),
+    ("ArmController", "k_vf[#]", "EI"),
+];
+
 /// Start values of the mode eigenvalues a[j]: the paper's 1.42 and 4.11, then the further roots
 /// of the clamped-free frequency equation with the paper's payload ratio M_p / m = 0.5 (the
 /// paper's two are its first two, rounded); a test checks them against `arm::frequency`.
@@ -218,15 +229,26 @@ pub fn expand(model: &str, template: &str, n: usize) -> String {
                     for (f, members) in by_family {
                         let all = members.len() == TEMPLATE_MODES;
                         let own = j >= 1 && members.len() == 1 && members.contains(&1);
+                        // A scalar on the first mode alone (the singular perturbation's
+                        // epsilon on the softest mode) keeps to the first mode.
+                        let first_mode = j == 0 && members.len() == 1 && members.contains(&1);
                         assert!(
-                            all || own,
+                            all || own || first_mode,
                             "{model}.xml: unknown {u} depends on members {members:?} of a family: \
-                             neither all of them nor its own mode"
+                             neither all of them, its own mode nor a scalar's first mode"
                         );
                         if all {
                             new.extend((1..=n).map(|m| new_index(f + 1, m)));
                         } else {
-                            new.insert(new_index(f + 1, j));
+                            new.insert(new_index(f + 1, j.max(1)));
+                        }
+                    }
+                    if n == 1 {
+                        for (m, f, known) in ONE_MODE_INDEPENDENT {
+                            let k = blocks.iter().position(|b| attr(b, "name") == Some(known));
+                            if m == model && keys[ui].as_ref().is_some_and(|(g, _)| g == f) {
+                                new.remove(&new_index(k.expect("a known of the table") + 1, 0));
+                            }
                         }
                     }
                     new.into_iter().collect()
@@ -237,12 +259,10 @@ pub fn expand(model: &str, template: &str, n: usize) -> String {
         rows.sort();
         rows
     };
-    let initial: Vec<(usize, Option<String>)> =
-        d.initial_unknowns.iter().map(|&i| (i, None)).collect();
     for (name, list) in [
         ("Outputs", &d.outputs),
         ("Derivatives", &d.derivatives),
-        ("InitialUnknowns", &initial),
+        ("InitialUnknowns", &d.initial_unknowns),
     ] {
         let rows = section(list);
         if rows.is_empty() {
