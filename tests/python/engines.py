@@ -33,6 +33,8 @@ LAWS = {"computed_torque": 1, "composite": 2}
 # The equations of the paper's cases, for plant and controller: 1 = paper (the FMUs' default is 2 = full; the SSP's
 # parameter sets bind 1 too, packaging/src/ssp.rs).
 PAPER_MODEL = 1
+# The case SystemStructure.ssd binds; each case is also a variant SSD (packaging/src/ssp.rs).
+DEFAULT_CASE = "Jh2_composite"
 
 
 def case_name(J_h, law):
@@ -51,28 +53,35 @@ def _result(time, columns):
     return result
 
 
+SSD_NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+
+
+def variant_file(case):
+    """The SSD of a case inside the SSP: the default case is SystemStructure.ssd's."""
+    return "SystemStructure.ssd" if case == DEFAULT_CASE else f"{case}.ssd"
+
+
 def ssv_parameters(ssp, case):
-    """{component: {variable: value}} of parameter set `case`, as SystemStructure.ssd binds it."""
-    from fmpy.ssp.ssd import read_ssd
-    system = read_ssd(str(ssp)).system
+    """{component: {variable: value}} as the case's SSD binds them (its one binding per
+    component), read from the archive with lxml."""
+    from lxml import etree
     bound = {}
-    for component in system.elements:
-        for binding in component.parameterBindings:
-            for parameter_set in binding.parameterValues:
-                if parameter_set.name == case:
-                    values = bound.setdefault(component.name, {})
-                    for p in parameter_set.parameters:
-                        values[p.name] = _ssv_value(p)
-    if not bound:
-        raise KeyError(f"no parameter set {case!r} in {ssp}")
+    with zipfile.ZipFile(ssp) as archive:
+        ssd = etree.fromstring(archive.read(variant_file(case)))
+        for component in ssd.iterfind(".//ssd:Component", SSD_NS):
+            bindings = component.findall("ssd:ParameterBindings/ssd:ParameterBinding", SSD_NS)
+            assert len(bindings) == 1, f"{component.get('name')} has {len(bindings)} parameter bindings"
+            ssv = etree.fromstring(archive.read(bindings[0].get("source")))
+            assert ssv.get("name") == case, (bindings[0].get("source"), ssv.get("name"))
+            values = bound.setdefault(component.get("name"), {})
+            for p in ssv.iterfind(".//ssv:Parameter", SSD_NS):
+                typed = p[0]
+                kind = etree.QName(typed).localname
+                text = typed.get("value")
+                values[p.get("name")] = (text == "true" if kind == "Boolean" else int(text) if kind == "Integer"
+                                         else float(text))
     return bound
-
-
-def _ssv_value(p):
-    """A .ssv parameter's value as its Python type: bool, int or float."""
-    if p.type == "Boolean":
-        return p.value in (True, "true", "1")
-    return int(p.value) if p.type in ("Integer", "Enumeration") else float(p.value)
 
 
 def _setter(slave, value):
@@ -83,10 +92,14 @@ def _setter(slave, value):
 
 
 def declared_ssv_parameters(ssp, case):
-    """ssv_parameters of each component but those it does not declare (a set is bound to both:
-    the plant has no `law`, the controller no `model`), i.e. what an importer applies."""
+    """ssv_parameters, each name checked to be one its component declares (a set bound to a
+    component holds nothing else: no importer meets a name the component lacks)."""
     declared = {PLANT: _names_in_ssp(ssp, "FlexibleArm"), CONTROLLER: _names_in_ssp(ssp, "ArmController")}
-    return {c: {n: v for n, v in values.items() if n in declared[c]} for c, values in ssv_parameters(ssp, case).items()}
+    bound = ssv_parameters(ssp, case)
+    for component, values in bound.items():
+        unknown = set(values) - declared[component]
+        assert not unknown, f"{case}: {component} is given {sorted(unknown)}, which it does not declare"
+    return bound
 
 
 # ---------------------------------------------------------------------------------- libcosim
@@ -248,10 +261,17 @@ def ecos(plant_fmu, controller_fmu, parameters, step, stop):
 
 
 def ecos_ssp(ssp, case, step, stop):
-    """The SSP in ecos: the case is chosen by its parameter set's name."""
+    """The SSP in ecos. ecos reads SystemStructure.ssd alone and applies a binding only when its
+    set is named in init(parameter_set=...): the default case runs from the archive; a variant
+    from the archive unpacked with the variant's SSD as SystemStructure.ssd."""
     from ecospy.EcosSimulation import EcosSimulation
     expected = declared_ssv_parameters(ssp, case)
-    return _ecos_run(EcosSimulation(step_size=step, ssp_path=str(ssp)), case, expected, stop, step)
+    path = str(ssp)
+    if case != DEFAULT_CASE:
+        path = tempfile.mkdtemp(prefix=f"ecos-{case}-")
+        zipfile.ZipFile(ssp).extractall(path)
+        shutil.copy(pathlib.Path(path) / variant_file(case), pathlib.Path(path) / "SystemStructure.ssd")
+    return _ecos_run(EcosSimulation(step_size=step, ssp_path=path), case, expected, stop, step)
 
 
 def ecos_plant(plant_fmu, torque, step, stop, parameters=None):
@@ -481,3 +501,246 @@ def reference_plant(plant_fmu, torque, times, parameters=None):
     slave.freeInstance()
     rows = np.array(rows)
     return _result(times[1:], {name: rows[:, i] for i, name in enumerate(PLANT_RECORDED)})
+
+
+# ---------------------------------------------------------------------------------- engine builds
+# OMSimulator and PyFMI have no installable registry package; CI and developers keep builds of
+# both beside the repository (docs/engines.md says how to get them).
+ENGINES = pathlib.Path(__file__).resolve().parents[3] / "shared" / "engines"
+OMSIMULATOR = ENGINES / "omsimulator"
+
+
+def omsimulator_missing():
+    """Why OMSimulator cannot run here, or None."""
+    library = OMSIMULATOR / "lib" / "x86_64-linux-gnu" / "libOMSimulator.so"
+    return None if library.exists() else f"no OMSimulator build at {OMSIMULATOR} (docs/engines.md: OMSimulator)"
+
+
+def pyfmi_missing():
+    """Why PyFMI cannot be imported here, or None (scripts/env.sh installs it into .venv)."""
+    try:
+        import pyfmi  # noqa: F401
+        import assimulo  # noqa: F401
+    except ImportError as e:
+        return f"PyFMI or Assimulo is not installed ({e}; docs/engines.md: PyFMI)"
+    return None
+
+
+# ------------------------------------------------------------------------------ OMSimulator
+class OmsError(RuntimeError):
+    """An OMSimulator call returned oms_status_error or worse."""
+
+
+class _Oms:
+    """OMSimulator's C API (libOMSimulator.so) through ctypes, as its own Python package calls it;
+    that package has no binding of oms_importFile, oms_activateVariant or oms_getFixedStepSize,
+    which the SSP needs. Every call's status is checked: warning (1) goes on, error (3) raises."""
+
+    WC, SC = 1, 2           # oms_system_enu_t of this build
+    CVODE = 3               # oms_solver_sc_cvode
+
+    _lib = None
+
+    def __init__(self):
+        import ctypes
+        if _Oms._lib is None:
+            lib = ctypes.CDLL(str(OMSIMULATOR / "lib" / "x86_64-linux-gnu" / "libOMSimulator.so"))
+            s, d, i, b = ctypes.c_char_p, ctypes.c_double, ctypes.c_int, ctypes.c_bool
+            p = ctypes.POINTER
+            for name, args in {
+                "oms_newModel": [s], "oms_addSystem": [s, i], "oms_addSubModel": [s, s],
+                "oms_addConnection": [s, s, b], "oms_setFixedStepSize": [s, d], "oms_getFixedStepSize": [s, p(d)],
+                "oms_setSolver": [s, i], "oms_setTolerance": [s, d], "oms_setVariableStepSize": [s, d, d, d], "oms_setStopTime": [s, d],
+                "oms_setResultFile": [s, s, i], "oms_setTempDirectory": [s], "oms_instantiate": [s],
+                "oms_initialize": [s], "oms_stepUntil": [s, d], "oms_terminate": [s], "oms_delete": [s],
+                "oms_setReal": [s, d], "oms_setInteger": [s, i], "oms_setBoolean": [s, b],
+                "oms_getReal": [s, p(d)], "oms_getInteger": [s, p(i)], "oms_getBoolean": [s, p(b)],
+                "oms_importFile": [s, p(s)], "oms_doStep": [s], "oms_activateVariant": [s, s], "oms_getTime": [s, p(d)],
+            }.items():
+                f = getattr(lib, name)
+                f.argtypes, f.restype = args, ctypes.c_int
+            _Oms._lib = lib
+        self.ctypes = ctypes
+        self.lib = _Oms._lib
+
+    def __call__(self, name, *args):
+        encoded = [a.encode() if isinstance(a, str) else a for a in args]
+        status = getattr(self.lib, name)(*encoded)
+        if status >= 3:
+            raise OmsError(f"{name}{args} returned status {status}")
+        return status
+
+    def get(self, kind, cref):
+        c = self.ctypes
+        value = {"Real": c.c_double, "Integer": c.c_int, "Boolean": c.c_bool}[kind]()
+        self(f"oms_get{kind}", cref, c.byref(value))
+        return value.value
+
+    def set(self, cref, value):
+        kind = "Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int) else "Real"
+        self(f"oms_set{kind}", cref, value)
+
+    def import_ssp(self, ssp):
+        name = self.ctypes.c_char_p()
+        self("oms_importFile", str(ssp), self.ctypes.byref(name))
+        return name.value.decode()
+
+
+def _oms_run(oms, model, system, stop, step, each_step=None, names=RECORDED, on_step=None):
+    """Instantiates, initializes and steps `model` to `stop` one communication step at a time,
+    reading the plant's variables `names` after each; stops at the first step
+    OMSimulator fails and returns what it had, with the time reached."""
+    oms("oms_setResultFile", model, "", 1)
+    oms("oms_instantiate", model)
+    if on_step is None:
+        on_step = {}
+    for cref, value in on_step.items():
+        oms.set(cref, value)
+    oms("oms_initialize", model)
+    n, time = steps(stop, step)
+    rows, reached = [], 0.0
+    try:
+        for k in range(n):
+            if each_step is not None:
+                each_step(k)
+            # One step (oms_doStep; a strongly coupled system's is at most its maximum step):
+            # stepUntil k h compares the target with OMSimulator's summed time and can take
+            # two steps or none.
+            oms("oms_doStep", model)
+            now = oms.ctypes.c_double()
+            oms("oms_getTime", model, oms.ctypes.byref(now))
+            if abs(now.value - time[k]) > 1e-9:
+                raise AssertionError(f"OMSimulator is at t = {now.value}, not {time[k]}")
+            rows.append([oms.get("Real", f"{system}.plant.{name}") for name in names])
+            reached = time[k]
+    except OmsError:
+        pass
+    finally:
+        oms("oms_terminate", model)
+        oms("oms_delete", model)
+    rows = np.array(rows).reshape(len(rows), len(names))
+    result = _result(time[:len(rows)], {name: rows[:, i] for i, name in enumerate(names)})
+    result["reached"] = reached
+    return result
+
+
+def _oms_model(oms, work, name, kind, step):
+    oms("oms_setTempDirectory", str(work))
+    oms("oms_newModel", name)
+    oms("oms_addSystem", f"{name}.root", oms.WC if kind == "cs" else oms.SC)
+    if kind == "cs":
+        oms("oms_setFixedStepSize", f"{name}.root", step)
+        # The tolerance OMSimulator passes to fmi2SetupExperiment: the FMUs' own default, which
+        # the other engines leave them at (the plant's integrator follows it).
+        oms("oms_setTolerance", f"{name}.root", CS_TOLERANCE)
+    else:
+        # Model Exchange: a strongly coupled system, integrated by its CVODE.
+        oms("oms_setSolver", f"{name}.root", oms.CVODE)
+        oms("oms_setTolerance", f"{name}.root", ME_TOLERANCE)
+        oms("oms_setVariableStepSize", f"{name}.root", 1e-6, 1e-12, step)
+    return f"{name}.root"
+
+
+# CVODE's relative tolerance for Model Exchange runs (OMSimulator, PyFMI).
+ME_TOLERANCE = 1e-10
+# FlexibleArm's DefaultExperiment tolerance, which its integrator uses when none is set.
+CS_TOLERANCE = 1e-6
+
+
+def omsimulator(plant_fmu, controller_fmu, parameters, step, stop, work, kind="cs"):
+    """The loop built with OMSimulator's API: a weakly coupled system of the two co-simulation
+    FMUs stepped at `step` ("cs"), or a strongly coupled system of the two Model Exchange FMUs
+    integrated together by CVODE ("me": continuous coupling, sampled at `step`)."""
+    oms = _Oms()
+    system = _oms_model(oms, work, "loop", kind, step)
+    oms("oms_addSubModel", f"{system}.{PLANT}", str(plant_fmu))
+    oms("oms_addSubModel", f"{system}.{CONTROLLER}", str(controller_fmu))
+    for name in MEASURED:
+        oms("oms_addConnection", f"{system}.{PLANT}.{name}", f"{system}.{CONTROLLER}.{name}", False)
+    oms("oms_addConnection", f"{system}.{CONTROLLER}.torque", f"{system}.{PLANT}.torque", False)
+    oms("oms_setStopTime", "loop", stop)
+    values = {f"{system}.{c}.{n}": v for c, vs in parameters.items() for n, v in vs.items()}
+    return _oms_run(oms, "loop", system, stop, step, on_step=values)
+
+
+def omsimulator_ssp(ssp, case, stop, work):
+    """The SSP in OMSimulator: imported whole, the case's variant activated by name (the default
+    case is SystemStructure.ssd itself); the communication step is the SSD's own (its
+    org.openmodelica annotation), read back and returned as result["step"]."""
+    oms = _Oms()
+    oms("oms_setTempDirectory", str(work))
+    model = oms.import_ssp(ssp)
+    variant = f"{model}_{case}"
+    default = case == DEFAULT_CASE
+    if not default:
+        oms("oms_activateVariant", model, variant)
+        model = variant
+    system = f"{model}.FlexibleArmSystem"
+    step = oms.ctypes.c_double()
+    oms("oms_getFixedStepSize", system, oms.ctypes.byref(step))
+    step = step.value
+    oms("oms_setStopTime", model, stop)
+    result = _oms_run(oms, model, system, stop, step)
+    result["step"] = step
+    return result
+
+
+def omsimulator_plant(plant_fmu, torque, step, stop, work, kind="cs", parameters=None, names=PLANT_RECORDED):
+    """The plant alone in OMSimulator, its torque input set before each step."""
+    oms = _Oms()
+    system = _oms_model(oms, work, "alone", kind, step)
+    oms("oms_addSubModel", f"{system}.{PLANT}", str(plant_fmu))
+    oms("oms_setStopTime", "alone", stop)
+    values = {f"{system}.{PLANT}.{n}": v for n, v in (parameters or {}).items()}
+    values[f"{system}.{PLANT}.torque"] = torque(0.0)
+    return _oms_run(oms, "alone", system, stop, step, names=names, on_step=values,
+                    each_step=lambda k: oms.set(f"{system}.{PLANT}.torque", torque(k * step)))
+
+
+# ----------------------------------------------------------------------------------- PyFMI
+def _pyfmi_load(fmu, kind, parameters, name):
+    from pyfmi import load_fmu
+    model = load_fmu(str(fmu), kind=kind, log_file_name=str(pathlib.Path(tempfile.gettempdir()) / f"pyfmi-{name}.txt"))
+    for variable, value in (parameters or {}).items():
+        model.set(variable, value)
+    return model
+
+
+def _pyfmi_result(res, names, stop, step, prefix=""):
+    n, time = steps(stop, step)
+    t = np.asarray(res[f"{prefix}time"] if prefix else res["time"], dtype=float)
+    assert len(t) == n + 1 and np.allclose(t[1:], time, atol=1e-9), f"PyFMI sampled {len(t)} points"
+    return _result(time, {name: np.asarray(res[f"{prefix}{name}"] if prefix else res[name], dtype=float)[1:]
+                          for name in names})
+
+
+def pyfmi_plant(plant_fmu, torque, step, stop, kind="CS", parameters=None, names=PLANT_RECORDED):
+    """The plant alone through PyFMI's load_fmu and simulate: "CS" steps the co-simulation FMU
+    at `step` (its default algorithm), "ME" integrates the Model Exchange FMU with Assimulo's
+    CVode, sampled at `step`; the torque is PyFMI's input function of time."""
+    model = _pyfmi_load(plant_fmu, kind, parameters, "plant")
+    options = model.simulate_options()
+    options.update({"ncp": int(round(stop / step)), "result_handling": "memory"})
+    if kind == "CS":
+        options["silent_mode"] = True
+    else:
+        options["solver"] = "CVode"
+        options["CVode_options"].update({"rtol": ME_TOLERANCE, "atol": ME_TOLERANCE * 1e-2, "verbosity": 50})
+    res = model.simulate(final_time=stop, input=("torque", torque), options=options)
+    result = _pyfmi_result(res, names, stop, step)
+    result["log"] = [str(line) for line in model.get_log()]
+    return result
+
+
+def pyfmi_master(plant_fmu, controller_fmu, parameters, step, stop, linear_correction=False):
+    """The loop in PyFMI's Master (a Jacobi master of co-simulation FMUs; its linear correction
+    off, so the scheme stays Jacobi)."""
+    from pyfmi.master import Master
+    plant = _pyfmi_load(plant_fmu, "CS", parameters.get(PLANT), PLANT)
+    controller = _pyfmi_load(controller_fmu, "CS", parameters.get(CONTROLLER), CONTROLLER)
+    connections = [(plant, name, controller, name) for name in MEASURED] + [(controller, "torque", plant, "torque")]
+    master = Master([plant, controller], connections)
+    options = master.simulate_options()
+    options.update({"step_size": step, "result_handling": "memory", "linear_correction": linear_correction})
+    res = master.simulate(final_time=stop, options=options)
+    return _pyfmi_result(res[plant], RECORDED, stop, step)

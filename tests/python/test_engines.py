@@ -32,9 +32,12 @@ ACROSS_GRIDS = 1e-10
 # study's steps the paper's three numbers move by at most 2.3 % (delta_2 peak, J_h = 2 composite;
 # measured: docs/engines.md).
 JACOBI_VS_STUDY = 0.025
-JACOBI = ["libcosim", "libcosim_ssp", "ecos", "ecos_ssp", "fmpy_ssp", "fmu_mt", "fmu_mt_ssp"]
-GAUSS_SEIDEL = ["fmpy_container", "fmu_mt_sequential"]
+JACOBI = ["libcosim", "libcosim_ssp", "ecos", "ecos_ssp", "fmpy_ssp", "fmu_mt", "fmu_mt_ssp", "pyfmi_master"]
+# OMSimulator's weakly coupled master steps the plant, then the controller with its new outputs.
+GAUSS_SEIDEL = ["fmpy_container", "fmu_mt_sequential", "omsimulator", "omsimulator_ssp"]
 GRID = {"libcosim": "ns", "libcosim_ssp": "ns"}  # the others add up the step
+OMSIMULATOR_MISSING = engines.omsimulator_missing()
+PYFMI_MISSING = engines.pyfmi_missing()
 
 
 def numbers(result):
@@ -78,26 +81,36 @@ def loop(request, plant, controller, ssp, tmp_path_factory):
         "fmu_mt_sequential": engines.fmu_mt(plant, controller, parameters, step, STOP, work, sequential=True),
         "fmpy_container": engines.fmpy_container(plant, controller, J_h, law, step, STOP, work),
     }
+    if not OMSIMULATOR_MISSING:
+        runs["omsimulator"] = engines.omsimulator(plant, controller, parameters, step, STOP, work)
+        runs["omsimulator_ssp"] = engines.omsimulator_ssp(ssp, case, STOP, work)
+    if not PYFMI_MISSING:
+        runs["pyfmi_master"] = engines.pyfmi_master(plant, controller, parameters, step, STOP)
     references = {grid: engines.reference_jacobi(plant, controller, parameters, engines.time_grid(STOP, step, grid))
                   for grid in ("ns", "sum")}
     return {"J_h": J_h, "law": law, "runs": runs, "references": references}
 
 
+def present(loop, names):
+    return [name for name in names if name in loop["runs"]]
+
+
 def test_jacobi_masters_agree_with_the_scheme_written_from_the_standard(loop):
-    for name in JACOBI:
+    for name in present(loop, JACOBI):
         reference = loop["references"][GRID.get(name, "sum")]
         assert difference(loop["runs"][name], reference) <= SCHEME, name
 
 
 def test_jacobi_masters_agree_with_each_other(loop):
     runs = loop["runs"]
-    for name in JACOBI:
+    for name in present(loop, JACOBI):
         assert difference(runs[name], runs["ecos"]) <= ACROSS_GRIDS, name
 
 
 def test_gauss_seidel_masters_agree(loop):
     runs = loop["runs"]
-    assert difference(runs["fmu_mt_sequential"], runs["fmpy_container"]) <= SCHEME
+    for name in present(loop, GAUSS_SEIDEL):
+        assert difference(runs[name], runs["fmpy_container"]) <= SCHEME, name
     # ... and the two schemes are told apart: the Jacobi delay is far above that agreement.
     assert difference(runs["ecos"], runs["fmpy_container"]) > 1e-4
 
@@ -108,6 +121,7 @@ def test_every_engine_reproduces_the_study_and_the_paper(loop):
     study = numbers(loop["runs"]["fmpy_container"])
     paper = paper_study.PAPER[(loop["J_h"], loop["law"])]
     for name, run in loop["runs"].items():
+        assert run.get("reached", STOP) == STOP, (name, "stopped at", run["reached"])
         ours = numbers(run)
         for quantity, value in ours.items():
             allowed = SCHEME * 10 if name in GAUSS_SEIDEL else JACOBI_VS_STUDY
@@ -139,7 +153,7 @@ SWITCHES, LEVELS = (0.5, 1.0), (1.0, -1.0, 0.0)
 
 # libcosim: integer nanoseconds; ecos and the toolbox's container: adds up the step; fmpy: start + k h.
 PLANT_GRID = {"libcosim": "ns", "libcosim_ssp_fmu": "ns", "ecos": "sum", "fmpy": "mul", "fmpy_ssp_fmu": "mul",
-              "fmu_mt": "sum"}
+              "fmu_mt": "sum", "omsimulator": "sum", "pyfmi": "sum"}
 
 
 def torque(t):
@@ -155,6 +169,10 @@ def test_the_plant_alone_under_a_torque_profile(plant, ssp, tmp_path):
             "fmpy": engines.fmpy_plant(plant, table, PLANT_STEP, PLANT_STOP),
             "fmpy_ssp_fmu": engines.fmpy_plant(embedded, table, PLANT_STEP, PLANT_STOP),
             "fmu_mt": engines.fmu_mt_plant(plant, table, PLANT_STEP, PLANT_STOP, tmp_path)}
+    if not OMSIMULATOR_MISSING:
+        runs["omsimulator"] = engines.omsimulator_plant(plant, torque, PLANT_STEP, PLANT_STOP, tmp_path)
+    if not PYFMI_MISSING:
+        runs["pyfmi"] = engines.pyfmi_plant(plant, torque, PLANT_STEP, PLANT_STOP)
     # Each engine against the plant stepped here on that engine's time grid.
     references = {grid: engines.reference_plant(plant, torque, engines.time_grid(PLANT_STOP, PLANT_STEP, grid))
                   for grid in ("ns", "sum", "mul")}
@@ -210,28 +228,48 @@ def test_the_toolbox_checks_each_fmu_clean(name, plant):
     assert not any(word in report for word in ("ERROR", "WARNING")), report
 
 
+CASES = [engines.case_name(J_h, law) for J_h in (2.0, 0.0) for law in ("composite", "computed_torque")]
+
+
 def test_every_file_of_the_ssp_is_valid_ssp_1_0(ssp):
-    """Against the SSP 1.0 schemas (the copies fmpy ships)."""
+    """Against the SSP 1.0 schemas (the copies fmpy ships): the default SSD, one variant SSD
+    per case, one parameter set per case and component."""
     from fmpy.ssp.ssd import validate_tree
     from lxml import etree
     with zipfile.ZipFile(ssp) as archive:
         names = archive.namelist()
-        descriptions = [n for n in names if n.endswith(".ssd")]
-        sets = [n for n in names if n.endswith(".ssv")]
-        assert "SystemStructure.ssd" in descriptions and len(descriptions) == 5 and len(sets) == 4, names
+        descriptions = sorted(n for n in names if n.endswith(".ssd"))
+        sets = sorted(n for n in names if n.endswith(".ssv"))
+        assert descriptions == sorted(["SystemStructure.ssd"] + [f"{case}.ssd" for case in CASES]), names
+        assert sets == sorted(f"resources/{case}_{c}.ssv" for case in CASES for c in ("plant", "controller")), names
         for name in descriptions + sets:
             schema = "SystemStructureDescription.xsd" if name.endswith(".ssd") else "SystemStructureParameterValues.xsd"
             validate_tree(etree.fromstring(archive.read(name)), schema)
 
 
-def test_a_value_changed_once_reaches_plant_and_controller(ssp, tmp_path):
-    """A payload edited in one case file is the plant's and the controller's design's payload."""
+@pytest.mark.parametrize("case", CASES)
+def test_each_case_binds_one_set_per_component_with_only_names_it_declares(ssp, case):
+    """One binding per component (engines.ssv_parameters checks it), each name declared by its
+    component (declared_ssv_parameters), the arm the same for both, and the case's values."""
+    bound = engines.declared_ssv_parameters(ssp, case)
+    plant, controller = bound[engines.PLANT], bound[engines.CONTROLLER]
+    shared = set(plant) & set(controller)
+    assert {"J_h", "m_beam", "m_payload", "J_payload", "L", "EI", "a[1]", "a[2]"} <= shared
+    assert all(plant[n] == controller[n] for n in shared), case
+    J_h, law = float(case[2]), case.split("_", 1)[1]
+    assert plant["J_h"] == J_h and plant["model"] == engines.PAPER_MODEL
+    assert controller["law"] == engines.LAWS[law] and "law" not in plant
+
+
+def test_a_payload_edited_in_a_case_reaches_plant_and_controller(ssp, tmp_path):
+    """A payload edited in both sets of a case is the plant's and the controller's design's
+    payload, and the loop then moves differently, in ecos and in fmpy alike."""
     edited = tmp_path / "edited.ssp"
-    case = engines.case_name(2.0, "computed_torque")
+    case = engines.DEFAULT_CASE
     with zipfile.ZipFile(ssp) as source, zipfile.ZipFile(edited, "w") as target:
         for item in source.infolist():
             data = source.read(item.filename)
-            if item.filename == f"resources/{case}.ssv":
+            if item.filename.startswith(f"resources/{case}_"):
                 old = b'name="m_payload"><ssv:Real value="0.1"/>'
                 assert old in data
                 data = data.replace(old, b'name="m_payload"><ssv:Real value="0.3"/>')
@@ -241,11 +279,29 @@ def test_a_value_changed_once_reaches_plant_and_controller(ssp, tmp_path):
     sim.init(parameter_set=case)
     assert sim.get_real("plant::m_payload") == sim.get_real("controller::m_payload") == 0.3
     sim.terminate()
-    # and the loop moves differently from the unedited one, in ecos and in fmpy alike.
     stop = 1.0
     runs = [engines.ecos_ssp(path, case, 1e-3, stop) for path in (ssp, edited)]
     assert difference(runs[1], runs[0]) > 1e-3
     assert difference(engines.fmpy_ssp(edited, case, 1e-3, stop), runs[1]) <= SCHEME
+
+
+def test_omsimulator_refuses_an_ssd_without_its_annotation(ssp, tmp_path):
+    """Why the SSD carries OMSimulator's annotation: without it the import fails."""
+    if OMSIMULATOR_MISSING:
+        pytest.skip(OMSIMULATOR_MISSING)
+    stripped = tmp_path / "stripped.ssp"
+    with zipfile.ZipFile(ssp) as source, zipfile.ZipFile(stripped, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "SystemStructure.ssd":
+                start, end = data.index(b"    <ssd:Annotations>"), data.index(b"  </ssd:System>")
+                data = data[:start] + data[end:]
+            target.writestr(item, data)
+    script = (f"import sys; sys.path.insert(0, {str(pathlib.Path(__file__).parent)!r}); import engines\n"
+              f"print('IMPORTED', engines._Oms().import_ssp({str(stripped)!r}))")
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert run.returncode != 0 and "IMPORTED" not in run.stdout, run.stdout[-2000:]
+    assert "NewSystem" in run.stdout + run.stderr, (run.stdout + run.stderr)[-2000:]
 
 
 @pytest.mark.parametrize("model", [1, 2], ids=["paper", "full"])
@@ -261,3 +317,82 @@ def test_the_plants_option_is_selected_in_libcosim_and_ecos(plant, model):
         assert difference(run, engines.reference_plant(plant, torque, grid, parameters)) <= SCHEME, name
         other = engines.reference_plant(plant, torque, grid, {"model": 3 - model})
         assert difference(run, other) > 1e-6, name
+
+
+# ---------------------------------------------------------------------- OMSimulator and PyFMI
+def test_omsimulator_runs_each_loop_from_the_fmus_and_from_the_ssp_variant(loop, ssp):
+    """Both runs are in the Gauss-Seidel checks above; here: each ran to the end, and the SSP's
+    variant brought its own step (the org.openmodelica annotation) and its case's parameters."""
+    if OMSIMULATOR_MISSING:
+        pytest.skip(OMSIMULATOR_MISSING)
+    step = next(s for J_h, law, s in LOOPS if (J_h, law) == (loop["J_h"], loop["law"]))
+    assert loop["runs"]["omsimulator_ssp"]["step"] == step
+    for name in ("omsimulator", "omsimulator_ssp"):
+        assert loop["runs"][name]["reached"] == STOP, name
+
+
+def test_pyfmi_master_runs_each_loop(loop):
+    """PyFMI's Master is in the Jacobi checks above (its linear correction off)."""
+    if PYFMI_MISSING:
+        pytest.skip(PYFMI_MISSING)
+    assert "pyfmi_master" in loop["runs"]
+
+
+def test_the_slow_variant_in_omsimulator(ssp, plant, controller, tmp_path):
+    """The J_h = 0 composite variant at its 2 us step, over its first 0.05 s (OMSimulator's
+    steps cost 0.1 ms each): the variant's step and parameters reach OMSimulator, which then
+    equals the study's Gauss-Seidel container."""
+    if OMSIMULATOR_MISSING:
+        pytest.skip(OMSIMULATOR_MISSING)
+    stop, case = 0.05, engines.case_name(0.0, "composite")
+    run = engines.omsimulator_ssp(ssp, case, stop, tmp_path)
+    assert run["step"] == 2e-6 and run["reached"] == stop
+    study = engines.fmpy_container(plant, controller, 0.0, "composite", 2e-6, stop, tmp_path)
+    assert difference(run, study) <= SCHEME
+    # A loop that kept the default case (J_h = 2) would be far from it.
+    other = engines.fmpy_container(plant, controller, 2.0, "composite", 2e-6, stop, tmp_path)
+    assert difference(run, other) > 1e-3
+
+
+ME_LOOPS = [(2.0, "computed_torque"), (2.0, "composite")]
+
+
+@pytest.mark.parametrize("J_h, law", ME_LOOPS, ids=[f"Jh{j:g}-{law}" for j, law in ME_LOOPS])
+def test_omsimulator_model_exchange_loop(J_h, law, plant, controller, tmp_path):
+    """Both Model Exchange FMUs in one strongly coupled system, integrated by CVODE: the loop is
+    continuous (no sampling delay), so it lies within the study's 2.5 % of the sampled loops
+    and within the paper's 5 %."""
+    if OMSIMULATOR_MISSING:
+        pytest.skip(OMSIMULATOR_MISSING)
+    parameters = {engines.PLANT: {"J_h": J_h, "model": engines.PAPER_MODEL},
+                  engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law]}}
+    run = engines.omsimulator(plant, controller, parameters, 1e-3, STOP, tmp_path, kind="me")
+    assert run["reached"] == STOP
+    study = numbers(engines.fmpy_container(plant, controller, J_h, law, 1e-3, STOP, tmp_path))
+    paper = paper_study.PAPER[(J_h, law)]
+    for quantity, value in numbers(run).items():
+        assert abs(value / study[quantity] - 1) <= JACOBI_VS_STUDY, (quantity, value, study[quantity])
+        if (J_h, law, quantity) != (2.0, "computed_torque", "delta2_peak"):
+            assert abs(value / paper[quantity] - 1) <= paper_study.TOLERANCE, (quantity, value)
+
+
+# Model Exchange of the plant alone: a constant torque, since neither engine restarts its CVODE
+# at a jump of an input set from outside (measured: OMSimulator's momentum is then 1e-4 off).
+ME_TORQUE = 1.0
+# Against the co-simulation FMU's own integrator (tolerance 1e-6): measured 1.9e-5 (PyFMI).
+ME_VS_CS = 1e-4
+
+
+@pytest.mark.parametrize("engine", ["omsimulator", "pyfmi"])
+def test_the_plant_as_model_exchange(engine, plant, tmp_path):
+    missing = OMSIMULATOR_MISSING if engine == "omsimulator" else PYFMI_MISSING
+    if missing:
+        pytest.skip(missing)
+    constant = lambda t: ME_TORQUE  # noqa: E731
+    if engine == "omsimulator":
+        run = engines.omsimulator_plant(plant, constant, PLANT_STEP, PLANT_STOP, tmp_path, kind="me")
+    else:
+        run = engines.pyfmi_plant(plant, constant, PLANT_STEP, PLANT_STOP, kind="ME")
+    reference = engines.reference_plant(plant, constant, engines.time_grid(PLANT_STOP, PLANT_STEP, "mul"))
+    assert difference(run, reference) <= ME_VS_CS
+    np.testing.assert_allclose(run["angular_momentum"], ME_TORQUE * run["time"], rtol=0, atol=1e-6)
