@@ -744,3 +744,94 @@ def pyfmi_master(plant_fmu, controller_fmu, parameters, step, stop, linear_corre
     options.update({"step_size": step, "result_handling": "memory", "linear_correction": linear_correction})
     res = master.simulate(final_time=stop, options=options)
     return _pyfmi_result(res[plant], RECORDED, stop, step)
+
+
+# ---------------------------------------------------------------- validity breaches, engine by engine
+BREACH_ENGINES = ["libcosim", "ecos", "fmu_mt", "fmpy", "omsimulator", "pyfmi"]
+
+
+def plant_under_constant_torque(engine, plant_fmu, torque, step, stop, work, log_level=None):
+    """The plant alone under a constant `torque` in `engine`, at the engine's default log level
+    (nothing silenced here) or at `log_level` (ecos: its level name; PyFMI: load_fmu's number);
+    returns the time the run reached (stop when it went
+    through) and the lines the engine keeps in a log of its own rather than printing (PyFMI)."""
+    work = pathlib.Path(work)
+    work.mkdir(parents=True, exist_ok=True)
+    n, time = steps(stop, step)
+    kept = []
+    reached = 0.0
+    if engine == "libcosim":
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimSlave import CosimLocalSlave
+        execution = CosimExecution.from_step_size(int(round(step * 1e9)))
+        p = execution.add_local_slave(CosimLocalSlave(fmu_path=str(plant_fmu), instance_name=PLANT))
+        ref = {v.name.decode(): v.reference for v in execution.slave_variables(p)}["torque"]
+        assert execution.real_initial_value(p, ref, torque)
+        for k in range(n):
+            if not execution.step():
+                break
+            reached = time[k]
+    elif engine == "ecos":
+        from ecospy.EcosSimulation import EcosSimulation
+        from ecospy.EcosSimulationStructure import EcosSimulationStructure
+        from ecospy.lib import EcosLib
+        if log_level is not None:
+            EcosLib.set_log_level(log_level)
+        structure = EcosSimulationStructure()
+        structure.add_model(PLANT, str(plant_fmu))
+        structure.add_parameter_set("torque", {f"{PLANT}::torque": torque})
+        sim = EcosSimulation(structure=structure, step_size=step)
+        sim.init(parameter_set="torque")
+        for k in range(n):
+            t = sim.step()
+            if not t or abs(t - time[k]) > 1e-9:
+                break
+            reached = time[k]
+        sim.terminate()
+    elif engine in ("fmpy", "fmu_mt"):
+        fmu = plant_fmu
+        if engine == "fmu_mt":
+            shutil.copy(plant_fmu, work / "FlexibleArm.fmu")
+            node = _fmu_mt_node("plant.fmu", step, False)
+            node.add_fmu("FlexibleArm.fmu")
+            node.add_input("torque", "FlexibleArm.fmu", "torque")
+            node.add_output("FlexibleArm.fmu", "theta", "theta")
+            node.make_fmu(work)
+            fmu = work / "plant.fmu"
+        try:
+            r = fmpy.simulate_fmu(str(fmu), start_values={"torque": torque}, stop_time=stop, step_size=step,
+                                  output_interval=step, output=["theta"])
+            reached = float(r["time"][-1])
+        except Exception as e:  # fmpy raises on a refused step
+            print(f"{engine}: {type(e).__name__}: {e}")
+    elif engine == "omsimulator":
+        reached = omsimulator_plant(plant_fmu, lambda t: torque, step, stop, work, names=["theta"])["reached"]
+    elif engine == "pyfmi":
+        from pyfmi import load_fmu
+        levels = {} if log_level is None else {"log_level": int(log_level)}
+        model = load_fmu(str(plant_fmu), kind="CS", log_file_name=str(work / "pyfmi-log.txt"), **levels)
+        model.set("torque", torque)
+        options = model.simulate_options()
+        options.update({"ncp": n, "result_handling": "memory", "silent_mode": True})
+        try:
+            res = model.simulate(final_time=stop, options=options)
+            reached = float(res["time"][-1])
+        except Exception as e:  # PyFMI raises on a refused step
+            print(f"pyfmi: {type(e).__name__}: {e}")
+            reached = float(model.time)
+        kept = [str(line) for line in model.get_log()]
+    else:
+        raise ValueError(f"no engine {engine!r}")
+    return reached, kept
+
+
+if __name__ == "__main__":
+    # python engines.py ENGINE PLANT_FMU TORQUE STEP STOP WORK [LOG_LEVEL]: the run above in a
+    # process of its own, so that a test sees what the engine prints.
+    import sys
+    engine, fmu, torque, step, stop, work = sys.argv[1:7]
+    level = sys.argv[7] if len(sys.argv) > 7 else None
+    reached, kept = plant_under_constant_torque(engine, fmu, float(torque), float(step), float(stop), work, level)
+    for line in kept:
+        print("KEPT", line)
+    print("REACHED", reached, flush=True)

@@ -396,3 +396,63 @@ def test_the_plant_as_model_exchange(engine, plant, tmp_path):
     reference = engines.reference_plant(plant, constant, engines.time_grid(PLANT_STOP, PLANT_STEP, "mul"))
     assert difference(run, reference) <= ME_VS_CS
     np.testing.assert_allclose(run["angular_momentum"], ME_TORQUE * run["time"], rtol=0, atol=1e-6)
+
+
+# ------------------------------------------------------------------------- validity breaches
+# A soft breach (a validity warning) is logged through the FMI logger with status fmi2Warning
+# while the call returns fmi2OK, so every engine goes on; a hard one ends the step with
+# fmi2Discard naming it, and every engine stops. The plant alone: under 8 N m the hub-speed
+# warning comes at t = 5.921 s; under 1e6 N m the tip passes the hard deflection limit.
+SOFT = {"torque": 8.0, "stop": 7.0, "message": "the hub speed |theta_dot|"}
+HARD = {"torque": 1e6, "stop": 1.0, "messages": ("tip_deflection_limit", "is not finite")}
+# Two engines keep an FMU's fmi2Warning message only above their default log level: ecos logs
+# every FMU message at its debug level; PyFMI's default log_level 2 keeps errors only, 3 warnings.
+RAISED_LOG_LEVEL = {"ecos": "debug", "pyfmi": "3"}
+MISSING = {"omsimulator": OMSIMULATOR_MISSING, "pyfmi": PYFMI_MISSING}
+
+
+def _graded_validity(plant):
+    import fmpy
+    names = {v.name for v in fmpy.read_model_description(plant).modelVariables}
+    return "tip_deflection_limit" in names
+
+
+def breach_run(engine, plant, scenario, work, log_level=None):
+    """`engine` running the plant alone under the scenario's torque, in a process of its own
+    (what it prints at the chosen log level is its output): (time reached, output)."""
+    if MISSING.get(engine):
+        pytest.skip(MISSING[engine])
+    args = [sys.executable, str(pathlib.Path(engines.__file__)), engine, plant, repr(scenario["torque"]), "1e-3",
+            repr(scenario["stop"]), str(work)] + ([log_level] if log_level else [])
+    run = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    output = run.stdout + run.stderr
+    reached = [line for line in run.stdout.splitlines() if line.startswith("REACHED")]
+    assert run.returncode == 0 and reached, output[-3000:]
+    return float(reached[-1].split()[1]), output
+
+
+def graded(request, needed=True):
+    """The breach tests need the plant's graded validity (soft breaches returned as fmi2OK, a
+    hard deflection limit) where `needed`: an FMU without it is expected to fail them there
+    (a returned fmi2Warning stops OMSimulator and PyFMI; without a hard limit all run on)."""
+    plant = request.getfixturevalue("plant")
+    if needed and not _graded_validity(plant):
+        request.applymarker(pytest.mark.xfail(strict=True, reason="this FlexibleArm.fmu has no graded validity "
+                                                                   "(no tip_deflection_limit)"))
+    return plant
+
+
+@pytest.mark.parametrize("engine", engines.BREACH_ENGINES)
+def test_every_engine_runs_through_a_soft_breach_and_shows_it(engine, request, tmp_path):
+    plant = graded(request, needed=engine in ("omsimulator", "pyfmi"))
+    reached, output = breach_run(engine, plant, SOFT, tmp_path, RAISED_LOG_LEVEL.get(engine))
+    assert SOFT["message"] in output, output[-3000:]
+    assert reached == pytest.approx(SOFT["stop"]), (engine, "stopped at", reached)
+
+
+@pytest.mark.parametrize("engine", engines.BREACH_ENGINES)
+def test_every_engine_stops_at_a_hard_breach_and_names_it(engine, request, tmp_path):
+    plant = graded(request)
+    reached, output = breach_run(engine, plant, HARD, tmp_path, RAISED_LOG_LEVEL.get(engine))
+    assert any(m in output for m in HARD["messages"]), output[-3000:]
+    assert reached < HARD["stop"] - 1e-9, (engine, "ran on to", reached)
