@@ -15,16 +15,45 @@ if ! cat "$root/tests/requirements.txt" "$root/tests/requirements.lock" | cmp -s
   cat "$root/tests/requirements.txt" "$root/tests/requirements.lock" > "$stamp"
 fi
 # Debian packages (CI runs as root on a fresh machine): ecospy (tests/requirements.txt) loads
-# libtbb12; the report test renders the pages in headless Chromium.
+# libtbb12; the report test renders the pages in headless Chromium; OMSimulator's build needs
+# libxerces-c3.2; PyFMI's Assimulo loads SUNDIALS, LAPACK and OpenBLAS.
 missing=()
-ldconfig -p | grep 'libtbb\.so\.12' >/dev/null || missing+=(libtbb12)
+lib() { ldconfig -p | grep -q "$1" || missing+=("$2"); }
+lib 'libtbb\.so\.12' libtbb12
 command -v chromium >/dev/null || missing+=(chromium)
 command -v chromedriver >/dev/null || missing+=(chromium-driver)
+engines="$root/../shared/engines"
+if [ -d "$engines/omsimulator" ]; then
+  lib 'libxerces-c-3\.2\.so' libxerces-c3.2
+fi
+if [ -d "$engines/pyfmi" ]; then
+  lib 'libsundials_cvodes\.so\.6' libsundials-cvodes6
+  lib 'libsundials_idas\.so\.5' libsundials-idas5
+  lib 'libsundials_kinsol\.so\.6' libsundials-kinsol6
+  lib 'libgfortran\.so\.5' libgfortran5
+  lib 'liblapack\.so\.3' liblapack3
+  lib 'libopenblas\.so\.0' libopenblas0-pthread
+fi
 if [ ${#missing[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
   else
     echo "scripts/env.sh: missing Debian packages ${missing[*]}: install them with apt-get" >&2
+  fi
+fi
+# PyFMI and Assimulo have no wheel in the registry for this Python: their wheels (CPython 3.11,
+# built against numpy 2.4, docs/engines.md) go into .venv when the engines folder has them and
+# .venv is CPython 3.11; --no-deps keeps the pinned numpy and scipy they run with.
+wheels=$(ls "$engines"/pyfmi/wheels/*.whl 2>/dev/null || true)
+if [ -n "$wheels" ]; then
+  tag=$("$venv/bin/python" -c 'import sys; print("cp%d%d" % sys.version_info[:2])')
+  want=$(for w in $wheels; do basename "$w"; done)
+  if [ "$tag" != cp311 ]; then
+    echo "scripts/env.sh: .venv is $tag, the PyFMI wheels are cp311: the PyFMI tests will skip" >&2
+  elif [ "$want" != "$(cat "$venv/.pyfmi" 2>/dev/null)" ]; then
+    # shellcheck disable=SC2086
+    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall $wheels
+    echo "$want" > "$venv/.pyfmi"
   fi
 fi
