@@ -15,7 +15,12 @@ known to fall short of the SSP, the work-around is here and says so:
   premise (the row labelled 0 is the rest state) instead of assuming it.
 - the FMU Manipulation Toolbox reads only components and connections from an SSP: `fmu_mt_ssp`
   adds the outputs and the chosen set's parameter values as the container's start values.
+- ecos reads only SystemStructure.ssd: `ecos_ssp` runs a variant from the archive unpacked with
+  the variant's SSD in its place.
+- OMSimulator's Python package has no binding of oms_importFile or oms_activateVariant: `_Oms`
+  calls its C library through ctypes, as that package does.
 """
+import os
 import pathlib
 import shutil
 import tempfile
@@ -504,16 +509,19 @@ def reference_plant(plant_fmu, torque, times, parameters=None):
 
 
 # ---------------------------------------------------------------------------------- engine builds
-# OMSimulator and PyFMI have no installable registry package; CI and developers keep builds of
-# both beside the repository (docs/engines.md says how to get them).
-ENGINES = pathlib.Path(__file__).resolve().parents[3] / "shared" / "engines"
+# OMSimulator and PyFMI have no installable registry package: their builds live in an engines
+# folder, FLEXARM_ENGINES, by default shared/engines beside the repository's folder (where CI
+# keeps them; docs/engines.md says how to get them). scripts/env.sh reads the same variable.
+ENGINES = pathlib.Path(os.environ.get("FLEXARM_ENGINES")
+                       or pathlib.Path(__file__).resolve().parents[3] / "shared" / "engines")
 OMSIMULATOR = ENGINES / "omsimulator"
 
 
 def omsimulator_missing():
     """Why OMSimulator cannot run here, or None."""
     library = OMSIMULATOR / "lib" / "x86_64-linux-gnu" / "libOMSimulator.so"
-    return None if library.exists() else f"no OMSimulator build at {OMSIMULATOR} (docs/engines.md: OMSimulator)"
+    return None if library.exists() else ("no OMSimulator build in the engines folder (FLEXARM_ENGINES; "
+                                          "docs/engines.md: getting OMSimulator and PyFMI)")
 
 
 def pyfmi_missing():
@@ -522,7 +530,7 @@ def pyfmi_missing():
         import pyfmi  # noqa: F401
         import assimulo  # noqa: F401
     except ImportError as e:
-        return f"PyFMI or Assimulo is not installed ({e}; docs/engines.md: PyFMI)"
+        return f"PyFMI or Assimulo is not installed ({e}; docs/engines.md: getting OMSimulator and PyFMI)"
     return None
 
 

@@ -1,6 +1,7 @@
 """Prints the table of docs/engines.md: the paper's numbers of every case in every engine, and each
 run's largest difference from the Jacobi master of engines.py on its time grid (Jacobi engines)
-or from the study's fmpy container (Gauss-Seidel ones).
+or from the study's fmpy container (Gauss-Seidel ones, and OMSimulator's continuous Model
+Exchange loop).
 
     .venv/bin/python tests/python/engines_report.py [FMU_DIR]     (default: fmus)
 """
@@ -25,6 +26,7 @@ def main(fmus):
     cases = [(J_h, law, step, matrix.STOP) for J_h, law, step in matrix.LOOPS] + [(0.0, "composite", 2e-6, 1.2)]
     for J_h, law, step, stop in cases:
         case = engines.case_name(J_h, law)
+        (work / case).mkdir(parents=True, exist_ok=True)
         parameters = {engines.PLANT: {"J_h": J_h, "model": engines.PAPER_MODEL},
                       engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law], "model": engines.PAPER_MODEL}}
         runners = {"libcosim_ssp": lambda: engines.libcosim_ssp(ssp, case, step, stop, work / case),
@@ -40,12 +42,21 @@ def main(fmus):
                 "fmu_mt_sequential": lambda: engines.fmu_mt(plant, controller, parameters, step, stop, work / case,
                                                             True),
             }
+            if not matrix.OMSIMULATOR_MISSING:
+                runners["omsimulator"] = lambda: engines.omsimulator(plant, controller, parameters, step, stop,
+                                                                     work / case)
+                runners["omsimulator_ssp"] = lambda: engines.omsimulator_ssp(ssp, case, stop, work / case)
+                if J_h == 2.0:
+                    runners["omsimulator_me"] = lambda: engines.omsimulator(plant, controller, parameters, step, stop,
+                                                                            work / case, kind="me")
+            if not matrix.PYFMI_MISSING:
+                runners["pyfmi_master"] = lambda: engines.pyfmi_master(plant, controller, parameters, step, stop)
         references = {}
         for name, run in runners.items():
             start = time.perf_counter()
             result = run()
             wall = time.perf_counter() - start
-            if name in matrix.GAUSS_SEIDEL:
+            if name in matrix.GAUSS_SEIDEL or name == "omsimulator_me":
                 reference = references.get("gs")
             else:
                 grid = matrix.GRID.get(name, "sum")

@@ -1,14 +1,16 @@
 """The engine matrix (docs/engines.md): the closed loop and the plant alone in libcosim, ecos, the
-FMU Manipulation Toolbox's container (run by fmpy) and fmpy, from the shipped FMUs and from
-fmus/FlexibleArmSystem.ssp.
+FMU Manipulation Toolbox's container (run by fmpy), fmpy, OMSimulator and PyFMI, from the
+shipped FMUs and from fmus/FlexibleArmSystem.ssp and its variants; each engine through a soft
+validity breach and stopped by a hard one.
 
 What each run is held to, none of it taken from the run itself:
 - within a master scheme, the other engines: the Jacobi masters (libcosim, ecos, fmpy's
-  simulate_ssp, the toolbox's parallel container) agree with a Jacobi master written here from
+  simulate_ssp, the toolbox's parallel container, PyFMI's Master) agree with a Jacobi master written here from
   FMI 2.0 alone (engines.reference_jacobi) on the same time grid to 1e-12, and with each other
   to 1e-10 (libcosim counts time in integer nanoseconds: its steps differ from h by up to one
   rounding of t, which moves the barely damped second mode by up to 4e-11 of its peak); the
-  Gauss-Seidel ones (the study's fmpy container, the toolbox's sequential container) agree to 1e-12;
+  Gauss-Seidel ones (the study's fmpy container, the toolbox's sequential container,
+  OMSimulator's weakly coupled system) agree to 1e-12;
 - the study's numbers (its own fmpy container run, flexarm.closed_loop) and the paper's.
 """
 import math
