@@ -22,7 +22,9 @@ lib() { ldconfig -p | grep -q "$1" || missing+=("$2"); }
 lib 'libtbb\.so\.12' libtbb12
 command -v chromium >/dev/null || missing+=(chromium)
 command -v chromedriver >/dev/null || missing+=(chromium-driver)
-engines="$root/../shared/engines"
+# OMSimulator's and PyFMI's builds (docs/engines.md): FLEXARM_ENGINES, by default shared/engines
+# beside the repository's folder.
+engines="${FLEXARM_ENGINES:-$root/../shared/engines}"
 if [ -d "$engines/omsimulator" ]; then
   lib 'libxerces-c-3\.2\.so' libxerces-c3.2
 fi
