@@ -45,13 +45,13 @@ fn set_attr(block: &str, key: &str, value: &str) -> String {
 
 /// Dependencies the one-mode arm loses, physics the template's structure cannot show: with one
 /// mode the full model's stiffness and mass at rest equal the paper's (no mode couples to
-/// another), so the frequencies do not depend on `model`; and the fast subsystem, scaled by the
-/// only (so the softest) mode's stiffness, leaves the rate gain independent of `EI`. (model,
-/// unknown's family, known.)
+/// another), so the frequencies do not depend on `model`; and the fast subsystem is then one
+/// damped oscillator, whose LQR position gain (sqrt(1 + q/r) - 1 in its own scaling) does not
+/// depend on the damping. (model, unknown's name or family, known.)
 const ONE_MODE_INDEPENDENT: [(&str, &str, &str); 3] = [
     ("FlexibleArm", "omega_clamped[#]", "model"),
     ("FlexibleArm", "omega_free[#]", "model"),
-    ("ArmController", "k_vf[#]", "EI"),
+    ("ArmController", "k_pf[#]", "zeta[1]"),
 ];
 
 /// Start values of the mode eigenvalues a[j]: the paper's 1.42 and 4.11, then the further roots
@@ -246,8 +246,11 @@ pub fn expand(model: &str, template: &str, n: usize) -> String {
                     if n == 1 {
                         for (m, f, known) in ONE_MODE_INDEPENDENT {
                             let k = blocks.iter().position(|b| attr(b, "name") == Some(known));
-                            if m == model && keys[ui].as_ref().is_some_and(|(g, _)| g == f) {
-                                new.remove(&new_index(k.expect("a known of the table") + 1, 0));
+                            let unknown = keys[ui]
+                                .as_ref()
+                                .map_or(attr(blocks[ui], "name"), |(g, _)| Some(g));
+                            if m == model && unknown == Some(f) {
+                                new.remove(&new_index(k.expect("a known of the table") + 1, 1));
                             }
                         }
                     }

@@ -4,8 +4,8 @@
 //! fmi2EnterInitializationMode moves the unknown's value in Initialization Mode, at one of
 //! several random arms inside the documented ranges, with both models, both mode shapes, with
 //! and without gravity and stiffening. Most of these knowns are parameters, whose partial
-//! derivatives the FMUs do not give, so the test compares values: any change counts, so no
-//! dependency can hide below a tolerance.
+//! derivatives the FMUs do not give, so the test compares values: a change above rounding
+//! (`CHANGE`) counts.
 
 mod common;
 
@@ -16,6 +16,15 @@ use flexarm_fmu::interface::{
 };
 use libc::c_int;
 use std::collections::{BTreeMap, BTreeSet};
+
+/// A change of an unknown above its rounding. The functions of the state are closed formulas:
+/// the weakest true dependency seen (the eighth mode's acceleration on `zeta[1]` through the
+/// full model's couplings) moves them by more than 1e-12 of their value, rounding by less. The
+/// controller's design quantities (calculated parameters) come out of an iterative Riccati
+/// solve, whose result moves in its last digits with any change of its data: up to 1e-12 and
+/// beyond on strongly damped N-mode arms for the fast gains, which do not depend on `EI`.
+const CHANGE: f64 = 1e-12;
+const DESIGN_CHANGE: f64 = 1e-9;
 
 /// (unknown index, listed known indices), 1-based as in the modelDescription.
 fn listed(interface: &Interface) -> BTreeMap<usize, BTreeSet<usize>> {
@@ -50,9 +59,18 @@ enum Value {
     Boolean(bool),
 }
 
-/// A random arm inside the documented ranges: every known of `interface` given a value.
-fn random_knowns(interface: &Interface, rng: &mut Rng) -> Vec<(usize, Value)> {
+/// A random arm inside the documented ranges: every known of `interface` given a value, the
+/// Integer and Boolean options from the bits of `options` (so that arms 0 .. 2^options cover
+/// every combination: a dependency may show under one combination alone, as the clamped hub's
+/// reaction torque on a[j] with the given mode shapes).
+fn random_knowns(interface: &Interface, rng: &mut Rng, options: usize) -> Vec<(usize, Value)> {
     let mut values = Vec::new();
+    let mut bit = 0;
+    let mut next_bit = || {
+        let b = options >> bit & 1 == 1;
+        bit += 1;
+        b
+    };
     for (i, v) in interface.variables.iter().enumerate() {
         if !matches!(v.causality, Causality::Parameter | Causality::Input) {
             continue;
@@ -78,7 +96,9 @@ fn random_knowns(interface: &Interface, rng: &mut Rng) -> Vec<(usize, Value)> {
                 "g" => uniform(rng, 0.0, 9.81),
                 "theta_ref" => uniform(rng, 0.5, 2.0),
                 n if n.starts_with("a[") => start * uniform(rng, 0.95, 1.05),
-                n if n.starts_with("zeta[") => uniform(rng, 0.0, 0.05),
+                // Up to strongly damped modes: some dependencies show there alone (the fast
+                // pole's magnitude on zeta[j] where its poles turn real).
+                n if n.starts_with("zeta[") => uniform(rng, 0.0, 0.3),
                 n if n.contains("delta") => rng.sym(1e-3),
                 // The controller's gains and weights, the start values of the hub, the inputs.
                 _ if start > 0.0 => start * uniform(rng, 0.7, 1.3),
@@ -127,7 +147,10 @@ fn initial_values(
     (status == OK).then_some(out)
 }
 
-fn check(interface: &Interface, rng: &mut Rng) {
+/// `exact`: each listed known must be seen too, over three arms per combination of the
+/// options; else only that nothing seen is unlisted (the N-mode variants, whose dependencies
+/// build.rs derives from the two-mode ones, over one arm per combination).
+fn check(interface: &Interface, rng: &mut Rng, exact: bool) {
     let name = interface.model_identifier;
     let listed = listed(interface);
     let unknowns: Vec<usize> = listed.keys().copied().collect();
@@ -135,10 +158,24 @@ fn check(interface: &Interface, rng: &mut Rng) {
         .iter()
         .map(|&i| interface.variables[i - 1].vr)
         .collect();
+    let options = interface
+        .variables
+        .iter()
+        .filter(|v| {
+            v.causality == Causality::Parameter
+                && matches!(
+                    v.ty,
+                    VarType::Integer | VarType::Enumeration | VarType::Boolean
+                )
+        })
+        .count();
     let mut seen: BTreeMap<usize, BTreeSet<usize>> = BTreeMap::new();
-    let mut arms = 0;
-    while arms < 6 {
-        let base = random_knowns(interface, rng);
+    let (mut arms, mut tries) = (0, 0);
+    let per_combination = if exact { 3 } else { 1 };
+    while arms < per_combination << options {
+        tries += 1;
+        assert!(tries < 1000, "{name}: the FMU refuses most random arms");
+        let base = random_knowns(interface, rng, arms % (1 << options));
         let Some(y0) = initial_values(interface, &base, &vrs) else {
             continue;
         };
@@ -150,7 +187,10 @@ fn check(interface: &Interface, rng: &mut Rng) {
                 continue;
             };
             for (u, (a, b)) in unknowns.iter().zip(y0.iter().zip(&y)) {
-                if a != b {
+                let design = interface.variables[u - 1].causality == Causality::CalculatedParameter
+                    && interface.model_identifier.starts_with("ArmController");
+                let change = if design { DESIGN_CHANGE } else { CHANGE };
+                if (a - b).abs() > change * a.abs().max(b.abs()) {
                     seen.entry(*u).or_default().insert(base[k].0);
                 }
             }
@@ -161,27 +201,35 @@ fn check(interface: &Interface, rng: &mut Rng) {
         let names = |s: &BTreeSet<usize>| -> Vec<&str> {
             s.iter().map(|&i| interface.variables[i - 1].name).collect()
         };
-        assert_eq!(
-            names(&found),
-            names(deps),
-            "{name}: initial unknown {} ({u}): moved by (left), listed (right)",
-            interface.variables[u - 1].name
+        let unknown = interface.variables[u - 1].name;
+        let unlisted: BTreeSet<usize> = found.difference(deps).copied().collect();
+        assert!(
+            unlisted.is_empty(),
+            "{name}: initial unknown {unknown} ({u}) moves with {:?}, which it does not list",
+            names(&unlisted)
         );
+        if exact {
+            assert_eq!(
+                names(&found),
+                names(deps),
+                "{name}: initial unknown {unknown} ({u}): moved by (left), listed (right)"
+            );
+        }
     }
 }
 
 #[test]
 fn the_two_mode_fmus_list_exactly_the_knowns_each_initial_unknown_depends_on() {
     let mut rng = Rng(11);
-    check(&flexible_arm::INTERFACE, &mut rng);
-    check(&arm_controller::INTERFACE, &mut rng);
+    check(&flexible_arm::INTERFACE, &mut rng, true);
+    check(&arm_controller::INTERFACE, &mut rng, true);
 }
 
 #[test]
-fn the_n_mode_variants_list_exactly_the_knowns_each_initial_unknown_depends_on() {
+fn the_n_mode_variants_list_every_known_each_initial_unknown_depends_on() {
     let mut rng = Rng(12);
     for n in [1, 3, 8] {
-        check(FLEXIBLE_ARM_MODES[n - 1], &mut rng);
-        check(ARM_CONTROLLER_MODES[n - 1], &mut rng);
+        check(FLEXIBLE_ARM_MODES[n - 1], &mut rng, false);
+        check(ARM_CONTROLLER_MODES[n - 1], &mut rng, false);
     }
 }

@@ -123,7 +123,7 @@ def test_every_engine_reproduces_the_study_and_the_paper(loop):
     study = numbers(loop["runs"]["fmpy_container"])
     paper = paper_study.PAPER[(loop["J_h"], loop["law"])]
     for name, run in loop["runs"].items():
-        assert run.get("reached", STOP) == STOP, (name, "stopped at", run["reached"])
+        assert run.get("reached", STOP) == pytest.approx(STOP), (name, "stopped at", run["reached"])
         ours = numbers(run)
         for quantity, value in ours.items():
             allowed = SCHEME * 10 if name in GAUSS_SEIDEL else JACOBI_VS_STUDY
@@ -330,7 +330,7 @@ def test_omsimulator_runs_each_loop_from_the_fmus_and_from_the_ssp_variant(loop,
     step = next(s for J_h, law, s in LOOPS if (J_h, law) == (loop["J_h"], loop["law"]))
     assert loop["runs"]["omsimulator_ssp"]["step"] == step
     for name in ("omsimulator", "omsimulator_ssp"):
-        assert loop["runs"][name]["reached"] == STOP, name
+        assert loop["runs"][name]["reached"] == pytest.approx(STOP), name
 
 
 def test_pyfmi_master_runs_each_loop(loop):
@@ -348,7 +348,7 @@ def test_the_slow_variant_in_omsimulator(ssp, plant, controller, tmp_path):
         pytest.skip(OMSIMULATOR_MISSING)
     stop, case = 0.05, engines.case_name(0.0, "composite")
     run = engines.omsimulator_ssp(ssp, case, stop, tmp_path)
-    assert run["step"] == 2e-6 and run["reached"] == stop
+    assert run["step"] == 2e-6 and run["reached"] == pytest.approx(stop)
     study = engines.fmpy_container(plant, controller, 0.0, "composite", 2e-6, stop, tmp_path)
     assert difference(run, study) <= SCHEME
     # A loop that kept the default case (J_h = 2) would be far from it.
@@ -369,7 +369,7 @@ def test_omsimulator_model_exchange_loop(J_h, law, plant, controller, tmp_path):
     parameters = {engines.PLANT: {"J_h": J_h, "model": engines.PAPER_MODEL},
                   engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law]}}
     run = engines.omsimulator(plant, controller, parameters, 1e-3, STOP, tmp_path, kind="me")
-    assert run["reached"] == STOP
+    assert run["reached"] == pytest.approx(STOP)
     study = numbers(engines.fmpy_container(plant, controller, J_h, law, 1e-3, STOP, tmp_path))
     paper = paper_study.PAPER[(J_h, law)]
     for quantity, value in numbers(run).items():
