@@ -81,11 +81,9 @@ fn random_knowns(interface: &Interface, rng: &mut Rng, options: usize) -> Vec<(u
         };
         let uniform = |rng: &mut Rng, lo: f64, hi: f64| lo + (hi - lo) * rng.next();
         let value = match v.ty {
-            VarType::Boolean => Value::Boolean(rng.next() < 0.5),
+            VarType::Boolean => Value::Boolean(next_bit()),
             // Every Integer option of both FMUs has the values 1 and 2.
-            VarType::Integer | VarType::Enumeration => {
-                Value::Integer(1 + (rng.next() < 0.5) as c_int)
-            }
+            VarType::Integer | VarType::Enumeration => Value::Integer(1 + next_bit() as c_int),
             _ => Value::Real(match v.name {
                 "J_h" => uniform(rng, 0.3, 3.0),
                 "m_beam" => uniform(rng, 0.1, 0.5),
