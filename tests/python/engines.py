@@ -624,7 +624,8 @@ def _oms_run(oms, model, system, stop, step, each_step=None, names=RECORDED, on_
     except OmsError:
         pass
     finally:
-        oms("oms_terminate", model)
+        # After a refused step an FMU may refuse fmi2Terminate too: the run is over either way.
+        oms.lib.oms_terminate(model.encode())
         oms("oms_delete", model)
     rows = np.array(rows).reshape(len(rows), len(names))
     result = _result(time[:len(rows)], {name: rows[:, i] for i, name in enumerate(names)})
@@ -790,9 +791,13 @@ def plant_under_constant_torque(engine, plant_fmu, torque, step, stop, work, log
         structure.add_parameter_set("torque", {f"{PLANT}::torque": torque})
         sim = EcosSimulation(structure=structure, step_size=step)
         sim.init(parameter_set="torque")
+        # ecos goes on calling fmi2DoStep after a refused step (it does not read the status):
+        # the run has ended where the plant's state stopped moving.
+        theta = sim.get_real(f"{PLANT}::theta")
         for k in range(n):
             t = sim.step()
-            if not t or abs(t - time[k]) > 1e-9:
+            moved, theta = sim.get_real(f"{PLANT}::theta") != theta, sim.get_real(f"{PLANT}::theta")
+            if not t or abs(t - time[k]) > 1e-9 or not moved:
                 break
             reached = time[k]
         sim.terminate()

@@ -407,9 +407,10 @@ def test_the_plant_as_model_exchange(engine, plant, tmp_path):
 # warning comes at t = 5.921 s; under 1e6 N m the tip passes the hard deflection limit.
 SOFT = {"torque": 8.0, "stop": 7.0, "message": "the hub speed |theta_dot|"}
 HARD = {"torque": 1e6, "stop": 1.0, "messages": ("tip_deflection_limit", "is not finite")}
-# Two engines keep an FMU's fmi2Warning message only above their default log level: ecos logs
-# every FMU message at its debug level; PyFMI's default log_level 2 keeps errors only, 3 warnings.
-RAISED_LOG_LEVEL = {"ecos": "debug", "pyfmi": "3"}
+# Two engines keep an FMU's messages only above their default log level: ecos logs every FMU
+# message at its debug level; PyFMI's default log_level 2 keeps errors only, 3 warnings, 4 the
+# message of a refused step (status fmi2Discard).
+RAISED_LOG_LEVEL = {"ecos": "debug", "pyfmi": "4"}
 MISSING = {"omsimulator": OMSIMULATOR_MISSING, "pyfmi": PYFMI_MISSING}
 
 
