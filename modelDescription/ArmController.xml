@@ -155,15 +155,15 @@
       <Unknown index="11" dependencies="2 3 4 5 6 7 8 9 10"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="11" dependencies="2 3 4 5 6 7 8 9 10 14 15 16 17 18 19 20 21 22 23 24 25 26 35 36 37 38 39"/>
-      <Unknown index="27" dependencies="17 18 19 20 21 22 23 25 26 37 38 39"/>
-      <Unknown index="28" dependencies="17 18 19 20 21 22 23 25 26 37 38 39"/>
-      <Unknown index="29" dependencies="17 18 19 20 21 22 23 25 26 37 38 39"/>
-      <Unknown index="30" dependencies="17 18 19 20 21 22 23 25 26 37 38 39"/>
+      <Unknown index="11" dependencies="2 3 4 5 6 7 8 9 10 14 15 16 17 18 19 20 21 22 23 24 25 26 35 36 37 38 39 40"/>
+      <Unknown index="27" dependencies="2 17 18 19 20 21 22 23 24 25 26 35 36 37 38 39 40"/>
+      <Unknown index="28" dependencies="2 17 18 19 20 21 22 23 24 25 26 35 36 37 38 39 40"/>
+      <Unknown index="29" dependencies="2 17 18 19 20 21 22 23 24 25 26 35 36 37 38 39 40"/>
+      <Unknown index="30" dependencies="2 17 18 19 20 21 22 23 24 25 26 35 36 37 38 39 40"/>
       <Unknown index="31" dependencies="20 21 22 23 24 25 39"/>
-      <Unknown index="32" dependencies="20 21 22 23 24 25 26 39"/>
-      <Unknown index="33" dependencies="20 21 22 23 24 25 26 39"/>
-      <Unknown index="34" dependencies="17 18 19 20 21 22 23 24 25 26 37 38 39"/>
+      <Unknown index="32" dependencies="20 21 22 23 24 25 26 39 40"/>
+      <Unknown index="33" dependencies="20 21 22 23 24 25 26 39 40"/>
+      <Unknown index="34" dependencies="2 17 18 19 20 21 22 23 24 25 26 35 36 37 38 39 40"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -367,7 +367,7 @@ def test_omsimulator_model_exchange_loop(J_h, law, plant, controller, tmp_path):
     if OMSIMULATOR_MISSING:
         pytest.skip(OMSIMULATOR_MISSING)
     parameters = {engines.PLANT: {"J_h": J_h, "model": engines.PAPER_MODEL},
-                  engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law]}}
+                  engines.CONTROLLER: {"J_h": J_h, "law": engines.LAWS[law], "model": engines.PAPER_MODEL}}
     run = engines.omsimulator(plant, controller, parameters, 1e-3, STOP, tmp_path, kind="me")
     assert run["reached"] == pytest.approx(STOP)
     study = numbers(engines.fmpy_container(plant, controller, J_h, law, 1e-3, STOP, tmp_path))
