@@ -344,8 +344,10 @@ pub fn emit(model: &str, template: &str, rust_name: &str) -> (String, String, St
             })
             .collect()
     };
+    // FMI 3.0 reads an InitialUnknown without dependencies as depending on every known: kept so
+    // here, since the structural parameter n_modes is a known the FMI 2.0 lists do not name.
     let initial: Vec<(usize, Option<String>)> =
-        d.initial_unknowns.iter().map(|&i| (i, None)).collect();
+        d.initial_unknowns.iter().map(|(i, _)| (*i, None)).collect();
     let outputs = rows(&d.outputs);
     let derivatives = rows(&d.derivatives);
     let unknowns = rows(&initial);
