@@ -1,8 +1,18 @@
-//! Dormand-Prince 5(4) with embedded error control (Hairer, Norsett, Wanner, "Solving ODEs I").
+//! Dormand-Prince 5(4) with embedded error control (Hairer, Norsett, Wanner, "Solving ODEs I"),
+//! and a cheaper embedded pair for calls whose whole span is far below the step the error allows.
 //!
 //! The integrator owns its stage buffers, so `advance` never allocates. It always lands exactly
 //! on the requested end time: the last internal step is shortened to it, and the end time is
 //! assigned, not summed.
+//!
+//! The cheap pair: when the last error estimate let the step grow to `CHEAP_SPANS` times the span
+//! of the call (a co-simulation master exchanging far faster than the dynamics move), the call is
+//! first tried as one step of Kutta's third-order rule with the midpoint rule embedded, 3(2): three
+//! evaluations instead of Dormand-Prince's seven. Its own error estimate, scaled as Dormand-Prince's,
+//! decides: at most 1 and the step is taken, else the call runs Dormand-Prince from the same start
+//! and the next call goes back to the cheap pair only once Dormand-Prince's estimate has grown the
+//! step to the trigger again. First-same-as-last (Bogacki-Shampine's saving) buys nothing here:
+//! every call restarts from f(y0), since the inputs held over the span may have changed.
 
 /// A first-order system y' = f(y); time does not appear (the arm is autonomous over a step,
 /// its torque held).
@@ -114,6 +124,14 @@ const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
 
+/// The cheap pair is tried when the proposed step is at least this many spans of the call: the
+/// largest growth one accepted step allows, reached by Dormand-Prince only with an error estimate
+/// below 1.9e-4 of the tolerance.
+pub const CHEAP_SPANS: f64 = 5.0;
+/// After the cheap pair failed, the proposal is held below the trigger (and at or above the span,
+/// so the next step of a call of the same span is the one Dormand-Prince would take anyway).
+const CHEAP_HOLD_SPANS: f64 = 4.0;
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dopri5 {
     k: [Vec<f64>; 7],
@@ -121,10 +139,17 @@ pub struct Dopri5 {
     y_new: Vec<f64>,
     /// Proposed size of the next internal step; carried across calls (and in FMU state).
     pub h_next: f64,
-    /// Counters since construction, for diagnostics and benchmarks.
+    /// Counters since construction, for diagnostics and benchmarks: Dormand-Prince trial steps
+    /// accepted and rejected, steps of the cheap pair accepted and rejected, and evaluations of
+    /// the right-hand side by both.
     pub accepted: u64,
     pub rejected: u64,
+    pub cheap_accepted: u64,
+    pub cheap_rejected: u64,
     pub evaluations: u64,
+    /// Whether the cheap pair may be tried (on by default; off, Dormand-Prince takes every step,
+    /// the comparison the benchmarks and tests measure it against).
+    pub cheap_pair: bool,
 }
 
 impl Dopri5 {
@@ -138,7 +163,10 @@ impl Dopri5 {
             h_next: 0.0,
             accepted: 0,
             rejected: 0,
+            cheap_accepted: 0,
+            cheap_rejected: 0,
             evaluations: 0,
+            cheap_pair: true,
         }
     }
 
@@ -162,6 +190,24 @@ impl Dopri5 {
         self.evaluations += 1;
         if !all_finite(&self.k[0]) {
             return Err(StepFailure::NonFinite { reached: t });
+        }
+        // The margin: a proposal of exactly CHEAP_SPANS spans must trigger though the next span,
+        // a difference of communication points, differs from this one in its last bits.
+        let tried_cheap = self.cheap_pair && self.h_next >= CHEAP_SPANS * span * (1.0 - 1e-9);
+        if tried_cheap {
+            let err = self.try_cheap_step(sys, y, span, tol);
+            if err <= 1.0 {
+                y.copy_from_slice(&self.y_new);
+                self.cheap_accepted += 1;
+                let grow = if err == 0.0 {
+                    5.0
+                } else {
+                    (0.9 * err.powf(-1.0 / 3.0)).clamp(0.2, 5.0)
+                };
+                self.h_next = span * grow;
+                return Ok(());
+            }
+            self.cheap_rejected += 1;
         }
         let mut steps = 0u64;
         loop {
@@ -191,6 +237,9 @@ impl Dopri5 {
                     } else {
                         proposal
                     };
+                    if tried_cheap {
+                        self.h_next = self.h_next.min(CHEAP_HOLD_SPANS * span);
+                    }
                     return Ok(());
                 }
                 t += h;
@@ -305,6 +354,51 @@ impl Dopri5 {
             let scale = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
             sum += (e / scale) * (e / scale);
             finite &= y_new[i].is_finite() & k7[i].is_finite();
+        }
+        let err = (sum / n as f64).sqrt();
+        if err.is_finite() && finite {
+            err
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+impl Dopri5 {
+    /// One step of size h of Kutta's third-order rule, the midpoint rule embedded, from y (k[0] =
+    /// f(y) already): fills y_new with the third-order solution and returns the scaled RMS
+    /// difference of the two (infinite when anything is not finite). Stages k[1], k[2].
+    fn try_cheap_step<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &S,
+        y: &[f64],
+        h: f64,
+        tol: Tolerance,
+    ) -> f64 {
+        let n = y.len();
+        let [k1, k2, k3, ..] = &mut self.k;
+        let (k1, k2, k3) = (&k1[..n], &mut k2[..n], &mut k3[..n]);
+        let ys = &mut self.y_stage[..n];
+        for ((s, &yi), &a) in ys.iter_mut().zip(y).zip(k1.iter()) {
+            *s = yi + h * (0.5 * a);
+        }
+        sys.rhs(ys, k2);
+        for (((s, &yi), &a), &b) in ys.iter_mut().zip(y).zip(k1.iter()).zip(k2.iter()) {
+            *s = yi + h * (2.0 * b - a);
+        }
+        sys.rhs(ys, k3);
+        self.evaluations += 2;
+        let y_new = &mut self.y_new[..n];
+        let mut sum = 0.0;
+        let mut finite = true;
+        for i in 0..n {
+            let (a, b, c) = (k1[i], k2[i], k3[i]);
+            // Third order: (k1 + 4 k2 + k3) / 6; the midpoint rule: k2.
+            y_new[i] = y[i] + h * ((a + 4.0 * b + c) * (1.0 / 6.0));
+            let e = h * ((a - 2.0 * b + c) * (1.0 / 6.0));
+            let scale = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
+            sum += (e / scale) * (e / scale);
+            finite &= y_new[i].is_finite() & c.is_finite();
         }
         let err = (sum / n as f64).sqrt();
         if err.is_finite() && finite {

@@ -1,7 +1,8 @@
 //! The Co-Simulation stepper: fmi2DoStep integrates the model's continuous equations from the
 //! communication point tc to tc + h with the inputs held, by Dormand-Prince 5(4) with error
-//! control (`integrator`), landing on tc + h exactly. The argument checks and the equations'
-//! adapter are shared with the FMI 3.0 layer (`crate::cosim`).
+//! control (`integrator`; a cheaper 3(2) pair where the span is far below the step the error
+//! allows), landing on tc + h exactly. The argument checks and the equations' adapter are shared
+//! with the FMI 3.0 layer (`crate::cosim`).
 
 use super::instance::{Instance, Status};
 use super::state::{Func, State};
