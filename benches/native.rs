@@ -223,11 +223,18 @@ struct CoreRun {
     evaluations: u64,
     accepted: u64,
     rejected: u64,
+    cheap_accepted: u64,
+    cheap_rejected: u64,
     y_end: [f64; 6],
 }
 
 /// The same sampled loop on the safe core (ArmDynamics + Dopri5 + CompositeDesign), no FMI layer.
 fn core_loop(j_h: f64, law: i32, h: f64, t_end: f64, rtol: f64) -> CoreRun {
+    core_loop_with(j_h, law, h, t_end, rtol, true)
+}
+
+/// `core_loop` with the integrator's cheap pair allowed or not.
+fn core_loop_with(j_h: f64, law: i32, h: f64, t_end: f64, rtol: f64, cheap_pair: bool) -> CoreRun {
     let p = ArmParams {
         j_h,
         ..ArmParams::paper()
@@ -235,6 +242,7 @@ fn core_loop(j_h: f64, law: i32, h: f64, t_end: f64, rtol: f64) -> CoreRun {
     let design = CompositeDesign::new(&ArmMatrices::new(&p), &ControlParams::paper()).unwrap();
     let mut dynamics = ArmDynamics::new(&p, ModelVariant::Paper).unwrap();
     let mut solver = Dopri5::new(6);
+    solver.cheap_pair = cheap_pair;
     let mut y = vec![0.0; 6];
     let tol = Tolerance::from_rtol(rtol);
     let steps = (t_end / h).round() as usize;
@@ -251,8 +259,45 @@ fn core_loop(j_h: f64, law: i32, h: f64, t_end: f64, rtol: f64) -> CoreRun {
         evaluations: solver.evaluations,
         accepted: solver.accepted,
         rejected: solver.rejected,
+        cheap_accepted: solver.cheap_accepted,
+        cheap_rejected: solver.cheap_rejected,
         y_end: [y[0], y[3], y[1], y[2], y[4], y[5]],
     }
+}
+
+/// The closed loop's six FMI calls of each communication step, each timed apart; in the order
+/// of `Loop::step`.
+fn timed_calls(j_h: f64, law: i32, h: f64, steps: usize) -> [Vec<f64>; 6] {
+    let lp = Loop::new(j_h, law, None);
+    let mut samples: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(steps));
+    let mut y = [0.0; 6];
+    let mut torque = 0.0;
+    let (vr_t, vr_p) = (ac::vr::TORQUE, fa::vr::TORQUE);
+    for i in 0..steps {
+        let t = i as f64 * h;
+        let mut s = OK;
+        let t0 = Instant::now();
+        s |= fmi2GetReal(lp.plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr());
+        let t1 = Instant::now();
+        s |= fmi2SetReal(lp.controller.c, CONTROLLER_IN.as_ptr(), 6, y.as_ptr());
+        let t2 = Instant::now();
+        s |= fmi2GetReal(lp.controller.c, &vr_t, 1, &mut torque);
+        let t3 = Instant::now();
+        s |= fmi2SetReal(lp.plant.c, &vr_p, 1, &torque);
+        let t4 = Instant::now();
+        s |= fmi2DoStep(lp.plant.c, t, h, 1);
+        let t5 = Instant::now();
+        s |= fmi2DoStep(lp.controller.c, t, h, 1);
+        let t6 = Instant::now();
+        assert_eq!(s, OK);
+        for (k, (a, b)) in [(t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6)]
+            .into_iter()
+            .enumerate()
+        {
+            samples[k].push((b - a).as_secs_f64());
+        }
+    }
+    samples
 }
 
 /// The continuous closed loop (law evaluated inside the right-hand side): the evaluations an
@@ -322,10 +367,12 @@ fn timer_overhead() -> f64 {
 
 /// Floating-point operations counted in the source (paper variant, 2 modes, state of 6):
 /// one right-hand side: 17 for r, 15 for M0^-1 r; one Dopri5 trial step: 6 evaluations plus
-/// 288 for the stage sums and 114 for the error norm; one communication step adds the restart
-/// evaluation f(y0) (the torque changed) and the controller law (~25).
+/// 288 for the stage sums and 114 for the error norm; one step of the cheap 3(2) pair: 2
+/// evaluations plus 78 for the stage sums and 72 for the error norm; one communication step adds
+/// the restart evaluation f(y0) (the torque changed) and the controller law (~25).
 const FLOPS_RHS: f64 = 32.0;
 const FLOPS_STEP_EXTRA: f64 = 402.0;
+const FLOPS_CHEAP_EXTRA: f64 = 150.0;
 const FLOPS_LAW: f64 = 25.0;
 /// Nominal scalar rate for the floor: 2 flops per cycle at the 2.1 GHz this machine reports.
 const FLOP_RATE: f64 = 2.0 * 2.1e9;
@@ -415,8 +462,14 @@ fn main() {
         return;
     }
     if std::env::args().any(|a| a == "--profile") {
-        // For valgrind --tool=callgrind: the J_h = 0 composite loop alone, 20000 steps.
-        let r = run_loop(0.0, 2, 2e-6, 0.04, None);
+        // For valgrind --tool=callgrind (20000 steps) or perf (`--profile 5` for 5 s): the J_h = 0
+        // composite loop alone.
+        let t_end = std::env::args()
+            .skip_while(|a| a != "--profile")
+            .nth(1)
+            .and_then(|a| a.parse().ok())
+            .unwrap_or(0.04);
+        let r = run_loop(0.0, 2, 2e-6, t_end, None);
         println!("{} steps in {:.4} s", r.steps, r.wall);
         return;
     }
@@ -506,6 +559,7 @@ fn main() {
             continuous_evaluations(j_h, law, horizon, Tolerance::DEFAULT_RTOL);
         let flops = core.evaluations as f64 * FLOPS_RHS
             + (core.accepted + core.rejected) as f64 * FLOPS_STEP_EXTRA
+            + (core.cheap_accepted + core.cheap_rejected) as f64 * FLOPS_CHEAP_EXTRA
             + fmi.steps as f64 * FLOPS_LAW;
         let floor = flops / FLOP_RATE;
         let cont_floor = (cont_evals as f64 * (FLOPS_RHS + FLOPS_LAW)
@@ -513,30 +567,126 @@ fn main() {
             / FLOP_RATE;
         let _ = writeln!(
             report,
-            "  J_h = {j_h}, {:15} h = {h:.0e}: {:8} steps, wall {:9.4} s ({:6.3} us/step, {:.3e} steps/s), step median {:.3} us [p90 {:.3}]; core without FMI {:9.4} s; {} RHS evals ({} accepted, {} rejected internal steps); floor {:.4} s (FMU/floor {:.1}x); continuous loop needs {} evals ({:.4} s, floor {:.5} s); theta(T) = {:.10}, delta_1(T) = {:.6e}",
+            "  J_h = {j_h}, {:15} h = {h:.0e}: {:8} steps, wall {:9.4} s ({:6.3} us/step, {:.3e} steps/s), step median {:.3} us [p90 {:.3}]; core without FMI {:9.4} s; {} RHS evals ({} accepted, {} rejected Dormand-Prince steps, {} accepted, {} rejected cheap-pair steps); floor {:.4} s (FMU/floor {:.1}x); continuous loop needs {} evals ({:.4} s, floor {:.5} s); theta(T) = {:.10}, delta_1(T) = {:.6e}",
             law_name(law), fmi.steps, fmi.wall, fmi.wall / fmi.steps as f64 * 1e6, fmi.steps as f64 / fmi.wall,
-            step_med * 1e6, step_p90 * 1e6, core.wall, core.evaluations, core.accepted, core.rejected, floor, fmi.wall / floor,
+            step_med * 1e6, step_p90 * 1e6, core.wall, core.evaluations, core.accepted, core.rejected, core.cheap_accepted, core.cheap_rejected, floor, fmi.wall / floor,
             cont_evals, cont_wall, cont_floor, fmi.y_end[0], fmi.y_end[2]
         );
         let _ = write!(
             cases_json,
-            "{{\"J_h\": {j_h}, \"law\": \"{}\", \"h\": {}, \"steps\": {}, \"wall\": {}, \"steps_per_s\": {}, \"step_median\": {}, \"step_p90\": {}, \"core_wall\": {}, \"evaluations\": {}, \"accepted\": {}, \"rejected\": {}, \"flops\": {}, \"floor\": {}, \"continuous_evaluations\": {}, \"continuous_wall\": {}, \"continuous_floor\": {}, \"theta_end\": {}, \"delta1_end\": {}}},",
+            "{{\"J_h\": {j_h}, \"law\": \"{}\", \"h\": {}, \"steps\": {}, \"wall\": {}, \"steps_per_s\": {}, \"step_median\": {}, \"step_p90\": {}, \"core_wall\": {}, \"evaluations\": {}, \"accepted\": {}, \"rejected\": {}, \"cheap_accepted\": {}, \"cheap_rejected\": {}, \"flops\": {}, \"floor\": {}, \"continuous_evaluations\": {}, \"continuous_wall\": {}, \"continuous_floor\": {}, \"theta_end\": {}, \"delta1_end\": {}}},",
             law_name(law), f(h), fmi.steps, f(fmi.wall), f(fmi.steps as f64 / fmi.wall), f(step_med), f(step_p90),
-            f(core.wall), core.evaluations, core.accepted, core.rejected, f(flops), f(floor), cont_evals,
+            f(core.wall), core.evaluations, core.accepted, core.rejected, core.cheap_accepted, core.cheap_rejected, f(flops), f(floor), cont_evals,
             f(cont_wall), f(cont_floor), f(fmi.y_end[0]), f(fmi.y_end[2])
         );
         if j_h == 0.0 && law == 2 {
             let full = fmi.wall * 5.0 / horizon;
             targets.push((
-                "J_h = 0 composite, 5 s at 2 us natively < 5 s".into(),
-                full < 5.0,
+                "J_h = 0 composite, 5 s at 2 us natively <= 0.4 s".into(),
+                full <= 0.4,
                 format!("{full:.3} s{}", if quick { " (extrapolated)" } else { "" }),
+            ));
+            let floor_step = floor / fmi.steps as f64;
+            let per_step = fmi.wall / fmi.steps as f64;
+            targets.push((
+                "J_h = 0 composite closed-loop step <= 1.5 x its counted-flops floor".into(),
+                per_step <= 1.5 * floor_step,
+                format!(
+                    "{:.3} us against {:.3} us ({:.2}x; see the account above)",
+                    per_step * 1e6,
+                    floor_step * 1e6,
+                    per_step / floor_step
+                ),
             ));
         }
     }
     cases_json.pop();
     cases_json.push(']');
     json.kv("cases", cases_json);
+
+    // 2b. Tiny steps: the J_h = 0 composite case at 2 us on the core loop, the integrator's cheap
+    // pair allowed (as in the FMU) and not, each against Dormand-Prince alone at rtol = 1e-12.
+    let tiny_h = 2e-6;
+    let reference = core_loop_with(0.0, 2, tiny_h, horizon, 1e-12, false);
+    let _ = writeln!(
+        report,
+        "\ntiny steps, J_h = 0 composite at 2 us, core loop, 0..{horizon} s, error at the end against Dormand-Prince alone at rtol = 1e-12:"
+    );
+    let mut tiny_json = String::from("[");
+    for (name, cheap) in [
+        ("cheap pair allowed", true),
+        ("Dormand-Prince alone", false),
+    ] {
+        let mut walls = Vec::new();
+        let mut run = core_loop_with(0.0, 2, tiny_h, horizon, Tolerance::DEFAULT_RTOL, cheap);
+        walls.push(run.wall);
+        for _ in 0..2 {
+            run = core_loop_with(0.0, 2, tiny_h, horizon, Tolerance::DEFAULT_RTOL, cheap);
+            walls.push(run.wall);
+        }
+        let wall = median(&mut walls);
+        let e_theta = (run.y_end[0] - reference.y_end[0]).abs();
+        let e_delta = (run.y_end[2] - reference.y_end[2]).abs();
+        let _ = writeln!(
+            report,
+            "  {name:21}: {wall:.4} s (median of 3), {} evaluations ({} Dormand-Prince, {} cheap steps), |err theta| {e_theta:.2e}, |err delta_1| {e_delta:.2e}",
+            run.evaluations,
+            run.accepted + run.rejected,
+            run.cheap_accepted + run.cheap_rejected
+        );
+        let _ = write!(
+            tiny_json,
+            "{{\"pair\": \"{name}\", \"horizon\": {}, \"wall\": {}, \"evaluations\": {}, \"err_theta\": {}, \"err_delta1\": {}}},",
+            f(horizon),
+            f(wall),
+            run.evaluations,
+            f(e_theta),
+            f(e_delta)
+        );
+    }
+    tiny_json.pop();
+    tiny_json.push(']');
+    json.kv("tiny_steps", tiny_json);
+
+    // 2c. Where the closed-loop step goes: the J_h = 0 composite case's six FMI calls timed one
+    // by one (timer overhead removed), beside the core loop without the FMI layer.
+    let calls = timed_calls(0.0, 2, tiny_h, if quick { 50_000 } else { 200_000 });
+    let names = [
+        "plant fmi2GetReal(6)",
+        "controller fmi2SetReal(6)",
+        "controller fmi2GetReal(torque)",
+        "plant fmi2SetReal(torque)",
+        "plant fmi2DoStep",
+        "controller fmi2DoStep",
+    ];
+    let core = core_loop(0.0, 2, tiny_h, horizon, Tolerance::DEFAULT_RTOL);
+    let core_step = core.wall / (horizon / tiny_h).round();
+    let _ = writeln!(
+        report,
+        "\nclosed-loop step account, J_h = 0 composite at 2 us (medians per call, timer overhead removed):"
+    );
+    let mut account_json = String::from("[");
+    let mut total = 0.0;
+    for (name, mut samples) in names.iter().zip(calls) {
+        let m = (median(&mut samples) - overhead).max(0.0);
+        total += m;
+        let _ = writeln!(report, "  {name:31} {:7.1} ns", m * 1e9);
+        let _ = write!(
+            account_json,
+            "{{\"call\": \"{name}\", \"median\": {}}},",
+            f(m)
+        );
+    }
+    let _ = writeln!(
+        report,
+        "  sum of the calls {:.1} ns; the same step on the core without the FMI layer (law, Dormand-Prince or the cheap pair, the arm's equations) {:.1} ns",
+        total * 1e9,
+        core_step * 1e9
+    );
+    account_json.pop();
+    account_json.push(']');
+    json.kv("step_account", account_json);
+    json.kv("step_account_core", f(core_step));
     targets.push((
         "closed-loop communication step median <= 1 us (worst of the 4 cases)".into(),
         worst_step_median <= 1e-6,

@@ -179,6 +179,25 @@ impl Dopri5 {
         t1: f64,
         tol: Tolerance,
     ) -> Result<(), StepFailure> {
+        // The two-mode arm's six states get a copy with the length known at compile time: the
+        // same operations in the same order (so the same bits), unrolled.
+        match y.len() {
+            6 => self.advance_n(6, sys, y, t0, t1, tol),
+            n => self.advance_n(n, sys, y, t0, t1, tol),
+        }
+    }
+
+    #[inline(always)]
+    fn advance_n<S: OdeSystem + ?Sized>(
+        &mut self,
+        n: usize,
+        sys: &S,
+        y: &mut [f64],
+        t0: f64,
+        t1: f64,
+        tol: Tolerance,
+    ) -> Result<(), StepFailure> {
+        let y = &mut y[..n];
         let span = t1 - t0;
         let mut h = if self.h_next > 0.0 {
             self.h_next.min(span)
@@ -188,16 +207,16 @@ impl Dopri5 {
         let mut t = t0;
         sys.rhs(y, &mut self.k[0]);
         self.evaluations += 1;
-        if !all_finite(&self.k[0]) {
+        if !all_finite(&self.k[0][..n]) {
             return Err(StepFailure::NonFinite { reached: t });
         }
         // The margin: a proposal of exactly CHEAP_SPANS spans must trigger though the next span,
         // a difference of communication points, differs from this one in its last bits.
         let tried_cheap = self.cheap_pair && self.h_next >= CHEAP_SPANS * span * (1.0 - 1e-9);
         if tried_cheap {
-            let err = self.try_cheap_step(sys, y, span, tol);
+            let err = self.try_cheap_step(n, sys, y, span, tol);
             if err <= 1.0 {
-                y.copy_from_slice(&self.y_new);
+                y.copy_from_slice(&self.y_new[..n]);
                 self.cheap_accepted += 1;
                 let grow = if err == 0.0 {
                     5.0
@@ -218,10 +237,10 @@ impl Dopri5 {
             if last {
                 h = remaining;
             }
-            let err = self.try_step(sys, y, h, tol);
+            let err = self.try_step(n, sys, y, h, tol);
             steps += 1;
             if err <= 1.0 {
-                y.copy_from_slice(&self.y_new);
+                y.copy_from_slice(&self.y_new[..n]);
                 self.k.swap(0, 6); // first same as last
                 self.accepted += 1;
                 let grow = if err == 0.0 {
@@ -272,14 +291,16 @@ impl Dopri5 {
     ///
     /// The stage sums are written out stage by stage (as in Hairer's DOPRI5), each a zip over
     /// equal-length slices so that the loops carry no bounds checks.
+    #[inline(always)]
     fn try_step<S: OdeSystem + ?Sized>(
         &mut self,
+        n: usize,
         sys: &S,
         y: &[f64],
         h: f64,
         tol: Tolerance,
     ) -> f64 {
-        let n = y.len();
+        let y = &y[..n];
         let [k1, k2, k3, k4, k5, k6, k7] = &mut self.k;
         let ys = &mut self.y_stage[..n];
         let (k1, k2, k3, k4, k5, k6) = (
@@ -368,14 +389,16 @@ impl Dopri5 {
     /// One step of size h of Kutta's third-order rule, the midpoint rule embedded, from y (k[0] =
     /// f(y) already): fills y_new with the third-order solution and returns the scaled RMS
     /// difference of the two (infinite when anything is not finite). Stages k[1], k[2].
+    #[inline(always)]
     fn try_cheap_step<S: OdeSystem + ?Sized>(
         &mut self,
+        n: usize,
         sys: &S,
         y: &[f64],
         h: f64,
         tol: Tolerance,
     ) -> f64 {
-        let n = y.len();
+        let y = &y[..n];
         let [k1, k2, k3, ..] = &mut self.k;
         let (k1, k2, k3) = (&k1[..n], &mut k2[..n], &mut k3[..n]);
         let ys = &mut self.y_stage[..n];

@@ -54,6 +54,8 @@ pub struct ArmDynamics {
     pub l: f64,
     /// Hub torque T, held constant by the integrator over a communication step.
     pub torque: f64,
+    /// (theta's bits, sin theta, cos theta) of the last `tip_position`.
+    last_sin_cos: std::cell::Cell<(u64, f64, f64)>,
 }
 
 impl ArmDynamics {
@@ -119,6 +121,7 @@ impl ArmDynamics {
             phi_tip: mats.phi_tip.clone(),
             l: params.l,
             torque: 0.0,
+            last_sin_cos: std::cell::Cell::new((0.0f64.to_bits(), 0.0, 1.0)),
         })
     }
 
@@ -266,8 +269,20 @@ impl ArmDynamics {
     /// Tip position (x, y) in the base frame: rotation theta of the point (L, w(L)).
     pub fn tip_position(&self, y: &[f64]) -> (f64, f64) {
         let w = self.tip_deflection(y);
-        let (s, c) = y[0].sin_cos();
+        let (s, c) = self.sin_cos(y[0]);
         (self.l * c - w * s, self.l * s + w * c)
+    }
+
+    /// sin and cos of theta, the last pair kept: an importer reads tip_x and tip_y of one state
+    /// one after the other, and the pair is most of their cost.
+    fn sin_cos(&self, theta: f64) -> (f64, f64) {
+        let (bits, s, c) = self.last_sin_cos.get();
+        if bits == theta.to_bits() {
+            return (s, c);
+        }
+        let (s, c) = theta.sin_cos();
+        self.last_sin_cos.set((theta.to_bits(), s, c));
+        (s, c)
     }
 }
 
@@ -310,16 +325,20 @@ impl ArmDynamics {
         let (q, qd) = y.split_at(d);
         let delta = &q[1..];
         let theta_dot = qd[0];
-        dy[..d].copy_from_slice(qd);
 
-        // Generalized forces r, written into the acceleration half of dy before solving in place.
-        let (_, acc) = dy.split_at_mut(d);
+        // Everything read from the matrices is read before dy is written: the compiler cannot
+        // tell that dy and the matrices never overlap, and would load them again after a store.
         let mw = &self.mw[..n * n];
         let k = &self.k[..n * n];
         let m0_inv = &self.m0_inv[..d * d];
         let full = self.variant == ModelVariant::Full;
         let g1 = if full {
             2.0 * theta_dot * Self::quad_n(n, mw, delta, &qd[1..])
+        } else {
+            0.0
+        };
+        let s = if full {
+            Self::quad_n(n, mw, delta, delta)
         } else {
             0.0
         };
@@ -365,23 +384,24 @@ impl ArmDynamics {
                 r[0] += 0.5 * self.g * cs * s2;
             }
         }
+        // M0^-1 r, solved on the stack, then written once.
+        let mut u = [0.0f64; MAX_MODES + 1];
+        let u = &mut u[..d];
         for i in 0..d {
             let row = &m0_inv[i * d..(i + 1) * d];
-            acc[i] = row.iter().zip(r.iter()).map(|(m, v)| m * v).sum();
+            u[i] = row.iter().zip(r.iter()).map(|(m, v)| m * v).sum();
         }
-        let s = if full {
-            Self::quad_n(n, mw, delta, delta)
-        } else {
-            0.0
-        };
         if s != 0.0 {
             // (M0 + s e0 e0^T)^-1 r = u - s u_0 / (1 + s c_0) c, with u = M0^-1 r, c = M0^-1 e0.
             let c0 = m0_inv[0];
-            let factor = s * acc[0] / (1.0 + s * c0);
+            let factor = s * u[0] / (1.0 + s * c0);
             for i in 0..d {
-                acc[i] -= factor * m0_inv[i * d];
+                u[i] -= factor * m0_inv[i * d];
             }
         }
+        let (rate, acc) = dy.split_at_mut(d);
+        rate.copy_from_slice(qd);
+        acc.copy_from_slice(u);
     }
 }
 

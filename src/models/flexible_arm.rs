@@ -130,11 +130,6 @@ impl Model for FlexibleArm {
         if vr == vr::TORQUE {
             return Some(self.torque);
         }
-        if let Some((table, j)) = self.calculated(vr) {
-            self.prepare().ok()?;
-            let (a, clamped, free) = self.frequencies.as_ref()?;
-            return [a, clamped, free][table].get(j).copied();
-        }
         if matches!(vr, vr::TIP_VELOCITY | vr::TIP_ACCELERATION) {
             self.prepare().ok()?;
             let d = self.dynamics();
@@ -153,6 +148,13 @@ impl Model for FlexibleArm {
                 ArmOutput::Energy => d.energy(x),
                 ArmOutput::AngularMomentum => d.angular_momentum(x),
             });
+        }
+        // After the outputs: it parses the variable's name, which an output read every step
+        // need not pay for.
+        if let Some((table, j)) = self.calculated(vr) {
+            self.prepare().ok()?;
+            let (a, clamped, free) = self.frequencies.as_ref()?;
+            return [a, clamped, free][table].get(j).copied();
         }
         self.parameter(vr).map(|p| *p)
     }

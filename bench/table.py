@@ -1,0 +1,291 @@
+"""The table a user reads: the FMUs' step costs side by side in one run with the anchors, and with
+another revision built on the spot (`--baseline REV`). Writes bench/out/table.md and table.json
+and prints the table.
+
+Rows, all timed by one C master (bench/master.c) that loads each FMU binary with dlopen, in
+alternating rounds: the plant's fmi2SetReal(torque) + fmi2DoStep + fmi2GetReal(8 outputs) at
+1 ms on both models (J_h = 2, a hub PD torque); the closed loop (both FMUs, every value exchanged)
+for the paper's J_h = 0 composite case at 2 us; the Reference FMU VanDerPol's fmi2DoStep +
+fmi2GetReal built from source with -O3 (the cost of an FMU call that does almost nothing). Beside
+them, from the same `bench/run.sh` run: the native bench (benches/native.rs, the crate linked
+in) and bench/bench.py's SciPy at equal error and fmpy loops, where their outputs are present.
+
+The Reference FMUs' sources: $REFERENCE_FMUS (a checkout or a git directory), else a shallow
+clone of modelica/Reference-FMUs v0.0.39 into target/; without either the anchor is left out
+with a message."""
+import json
+import os
+import pathlib
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+OUT = ROOT / "bench" / "out"
+TARGET = ROOT / "target"
+QUICK = "--quick" in sys.argv
+PLANT_OUTPUTS = ["theta", "theta_dot", "delta[1]", "delta[2]", "delta_dot[1]", "delta_dot[2]", "tip_x", "tip_y"]
+MEASURED = PLANT_OUTPUTS[:6]
+REFERENCE_FMUS_TAG = "v0.0.39"
+
+
+def arg_value(name):
+    if name in sys.argv:
+        i = sys.argv.index(name)
+        if i + 1 < len(sys.argv):
+            return sys.argv[i + 1]
+        sys.exit(f"{name} needs a value")
+    return None
+
+
+def run(cmd, **kw):
+    return subprocess.run(cmd, check=True, text=True, **kw)
+
+
+def cargo_build(workdir, target_dir):
+    """The cdylib and the build script's out dir (the packaged modelDescriptions) of one checkout."""
+    env = dict(os.environ, CARGO_TARGET_DIR=str(target_dir))
+    out = run(["cargo", "build", "--release", "--lib", "--message-format=json"], cwd=workdir, env=env,
+              stdout=subprocess.PIPE).stdout
+    so, out_dir = None, None
+    for line in out.splitlines():
+        msg = json.loads(line)
+        if not msg.get("package_id", "").count("flexarm-fmu") or "packaging" in msg.get("package_id", ""):
+            continue
+        if msg.get("reason") == "build-script-executed":
+            out_dir = pathlib.Path(msg["out_dir"])
+        if msg.get("reason") == "compiler-artifact" and "cdylib" in msg["target"]["kind"]:
+            so = next(pathlib.Path(f) for f in msg["filenames"] if f.endswith(".so"))
+    if so is None or out_dir is None:
+        sys.exit(f"cargo build in {workdir} gave no cdylib or no build-script output")
+    # Copied: a later build of the same target dir must not replace the binary under the master.
+    dest = target_dir / "bench-so"
+    dest.mkdir(parents=True, exist_ok=True)
+    copy = dest / f"{workdir.name}-{so.name}"
+    shutil.copy2(so, copy)
+    return copy, out_dir
+
+
+def description(xml_path):
+    root = ET.parse(xml_path).getroot()
+    vrs = {v.get("name"): int(v.get("valueReference")) for v in root.iter("ScalarVariable")}
+    return root.get("guid"), vrs
+
+
+def baseline_checkout(rev):
+    sha = run(["git", "rev-parse", "--verify", f"{rev}^{{commit}}"], cwd=ROOT, stdout=subprocess.PIPE).stdout.strip()
+    # Outside the repository: a revision without a [workspace] table of its own would take this
+    # one's Cargo.toml for its workspace.
+    path = pathlib.Path(tempfile.gettempdir()) / "flexarm-fmu-baseline" / sha[:12]
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        run(["git", "worktree", "prune"], cwd=ROOT)
+        run(["git", "worktree", "add", "--detach", str(path), sha], cwd=ROOT)
+    return sha, path
+
+
+def reference_fmus_source():
+    src = os.environ.get("REFERENCE_FMUS")
+    dest = TARGET / "reference-fmus"
+    if src:
+        src = pathlib.Path(src)
+        if (src / "VanDerPol").is_dir():
+            return src
+        # A git directory (a mirror without a work tree): export its tree once.
+        if not (dest / "VanDerPol").is_dir():
+            dest.mkdir(parents=True, exist_ok=True)
+            archive = subprocess.run(["git", "--git-dir", str(src), "archive", "HEAD"], check=True,
+                                     stdout=subprocess.PIPE).stdout
+            run(["tar", "-x", "-C", str(dest)], input=archive.decode("latin-1"), encoding="latin-1")
+        return dest
+    if (dest / "VanDerPol").is_dir():
+        return dest
+    try:
+        run(["git", "clone", "--quiet", "--depth", "1", "--branch", REFERENCE_FMUS_TAG,
+             "https://github.com/modelica/Reference-FMUs", str(dest)], stderr=subprocess.PIPE)
+        return dest
+    except subprocess.CalledProcessError as e:
+        print(f"table: the VanDerPol anchor is left out: no $REFERENCE_FMUS and no clone ({e.stderr.strip()})")
+        return None
+
+
+def build_vanderpol(src):
+    build = TARGET / "reference-fmus-build"
+    build.mkdir(parents=True, exist_ok=True)
+    (build / "all.c").write_text('#define FMI_VERSION 2\n#include "fmi2Functions.c"\n#include "model.c"\n'
+                                 '#include "cosimulation.c"\n')
+    so = build / "VanDerPol.so"
+    run(["cc", "-O3", "-shared", "-fPIC", "-DDISABLE_PREFIX", f"-I{src / 'include'}", f"-I{src / 'src'}", f"-I{src / 'VanDerPol'}",
+         "-o", str(so), str(build / "all.c")])
+    guid, vrs = description(src / "VanDerPol" / "FMI2.xml")
+    version = "source"
+    try:
+        git = ["git", "--git-dir", os.environ["REFERENCE_FMUS"]] if os.environ.get("REFERENCE_FMUS") else ["git", "-C", str(src)]
+        version = run(git + ["describe", "--tags", "--always", "HEAD"], stdout=subprocess.PIPE,
+                      stderr=subprocess.DEVNULL).stdout.strip()
+    except (subprocess.CalledProcessError, FileNotFoundError):
+        pass
+    return so, guid, vrs, version
+
+
+def field(pairs):
+    return ",".join(f"{k}:{v}" for k, v in pairs)
+
+
+def plant_case(label, so, guid, vrs, model, h=1e-3, steps=5000):
+    ints = [(vrs["model"], model)] if model is not None else []
+    outs = ",".join(str(vrs[n]) for n in PLANT_OUTPUTS)
+    return (f"kind=plant;label={label};so={so};guid={guid};ints={field(ints)};reals={field([(vrs['J_h'], 2.0)])};"
+            f"input={vrs['torque']};outs={outs};h={h};steps={steps}")
+
+
+def loop_case(label, plant, controller, j_h, law, h, steps, model=1):
+    (pso, pguid, pv), (cso, cguid, cv) = plant, controller
+    return (f"kind=loop;label={label};so={pso};guid={pguid};ints={field([(pv['model'], model)])};"
+            f"reals={field([(pv['J_h'], j_h)])};input={pv['torque']};outs={','.join(str(pv[n]) for n in MEASURED)};"
+            f"cso={cso};cguid={cguid};cints={field([(cv['law'], law)])};creals={field([(cv['J_h'], j_h)])};"
+            f"cins={','.join(str(cv[n]) for n in MEASURED)};ctorque={cv['torque']};h={h};steps={steps}")
+
+
+def main():
+    OUT.mkdir(parents=True, exist_ok=True)
+    master = TARGET / "bench-master"
+    run(["cc", "-O2", "-o", str(master), str(ROOT / "bench" / "master.c"), "-ldl"])
+    revs = [("this tree", ROOT, TARGET)]
+    baseline = arg_value("--baseline")
+    if baseline:
+        sha, path = baseline_checkout(baseline)
+        revs.append((f"{baseline} ({sha[:7]})", path, TARGET / "baseline" / "target"))
+    built = []
+    for name, path, target_dir in revs:
+        print(f"table: building {name} ...", flush=True)
+        so, out_dir = cargo_build(path, target_dir)
+        built.append((name, (so,) + description(out_dir / "FlexibleArm.xml"),
+                      (so,) + description(out_dir / "ArmController.xml")))
+    plant_cases, loop_cases = [], []
+    for name, plant, _ in built:
+        plant_cases.append(plant_case(f"{name}: plant, default model", *plant, model=None))
+        for model in (1, 2):
+            if "model" in plant[2]:
+                plant_cases.append(plant_case(f"{name}: plant, model = {model}", *plant, model=model))
+    src = reference_fmus_source()
+    if src is not None:
+        so, guid, vrs, version = build_vanderpol(src)
+        plant_cases.append(f"kind=plant;label=VanDerPol (Reference FMUs {version}, -O3);so={so};"
+                           f"guid={guid};ints=;reals=;input=-1;outs={vrs['x0']},{vrs['x1']};h=1e-3;steps=5000")
+    t_loop = 0.5 if QUICK else 5.0
+    for name, plant, controller in built:
+        loop_cases.append(loop_case(f"{name}: closed loop J_h = 0 composite, 2 us, model = 1", plant, controller,
+                                    0.0, 2, 2e-6, int(round(t_loop / 2e-6))))
+        loop_cases.append(loop_case(f"{name}: closed loop J_h = 0 composite, 2 us, model = 2", plant, controller,
+                                    0.0, 2, 2e-6, int(round(t_loop / 2e-6)), model=2))
+    rows = []
+    for cases, rounds, reps in ((plant_cases, 3, 1 if QUICK else 5), (loop_cases, 1 if QUICK else 3, 1)):
+        out = run([str(master), str(rounds), str(reps)] + cases, stdout=subprocess.PIPE).stdout
+        rows += [json.loads(line) for line in out.splitlines()]
+    for r in rows:
+        r["median_ns"] = statistics.median(r["ns"])
+        r["best_ns"] = min(r["ns"])
+    write(rows, baseline)
+
+
+def native_rows():
+    """The native bench's figures for the same cases, and bench.py's anchors, where present."""
+    extra = {}
+    p = OUT / "native.json"
+    if p.exists():
+        extra["native"] = json.loads(p.read_text())
+    p = OUT / "results.json"
+    if p.exists():
+        extra["results"] = json.loads(p.read_text())
+    return extra
+
+
+def equal_error(wp_fmu_row, scipy_rows):
+    """The cheapest SciPy run at least as accurate (theta at 5 s) as the FMU's: (tol, wall, err)."""
+    fit = [r for r in scipy_rows if r[2] <= wp_fmu_row[2]]
+    return min(fit, key=lambda r: r[1]) if fit else None
+
+
+def write(rows, baseline):
+    by = {r["label"]: r for r in rows}
+    anchor = next((r for r in rows if r["label"].startswith("VanDerPol")), None)
+    L = ["# Benchmark table", "",
+         "`bash bench/run.sh` (this table alone: `.venv/bin/python bench/table.py`; with another revision "
+         "built on the spot: `--baseline REV`). One run, one machine; medians over alternating rounds.", "",
+         "## Per communication step, one C master loading each FMU binary (bench/master.c)", "",
+         "| case | h | median | best | / VanDerPol |", "|---|---|---|---|---|"]
+    for r in rows:
+        if r["kind"] != "plant":
+            continue
+        ratio = f"{r['median_ns'] / anchor['median_ns']:.1f}x" if anchor else "-"
+        L.append(f"| {r['label']} | {r['h']:g} s | {r['median_ns']:.0f} ns | {r['best_ns']:.0f} ns | {ratio} |")
+    L += ["", "Plant: fmi2SetReal(torque) + fmi2DoStep + fmi2GetReal(8 outputs), J_h = 2, a hub PD torque, 5000 "
+          "steps a run. VanDerPol: fmi2DoStep + fmi2GetReal(2).", ""]
+    cur = [r for r in rows if r["label"].startswith("this tree: plant")]
+    if baseline:
+        base = [r for r in rows if r["kind"] == "plant" and not r["label"].startswith(("this tree", "VanDerPol"))]
+        for c in cur:
+            for b in base:
+                if c["label"].split(": ", 1)[1] == b["label"].split(": ", 1)[1] or (
+                        "default" in c["label"] and "default" in b["label"]):
+                    L.append(f"- {c['label'].split(': ', 1)[1]}: this tree / {baseline} = "
+                             f"{c['median_ns'] / b['median_ns']:.3f}")
+        d = by.get("this tree: plant, default model")
+        for b in base:
+            L.append(f"- this tree's default model / {b['label']}: {d['median_ns'] / b['median_ns']:.3f}")
+        L.append("")
+    L += ["## Closed loop, both FMUs through the C master, every value exchanged each step", "",
+          "| case | steps | median per step | run of 5 s |", "|---|---|---|---|"]
+    for r in rows:
+        if r["kind"] == "loop":
+            L.append(f"| {r['label']} | {r['steps']} | {r['median_ns']:.0f} ns | {r['median_ns'] * 2.5e6 * 1e-9:.3f} s |")
+    extra = native_rows()
+    nat = extra.get("native")
+    if nat:
+        L += ["", "## Native bench (benches/native.rs: the crate linked in, through the exported FMI functions)", "",
+              "| case | h | 5 s run | per step | floor (counted flops) | evaluations | Dormand-Prince / cheap steps |",
+              "|---|---|---|---|---|---|---|"]
+        for c in nat["cases"]:
+            scale = 5.0 / nat["horizon"]
+            L.append(f"| J_h = {c['J_h']:g}, {c['law']} | {c['h']:g} s | {c['wall'] * scale:.4f} s | "
+                     f"{c['wall'] / c['steps'] * 1e9:.0f} ns | {c['floor'] / c['steps'] * 1e9:.0f} ns | "
+                     f"{c['evaluations']} | {c['accepted'] + c['rejected']} / {c.get('cheap_accepted', 0)} |")
+        if "tiny_steps" in nat:
+            L += ["", "Tiny steps (J_h = 0 composite at 2 us, the core loop), the cheap pair against Dormand-Prince "
+                  "alone, error at the end against rtol = 1e-12:", ""]
+            for t in nat["tiny_steps"]:
+                L.append(f"- {t['pair']}: {t['wall'] * 5.0 / t['horizon']:.4f} s for 5 s, {t['evaluations']} "
+                         f"evaluations, |err theta| {t['err_theta']:.1e}, |err delta_1| {t['err_delta1']:.1e}")
+    res = extra.get("results")
+    if res:
+        L += ["", "## Anchors from bench/bench.py (fmpy, SciPy)", "",
+              "| case | native | fmpy container (C loop) | fmpy Python loop | SciPy RK45 (rtol 1e-6) |",
+              "|---|---|---|---|---|"]
+        for c in res["cases"]:
+            L.append(f"| J_h = {c['J_h']:g}, {c['law']}, h = {c['h']:g} | {c['native_wall']:.4f} s | "
+                     f"{c['container_wall']:.3f} s ({c['ratio_container_native']:.1f}x) | "
+                     f"{c['python_loop_wall']:.2f} s ({c['ratio_python_native']:.0f}x) | "
+                     f"{c['scipy_wall']:.3f} s ({c['ratio_scipy_native']:.0f}x) |")
+        wp = res.get("work_precision", {})
+        fmu = {r[0]: r for r in wp.get("open", {}).get("FMU Dopri5", [])}
+        if 1e-6 in fmu:
+            L += ["", "SciPy at equal error, the plant alone (the same ODE; error of theta at 5 s): the FMU at its "
+                  f"default rtol 1e-6 takes {fmu[1e-6][1] * 1e6:.1f} us for |err| {fmu[1e-6][2]:.1e}; the "
+                  "cheapest SciPy run at least as accurate:", ""]
+            for method in ("RK45", "DOP853"):
+                e = equal_error(fmu[1e-6], wp["open"].get(method, []))
+                if e:
+                    L.append(f"- {method} at rtol {e[0]:.0e}: {e[1] * 1e3:.2f} ms, |err| {e[2]:.1e}: "
+                             f"{e[1] / fmu[1e-6][1]:.0f}x the FMU")
+    text = "\n".join(L) + "\n"
+    (OUT / "table.md").write_text(text)
+    (OUT / "table.json").write_text(json.dumps({"master": rows, "baseline": baseline}, indent=1))
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
