@@ -193,8 +193,11 @@ def main():
 
 
 def native_rows():
-    """The native bench's figures for the same cases, and bench.py's anchors, where present."""
+    """The native bench's figures for the same cases, and bench.py's anchors: only after they ran in
+    the same `bench/run.sh` run (which says so with --with-bench), never stale ones."""
     extra = {}
+    if "--with-bench" not in sys.argv:
+        return extra
     p = OUT / "native.json"
     if p.exists():
         extra["native"] = json.loads(p.read_text())

@@ -218,10 +218,11 @@ impl Dopri5 {
             if err <= 1.0 {
                 y.copy_from_slice(&self.y_new[..n]);
                 self.cheap_accepted += 1;
+                // err^(-1/3) by cbrt: a third of powf's cost, which would be a tenth of the step.
                 let grow = if err == 0.0 {
                     5.0
                 } else {
-                    (0.9 * err.powf(-1.0 / 3.0)).clamp(0.2, 5.0)
+                    (0.9 / err.cbrt()).clamp(0.2, 5.0)
                 };
                 self.h_next = span * grow;
                 return Ok(());

@@ -224,17 +224,32 @@ impl ArmDynamics {
     }
 
     fn energy_without_gravity(&self, y: &[f64]) -> f64 {
-        let d = self.n + 1;
-        let (q, qd) = y.split_at(d);
+        // The validity record of the paper's equations reads it every step: the two-mode arm
+        // gets its copy with the sizes known (the same operations in the same order).
+        match self.n {
+            2 => self.energy_without_gravity_n(2, y),
+            n => self.energy_without_gravity_n(n, y),
+        }
+    }
+
+    #[inline(always)]
+    fn energy_without_gravity_n(&self, n: usize, y: &[f64]) -> f64 {
+        let d = n + 1;
+        let (q, qd) = y[..2 * d].split_at(d);
         let delta = &q[1..];
+        let m0 = &self.m0[..d * d];
         let mut kinetic = 0.0;
         for i in 0..d {
             for j in 0..d {
-                kinetic += qd[i] * self.m0[i * d + j] * qd[j];
+                kinetic += qd[i] * m0[i * d + j] * qd[j];
             }
         }
-        kinetic += self.rotary_increment(delta) * qd[0] * qd[0];
-        0.5 * kinetic + 0.5 * self.quad(&self.k, delta, delta)
+        let rotary = match self.variant {
+            ModelVariant::Paper => 0.0,
+            ModelVariant::Full => Self::quad_n(n, &self.mw[..n * n], delta, delta),
+        };
+        kinetic += rotary * qd[0] * qd[0];
+        0.5 * kinetic + 0.5 * Self::quad_n(n, &self.k[..n * n], delta, delta)
     }
 
     /// Angular momentum about the hub: dL/dt = T - dV_g/dtheta in both variants (damping is
@@ -250,11 +265,18 @@ impl ArmDynamics {
     /// (Mw - Kg with geometric stiffening; damping's loss is `dissipated_power`, apart). Zero for
     /// the full model, whose g1 cancels it.
     pub fn spurious_power(&self, y: &[f64]) -> f64 {
-        let d = self.n + 1;
-        match self.variant {
-            ModelVariant::Full => 0.0,
-            ModelVariant::Paper => y[d] * y[d] * self.quad(&self.mw, &y[d + 1..], &y[1..d]),
+        match (self.variant, self.n) {
+            (ModelVariant::Full, _) => 0.0,
+            (ModelVariant::Paper, 2) => self.spurious_power_n(2, y),
+            (ModelVariant::Paper, n) => self.spurious_power_n(n, y),
         }
+    }
+
+    #[inline(always)]
+    fn spurious_power_n(&self, n: usize, y: &[f64]) -> f64 {
+        let d = n + 1;
+        let mw = &self.mw[..n * n];
+        y[d] * y[d] * Self::quad_n(n, mw, &y[d + 1..2 * d], &y[1..d])
     }
 
     /// Tip deflection w(L) = sum_j phi_j(1) delta_j.
@@ -496,6 +518,55 @@ mod golden {
 
 /// The largest number of modes: the right-hand side keeps its forces in a stack array this long.
 pub const MAX_MODES: usize = 15;
+
+/// The sized copies of the validity record's energy and spurious power are the generic sums,
+/// bit for bit (written here as the generic code computes them).
+#[cfg(test)]
+mod sized_copies {
+    use super::*;
+
+    #[test]
+    fn energy_and_spurious_power_equal_the_generic_sums_bit_for_bit() {
+        let a = [1.42, 4.11, 7.2];
+        for n in [2, 3] {
+            for variant in [ModelVariant::Paper, ModelVariant::Full] {
+                let p = ArmParams {
+                    a: a[..n].to_vec(),
+                    ..ArmParams::paper()
+                };
+                let dyn_ = ArmDynamics::new(&p, variant).unwrap();
+                let d = n + 1;
+                for k in 0..20 {
+                    let y: Vec<f64> = (0..2 * d)
+                        .map(|i| ((i as f64 + 1.0) * 0.9 + k as f64).sin() * 0.3)
+                        .collect();
+                    let (q, qd) = y.split_at(d);
+                    let delta = &q[1..];
+                    let mut kinetic = 0.0;
+                    for i in 0..d {
+                        for j in 0..d {
+                            kinetic += qd[i] * dyn_.m0[i * d + j] * qd[j];
+                        }
+                    }
+                    kinetic += dyn_.rotary_increment(delta) * qd[0] * qd[0];
+                    let energy = 0.5 * kinetic + 0.5 * dyn_.quad(&dyn_.k, delta, delta);
+                    assert_eq!(
+                        dyn_.energy(&y).to_bits(),
+                        energy.to_bits(),
+                        "n {n} {variant:?}"
+                    );
+                    let power = match variant {
+                        ModelVariant::Full => 0.0,
+                        ModelVariant::Paper => {
+                            y[d] * y[d] * dyn_.quad(&dyn_.mw, &y[d + 1..], &y[1..d])
+                        }
+                    };
+                    assert_eq!(dyn_.spurious_power(&y).to_bits(), power.to_bits());
+                }
+            }
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {
