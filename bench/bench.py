@@ -1,4 +1,4 @@
-"""Issue 5's side-by-side benchmark, the Python half: reads the native numbers that
+"""The side-by-side benchmark, the Python half: reads the native numbers that
 `cargo bench --bench native` wrote (bench/out/native.json), runs the same closed loop through fmpy
 (container FMU and a plain FMU2Slave Python loop) and as a straightforward SciPy solve_ivp
 implementation (bench/scipy_arm.py), and writes bench/out/results.md, results.json,
@@ -224,7 +224,7 @@ def plots(native, wp):
 
 
 def write_markdown(native, results):
-    L = ["# Benchmark results (issue 5)", "",
+    L = ["# Benchmark results", "",
          f"Machine: {native['cores']} cores. Native: `cargo bench --bench native`; the rest: `bench/bench.py`; "
          "both run by `bash bench/run.sh`. Medians; times for 5 s of simulated time unless noted.", ""]
     L += ["## Plant alone, one communication step (J_h = 2, composite-law torque, default tolerance)", "",

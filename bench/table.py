@@ -32,13 +32,15 @@ MEASURED = PLANT_OUTPUTS[:6]
 REFERENCE_FMUS_TAG = "v0.0.39"
 
 
-def arg_value(name):
-    if name in sys.argv:
-        i = sys.argv.index(name)
-        if i + 1 < len(sys.argv):
-            return sys.argv[i + 1]
-        sys.exit(f"{name} needs a value")
-    return None
+def arg_values(name):
+    """Every value given to `name` (it may be repeated)."""
+    values = []
+    for i, a in enumerate(sys.argv):
+        if a == name:
+            if i + 1 >= len(sys.argv):
+                sys.exit(f"{name} needs a value")
+            values.append(sys.argv[i + 1])
+    return values
 
 
 def run(cmd, **kw):
@@ -155,10 +157,11 @@ def main():
     master = TARGET / "bench-master"
     run(["cc", "-O2", "-o", str(master), str(ROOT / "bench" / "master.c"), "-ldl"])
     revs = [("this tree", ROOT, TARGET)]
-    baseline = arg_value("--baseline")
-    if baseline:
-        sha, path = baseline_checkout(baseline)
-        revs.append((f"{baseline} ({sha[:7]})", path, TARGET / "baseline" / "target"))
+    baselines = arg_values("--baseline")
+    for rev in baselines:
+        sha, path = baseline_checkout(rev)
+        revs.append((f"{rev} ({sha[:7]})", path, TARGET / "baseline" / "target"))
+    baseline = ", ".join(baselines)
     built = []
     for name, path, target_dir in revs:
         print(f"table: building {name} ...", flush=True)
@@ -189,7 +192,30 @@ def main():
     for r in rows:
         r["median_ns"] = statistics.median(r["ns"])
         r["best_ns"] = min(r["ns"])
+    if shutil.which("valgrind"):
+        # Instructions per step, which a loaded machine does not move: the difference of two runs
+        # of n and 2n steps under callgrind, so that loading and initialization cancel.
+        print("table: counting instructions (valgrind) ...", flush=True)
+        for case, r in zip(plant_cases + loop_cases, rows):
+            n = 2000 if r["kind"] == "plant" else 20000
+            counts = [instructions(master, case, k * n) for k in (1, 2)]
+            # The master runs each case twice (a warm-up and one timed run).
+            r["instructions"] = (counts[1] - counts[0]) / (2 * n)
+    else:
+        print("table: no valgrind, no instruction counts")
     write(rows, baseline)
+
+
+def instructions(master, case, steps):
+    case = ";".join(f"steps={steps}" if f.startswith("steps=") else f for f in case.split(";"))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = pathlib.Path(tmp) / "callgrind.out"
+        run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(master), "1", "1", case],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        for line in out.read_text().splitlines():
+            if line.startswith("summary:") or line.startswith("totals:"):
+                return int(line.split()[1])
+    sys.exit("table: callgrind wrote no totals")
 
 
 def native_rows():
@@ -220,32 +246,43 @@ def write(rows, baseline):
          "`bash bench/run.sh` (this table alone: `.venv/bin/python bench/table.py`; with another revision "
          "built on the spot: `--baseline REV`). One run, one machine; medians over alternating rounds.", "",
          "## Per communication step, one C master loading each FMU binary (bench/master.c)", "",
-         "| case | h | median | best | / VanDerPol |", "|---|---|---|---|---|"]
+         "| case | h | median | best | / VanDerPol (median) | instructions per step | / VanDerPol |",
+         "|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["kind"] != "plant":
             continue
         ratio = f"{r['median_ns'] / anchor['median_ns']:.1f}x" if anchor else "-"
-        L.append(f"| {r['label']} | {r['h']:g} s | {r['median_ns']:.0f} ns | {r['best_ns']:.0f} ns | {ratio} |")
+        ins = f"{r['instructions']:.0f}" if "instructions" in r else "-"
+        ins_ratio = (f"{r['instructions'] / anchor['instructions']:.1f}x"
+                     if anchor and "instructions" in r and "instructions" in anchor else "-")
+        L.append(f"| {r['label']} | {r['h']:g} s | {r['median_ns']:.0f} ns | {r['best_ns']:.0f} ns | {ratio} | "
+                 f"{ins} | {ins_ratio} |")
     L += ["", "Plant: fmi2SetReal(torque) + fmi2DoStep + fmi2GetReal(8 outputs), J_h = 2, a hub PD torque, 5000 "
           "steps a run. VanDerPol: fmi2DoStep + fmi2GetReal(2).", ""]
     cur = [r for r in rows if r["label"].startswith("this tree: plant")]
     if baseline:
         base = [r for r in rows if r["kind"] == "plant" and not r["label"].startswith(("this tree", "VanDerPol"))]
+        def ratios(a, b):
+            text = f"median {a['median_ns'] / b['median_ns']:.3f}, best {a['best_ns'] / b['best_ns']:.3f}"
+            if "instructions" in a and "instructions" in b:
+                text += f", instructions {a['instructions'] / b['instructions']:.3f}"
+            return text
         for c in cur:
             for b in base:
-                if c["label"].split(": ", 1)[1] == b["label"].split(": ", 1)[1] or (
-                        "default" in c["label"] and "default" in b["label"]):
-                    L.append(f"- {c['label'].split(': ', 1)[1]}: this tree / {baseline} = "
-                             f"{c['median_ns'] / b['median_ns']:.3f}")
+                if c["label"].split(": ", 1)[1] == b["label"].split(": ", 1)[1]:
+                    L.append(f"- {c['label'].split(': ', 1)[1]}: this tree / {b['label'].split(':')[0]}: {ratios(c, b)}")
         d = by.get("this tree: plant, default model")
         for b in base:
-            L.append(f"- this tree's default model / {b['label']}: {d['median_ns'] / b['median_ns']:.3f}")
+            L.append(f"- this tree's default model / {b['label']}: {ratios(d, b)}")
         L.append("")
     L += ["## Closed loop, both FMUs through the C master, every value exchanged each step", "",
-          "| case | steps | median per step | run of 5 s |", "|---|---|---|---|"]
+          "| case | steps | median per step | best per step | run of 5 s (median) | instructions per step |",
+          "|---|---|---|---|---|---|"]
     for r in rows:
         if r["kind"] == "loop":
-            L.append(f"| {r['label']} | {r['steps']} | {r['median_ns']:.0f} ns | {r['median_ns'] * 2.5e6 * 1e-9:.3f} s |")
+            ins = f"{r['instructions']:.0f}" if "instructions" in r else "-"
+            L.append(f"| {r['label']} | {r['steps']} | {r['median_ns']:.0f} ns | {r['best_ns']:.0f} ns | "
+                     f"{r['median_ns'] * 2.5e6 * 1e-9:.3f} s | {ins} |")
     extra = native_rows()
     nat = extra.get("native")
     if nat:

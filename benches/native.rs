@@ -2,7 +2,7 @@
 //! an importer calls them (fmi2SetReal / fmi2DoStep / fmi2GetReal on instances made by
 //! fmi2Instantiate), plus the same loop on the safe core without the FMI layer, the cost of one
 //! right-hand side, and the floor estimate. Writes bench/out/native.json for bench/bench.py and
-//! prints a table with the targets of issue 5.
+//! prints a table with its targets.
 //!
 //! `cargo bench --bench native` (add `-- --quick` for a short smoke run).
 
