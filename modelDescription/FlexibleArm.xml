@@ -159,6 +159,12 @@
       <Real unit="rad/s"/></ScalarVariable>
     <!-- 47 --><ScalarVariable name="omega_free[2]" valueReference="125" causality="calculatedParameter" variability="fixed" initial="calculated" description="Second flexible natural frequency of the model with the hub free, about rest">
       <Real unit="rad/s"/></ScalarVariable>
+    <!-- 48 --><ScalarVariable name="tip_deflection_limit" valueReference="126" causality="parameter" variability="fixed" description="Hard validity limit on the tip deflection, as a fraction of L: a state with |w(L)| > tip_deflection_limit L is refused (fmi2DoStep and fmi2GetDerivatives return fmi2Discard naming it); finite and > 0. The soft limit (a logged warning) is 0.1 L">
+      <Real start="0.5" min="0"/></ScalarVariable>
+    <!-- 49 --><ScalarVariable name="hub_clamped" valueReference="127" causality="parameter" variability="fixed" description="The hub held at theta_start with theta_dot = 0 (the torque input is then taken by the clamp): the beam vibrates on a clamped root, at the omega_clamped[j]; hub_reaction_torque is the torque the clamp applies">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- 50 --><ScalarVariable name="hub_reaction_torque" valueReference="21" causality="output" variability="continuous" initial="calculated" description="The torque the clamp applies to the hub with hub_clamped = true (beside the input torque, it holds theta_ddot = 0); 0 with the hub free">
+      <Real unit="N.m"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -174,6 +180,7 @@
       <Unknown index="11" dependencies="5 6"/>
       <Unknown index="31" dependencies="4 7 8"/>
       <Unknown index="32" dependencies="2 3 4 5 6 7 8"/>
+      <Unknown index="50" dependencies="2 5 6 7 8"/>
     </Outputs>
     <Derivatives>
       <Unknown index="25" dependencies="4"/>
@@ -185,7 +192,7 @@
     </Derivatives>
     <InitialUnknowns>
       <Unknown index="3" dependencies="22"/>
-      <Unknown index="4" dependencies="23"/>
+      <Unknown index="4" dependencies="23 49"/>
       <Unknown index="5" dependencies="37"/>
       <Unknown index="6" dependencies="38"/>
       <Unknown index="7" dependencies="39"/>
@@ -193,20 +200,21 @@
       <Unknown index="9" dependencies="15 16 17 18 20 21 22 37 38 41"/>
       <Unknown index="10" dependencies="15 16 17 18 20 21 22 37 38 41"/>
       <Unknown index="11" dependencies="15 16 17 18 20 21 37 38 41"/>
-      <Unknown index="25" dependencies="23"/>
+      <Unknown index="25" dependencies="23 49"/>
       <Unknown index="26" dependencies="39"/>
       <Unknown index="27" dependencies="40"/>
-      <Unknown index="28" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41"/>
-      <Unknown index="29" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41"/>
-      <Unknown index="30" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="28" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41 49"/>
+      <Unknown index="29" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41 49"/>
+      <Unknown index="30" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41 49"/>
       <Unknown index="31" dependencies="15 16 17 18 20 21 23 39 40 41"/>
-      <Unknown index="32" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="32" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41 49"/>
       <Unknown index="42" dependencies="15 16 17 18 20 41"/>
       <Unknown index="43" dependencies="15 16 17 18 21 41"/>
       <Unknown index="44" dependencies="15 16 17 18 19 20 21 24 41"/>
       <Unknown index="45" dependencies="15 16 17 18 19 20 21 24 41"/>
       <Unknown index="46" dependencies="14 15 16 17 18 19 20 21 24 41"/>
       <Unknown index="47" dependencies="14 15 16 17 18 19 20 21 24 41"/>
+      <Unknown index="50" dependencies="2 15 16 17 18 19 20 21 22 24 33 34 35 36 37 38 39 40 41 49"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

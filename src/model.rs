@@ -15,6 +15,53 @@ pub enum Rejection {
     Error(String),
 }
 
+/// How a breach of a validity rule reaches the importer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Severity {
+    /// The equations still hold approximately: reported (logger status fmi2Warning) each time
+    /// the state enters the breach, and the call goes on with fmi2OK.
+    Soft,
+    /// The model has no meaning there: the state is refused (fmi2Discard).
+    Hard,
+}
+
+/// One rule of a model's validity range, by the name its messages carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ValidityRule {
+    pub name: &'static str,
+    pub severity: Severity,
+}
+
+/// A set of validity rules, bit i for rule i of `Model::validity_rules` (at most 32).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Breaches(pub u32);
+
+impl Breaches {
+    pub const NONE: Breaches = Breaches(0);
+
+    pub fn with(self, rule: usize, broken: bool) -> Breaches {
+        Breaches(self.0 | (broken as u32) << rule)
+    }
+
+    pub fn contains(self, rule: usize) -> bool {
+        self.0 >> rule & 1 == 1
+    }
+
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// The rules in `self` and not in `other`.
+    pub fn minus(self, other: Breaches) -> Breaches {
+        Breaches(self.0 & !other.0)
+    }
+
+    /// The rule indices in the set, in order.
+    pub fn iter(self) -> impl Iterator<Item = usize> {
+        (0..32).filter(move |&i| self.contains(i))
+    }
+}
+
 pub trait Model: Send {
     fn interface(&self) -> &'static Interface;
 
@@ -52,11 +99,26 @@ pub trait Model: Send {
     /// once built. Every evaluation below requires it to have succeeded.
     fn prepare(&mut self) -> Result<(), String>;
 
-    /// Why the state `x` at time `t` lies outside the range the model is valid in (with the
-    /// numbers), or `None` inside it. Called after every accepted step (a model may keep a record
-    /// over them); the FMI layer warns once on entering such a state.
-    fn outside_validity(&mut self, _t: f64, _x: &[f64]) -> Option<String> {
-        None
+    /// The model's validity rules, in a fixed order: bit i of a `Breaches` set is rule i.
+    fn validity_rules(&self) -> &'static [ValidityRule] {
+        &[]
+    }
+
+    /// The rules the state `x` at the accepted point `t` breaks. Called once per accepted
+    /// point (a communication point, a completed integrator step), never on trial states, so
+    /// a model may keep a record over them (and must be cheap: no allocation).
+    fn breaches(&mut self, _t: f64, _x: &[f64]) -> Breaches {
+        Breaches::NONE
+    }
+
+    /// The hard rules alone, at any state (a trial state too): no record is touched.
+    fn hard_breaches(&self, _x: &[f64]) -> Breaches {
+        Breaches::NONE
+    }
+
+    /// Why the state `x` breaks rule `rule` (an index of `validity_rules`), with the numbers.
+    fn explain_breach(&self, rule: usize, _x: &[f64]) -> String {
+        format!("validity rule {rule} is broken")
     }
 
     /// Why `get_real` has no value for `vr` in the present state and inputs, when the reason

@@ -727,17 +727,23 @@ fn gravity_stiffening_and_initial_deflection_reach_the_equations() {
             OK
         );
         fmu.initialize();
-        let (mut peak, mut warnings): (f64, Vec<(f64, String)>) = (0.0, vec![]);
+        let mut peak: f64 = 0.0;
         for i in 0..1200 {
             let t = i as f64 * 1e-2;
             assert_eq!(fmu.set_real(vr::TORQUE, 5.0), OK);
-            match fmu.step(t, 1e-2) {
-                OK => {}
-                WARNING => warnings.push((t, fmu.last_message())),
-                other => panic!("fmi2DoStep: {other} {:?}", fmu.messages()),
-            }
+            // A soft breach is logged, and the step is fmi2OK.
+            let status = fmu.step(t, 1e-2);
+            assert_eq!(status, OK, "fmi2DoStep: {status} {:?}", fmu.messages());
             peak = peak.max(fmu.get_real(vr::TIP_DEFLECTION).abs());
         }
+        let warnings: Vec<(String, String)> = fmu
+            .breaches()
+            .into_iter()
+            .map(|(rule, hard, status, message)| {
+                assert!(!hard && status == WARNING, "{message}");
+                (rule, message)
+            })
+            .collect();
         let mut on = 0;
         assert_eq!(
             fmi2GetBoolean(fmu.c, &vr::GEOMETRIC_STIFFENING, 1, &mut on),
@@ -748,9 +754,10 @@ fn gravity_stiffening_and_initial_deflection_reach_the_equations() {
     };
     let ((plain, warned), (stiffened, quiet)) = (peak(0), peak(1));
     // Trust: leaving the model's validity is a warning at the default logging settings, once
-    // per excursion, with the numbers; the stiffened arm never leaves it.
+    // per breach entered, with the numbers; the stiffened arm never leaves it.
     assert!(quiet.is_empty(), "{quiet:?}");
-    assert!(!warned.is_empty() && warned.len() <= 2, "{warned:?}");
+    assert!(!warned.is_empty() && warned.len() <= 3, "{warned:?}");
+    assert_eq!(warned[0].0, "hub_speed", "{warned:?}");
     assert!(
         warned[0]
             .1
@@ -870,21 +877,23 @@ fn the_paper_equations_energy_creation_is_reported_before_it_runs_away() {
         for i in 0..2000 {
             let t = i as f64 * 1e-3;
             assert_eq!(fmu.set_real(vr::TORQUE, 1.0), OK);
+            let before = fmu.soft_breaches().len();
             match fmu.step(t, 1e-3) {
-                OK => {}
-                WARNING => {
+                OK if fmu.soft_breaches().len() > before => {
                     first_warning.get_or_insert(t + 1e-3);
                 }
+                OK => {}
                 _ => {
                     failed = Some(t);
                     break;
                 }
             }
         }
-        (first_warning, failed, fmu.messages())
+        (first_warning, failed, fmu.messages(), fmu.breaches())
     };
-    let (warned, failed, messages) = run(0.0);
+    let (warned, failed, messages, breaches) = run(0.0);
     let (warned, failed) = (warned.expect("a warning"), failed.expect("the runaway"));
+    assert_eq!(breaches[0].0, "created_energy", "{breaches:?}");
     eprintln!("J_h = 0: warned at {warned} s, failed at {failed} s");
     assert!(
         warned < 0.5 && warned < failed - 0.2,
@@ -894,11 +903,15 @@ fn the_paper_equations_energy_creation_is_reported_before_it_runs_away() {
         messages[0].contains("have created") && messages[0].contains("model = 2 (full)"),
         "{messages:?}"
     );
-    let discard = messages.iter().find(|m| m.contains("stopped at")).unwrap();
+    // The state explodes within one step (theta_dot past 1e11 rad/s): the integrator cannot
+    // meet the tolerance, and the failure names the breaches the state was in.
+    let discard = messages.last().unwrap();
     assert!(
-        discard.contains("outside the model's validity"),
+        discard.contains("stopped at")
+            && discard.contains("soft validity breaches")
+            && discard.contains("created_energy"),
         "{discard}"
     );
-    let (warned, failed, messages) = run(2.0);
+    let (warned, failed, messages, _) = run(2.0);
     assert_eq!((warned, failed), (None, None), "{messages:?}");
 }

@@ -265,11 +265,21 @@ fn model_structure_dependencies_are_exact() {
         .chain(&flexible_arm::DERIVATIVE_DEPENDENCIES);
     for &(unknown, listed) in rows {
         let mut seen = vec![false; knowns.len()];
-        for (model, options) in [(1, false), (2, false), (1, true), (2, true)] {
+        let configurations = [
+            (1, false, 0),
+            (2, false, 0),
+            (1, true, 0),
+            (2, true, 0),
+            (1, true, 1),
+            (2, true, 1),
+        ];
+        for (model, options, clamped) in configurations {
             // The options (gravity, stiffening, damping) are fixed parameters too: theta enters
-            // the accelerations only through gravity.
+            // the accelerations only through gravity. The clamped hub's reaction torque is the
+            // one output the torque reaches without the hub's motion.
             let fmu = Fmu::instantiate_me(flexible_arm::INTERFACE.guid).unwrap();
             assert_eq!(fmu.set_integer(vr::MODEL, model), OK);
+            assert_eq!(fmi2SetBoolean(fmu.c, &vr::HUB_CLAMPED, 1, &clamped), OK);
             if options {
                 assert_eq!(fmu.set_real(vr::G, 9.81), OK);
                 assert_eq!(fmu.set_real(vr::ZETA_1, 0.02), OK);

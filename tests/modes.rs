@@ -219,11 +219,13 @@ fn generated_dependencies_match_the_jacobian() {
             .output_dependencies
             .iter()
             .chain(interface.derivative_dependencies);
-        let fmus: Vec<Fmu> = [false, true]
+        // (options, hub_clamped): the clamped hub's reaction torque takes the torque directly.
+        let fmus: Vec<Fmu> = [(false, 0), (true, 0), (true, 1)]
             .iter()
-            .map(|&options| {
+            .map(|&(options, clamped)| {
                 let fmu = Fmu::instantiate_me(interface.guid).unwrap();
                 assert_eq!(fmu.set_integer(vr::MODEL, 2), OK);
+                assert_eq!(fmi2SetBoolean(fmu.c, &vr::HUB_CLAMPED, 1, &clamped), OK);
                 if options {
                     assert_eq!(fmu.set_real(vr::G, 9.81), OK);
                     assert_eq!(fmu.set_real(vr_of(interface, "zeta[1]"), 0.02), OK);

@@ -3,14 +3,16 @@
 
 use super::instance::{Clock, Instance, Status};
 use super::state::{Func, State};
-use crate::model::Model;
+use crate::model::{Breaches, Model};
 use crate::snapshot::{checksum, ReadError, Reader, Writer};
 
 const STATE_MAGIC: &[u8; 4] = b"FXAS";
 /// 2: the continuous state and the stepper's proposed step belong to the layer; 3: the plant's
 /// part carries the record of the energy the paper's equations create, the controller's the
-/// plant options; 4: the controller's part carries the equations it designs on (`model`).
-const STATE_FORMAT: u32 = 4;
+/// plant options; 4: the controller's part carries the equations it designs on (`model`); 5: the
+/// layer's part carries the validity breaches the state is in and why a step failed, the plant's
+/// tip_deflection_limit and hub_clamped.
+const STATE_FORMAT: u32 = 5;
 
 /// Everything an FMU state holds: the model and the layer's own part.
 pub(super) struct Snapshot {
@@ -19,6 +21,8 @@ pub(super) struct Snapshot {
     state: State,
     x: Vec<f64>,
     h_next: f64,
+    breached: Breaches,
+    stopped: Option<String>,
 }
 
 impl Instance {
@@ -29,6 +33,8 @@ impl Instance {
             state: self.state,
             x: self.x.clone(),
             h_next: self.solver.h_next,
+            breached: self.breached,
+            stopped: self.stopped.clone(),
         }
     }
 
@@ -69,8 +75,9 @@ impl Instance {
                 self.state = s.state;
                 self.x.copy_from_slice(&s.x);
                 self.solver.h_next = s.h_next;
-                self.stopped = None;
-                self.outside = false;
+                self.stopped = s.stopped.clone();
+                self.breached = s.breached;
+                self.discarded = Breaches::NONE;
                 Status::Ok
             }
             None => self.fail(
@@ -111,6 +118,8 @@ impl Instance {
         w.u8(c.experiment_set as u8);
         w.f64s(&s.x);
         w.f64(s.h_next);
+        w.u32(s.breached.0);
+        w.str(s.stopped.as_deref().unwrap_or(""));
         s.model.save(&mut w);
         let sum = checksum(&w.bytes);
         w.u64(sum);
@@ -171,6 +180,8 @@ impl Instance {
         clock.experiment_set = r.u8()? == 1;
         let x = r.f64s_exact(self.x.len())?;
         let h_next = r.f64()?;
+        let breached = Breaches(r.u32()?);
+        let stopped = Some(r.str()?).filter(|s| !s.is_empty());
         let mut model = (self.create)(self.interface);
         model.load(&mut r)?;
         if r.remaining() != 0 {
@@ -210,12 +221,20 @@ impl Instance {
                 "the state's continuous states or step size are not valid".into(),
             ));
         }
+        let rules = model.validity_rules().len();
+        if breached.iter().any(|r| r >= rules) {
+            return Err(ReadError(format!(
+                "the state's validity breaches name a rule beyond the model's {rules}"
+            )));
+        }
         Ok(Snapshot {
             model,
             clock,
             state,
             x,
             h_next,
+            breached,
+            stopped,
         })
     }
 

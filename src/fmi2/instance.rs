@@ -6,7 +6,7 @@
 use super::state::{Func, Kind, State};
 use crate::integrator::Dopri5;
 use crate::interface::{BaseType, Causality, Initial, Interface, Variability, Variable};
-use crate::model::{Model, Rejection};
+use crate::model::{Breaches, Model, Rejection, Severity};
 use std::collections::HashMap;
 
 #[repr(C)]
@@ -96,6 +96,8 @@ pub(super) struct Scratch {
     pub seed_x: Vec<f64>,
     pub seed_u: Vec<f64>,
     pub d_der: Vec<f64>,
+    /// The state at the start of an fmi2DoStep, to go back to if the step is refused.
+    pub x_start: Vec<f64>,
 }
 
 impl Scratch {
@@ -106,6 +108,7 @@ impl Scratch {
             seed_x: vec![0.0; nx],
             seed_u: vec![0.0; interface.inputs.len()],
             d_der: vec![0.0; nx],
+            x_start: vec![0.0; nx],
         }
     }
 }
@@ -124,8 +127,12 @@ pub struct Instance {
     pub(super) scratch: Scratch,
     /// Why the last fmi2DoStep stopped short, if it did: every later error names it.
     pub(super) stopped: Option<String>,
-    /// Whether the state was outside the model's validity at the last check (warned once).
-    pub(super) outside: bool,
+    /// The validity rules the state broke at the last accepted point: a rule is reported when
+    /// it enters this set, and again only after it has left it.
+    pub(super) breached: Breaches,
+    /// Model Exchange: the hard rules fmi2GetDerivatives last refused a state for (reported
+    /// once while they last, however often a solver retries).
+    pub(super) discarded: Breaches,
     pub state: State,
     logger: Logger,
     categories: Vec<bool>,
@@ -164,7 +171,8 @@ impl Instance {
             solver: Dopri5::new(interface.states.len()),
             scratch: Scratch::new(interface),
             stopped: None,
-            outside: false,
+            breached: Breaches::NONE,
+            discarded: Breaches::NONE,
             state: State::Instantiated,
             logger,
             categories: vec![logging_on; interface.log_categories.len()],
@@ -215,22 +223,57 @@ impl Instance {
         (self.logger)(status, category, message);
     }
 
-    /// After an accepted step: a state that has just left the model's validity is fmi2Warning,
-    /// logged at any setting with the reason; the warning is not repeated until it comes back.
-    pub(super) fn check_validity(&mut self, f: Func) -> Status {
-        match self.model.outside_validity(self.clock.time, &self.x) {
-            Some(why) if !self.outside => {
-                self.outside = true;
-                let t = self.clock.time;
-                self.report(Status::Warning, &format!("{}: at t = {t}, {why}", f.name()));
-                Status::Warning
-            }
-            Some(_) => Status::Ok,
-            None => {
-                self.outside = false;
-                Status::Ok
+    /// At an accepted point (a communication point, a completed integrator step): each soft
+    /// rule the state has just entered is logged at any logging setting, with logger status
+    /// fmi2Warning and the rule's name; the call itself goes on with fmi2OK, because several
+    /// importers (OMSimulator, PyFMI) stop at a returned fmi2Warning. A rule that has been left
+    /// is noted under logStatusWarning (status fmi2OK) when that category is on, and is reported
+    /// again when it is entered again. The hard rules are the caller's: it refuses the state.
+    pub(super) fn record_validity(&mut self, f: Func) {
+        let now = self.model.breaches(self.clock.time, &self.x);
+        if now == self.breached {
+            return;
+        }
+        let t = self.clock.time;
+        let rules = self.model.validity_rules();
+        for rule in now.minus(self.breached).iter() {
+            if rules[rule].severity == Severity::Soft {
+                let why = self.model.explain_breach(rule, &self.x);
+                let name = rules[rule].name;
+                self.report(
+                    Status::Warning,
+                    &format!("{}: at t = {t}, the state entered the soft validity breach {name} (the run goes on): {why}", f.name()),
+                );
             }
         }
+        if self.category_on("logStatusWarning") {
+            for rule in self.breached.minus(now).iter() {
+                let name = rules[rule].name;
+                (self.logger)(
+                    Status::Ok,
+                    "logStatusWarning",
+                    &format!(
+                        "{}: at t = {t}, the state left the validity breach {name}",
+                        f.name()
+                    ),
+                );
+            }
+        }
+        self.breached = now;
+    }
+
+    /// The hard rules the state `x` breaks, each named and explained, or None inside them.
+    pub(super) fn hard_breach_message(&self, x: &[f64]) -> Option<String> {
+        let hard = self.model.hard_breaches(x);
+        if hard.is_empty() {
+            return None;
+        }
+        let rules = self.model.validity_rules();
+        let each: Vec<String> = hard
+            .iter()
+            .map(|r| format!("{} ({})", rules[r].name, self.model.explain_breach(r, x)))
+            .collect();
+        Some(format!("the hard validity limit {}", each.join("; ")))
     }
 
     /// The logCalls category: every call that reached the instance, with its status.
@@ -384,7 +427,8 @@ impl Instance {
         self.model.start_states(&mut self.x);
         self.solver.h_next = 0.0;
         self.stopped = None;
-        self.outside = false;
+        self.breached = Breaches::NONE;
+        self.discarded = Breaches::NONE;
         self.state = State::Instantiated;
         Status::Ok
     }

@@ -47,15 +47,24 @@ impl Instance {
         Status::Ok
     }
 
-    /// (enterEventMode, terminateSimulation): never either. Marks the time before which
-    /// fmi2SetTime may no longer go (3.2.2).
+    /// (status, enterEventMode, terminateSimulation). Marks the time before which fmi2SetTime
+    /// may no longer go (3.2.2). A state past a hard validity limit asks the importer to end the
+    /// simulation (terminateSimulation, 3.2.2), logged at any setting with logger status
+    /// fmi2Discard: 2.1.3 does not let this function return fmi2Discard, and fmi2GetDerivatives
+    /// refuses the state with it. Soft breaches are logged and the call is fmi2OK.
     pub fn completed_integrator_step(&mut self) -> (Status, bool, bool) {
+        let f = Func::CompletedIntegratorStep;
         self.clock.last_successful_time = self.clock.time;
-        (
-            self.check_validity(Func::CompletedIntegratorStep),
-            false,
-            false,
-        )
+        if let Some(breach) = self.hard_breach_message(&self.x) {
+            let t = self.clock.time;
+            self.report(
+                Status::Discard,
+                &format!("{}: at t = {t} the state breaks {breach}; terminateSimulation is set: the simulation cannot go on from this state", f.name()),
+            );
+            return (Status::Ok, false, true);
+        }
+        self.record_validity(f);
+        (Status::Ok, false, false)
     }
 
     pub fn set_time(&mut self, t: f64) -> Status {
@@ -145,6 +154,21 @@ impl Instance {
             return s;
         }
         out.copy_from_slice(&self.scratch.dx);
+        // 3.2.2 allows fmi2Discard here: a solver retries with a smaller step, or stops.
+        let hard = self.model.hard_breaches(&self.x);
+        if !hard.is_empty() {
+            if !hard.minus(self.discarded).is_empty() {
+                let t = self.clock.time;
+                let breach = self.hard_breach_message(&self.x).unwrap_or_default();
+                self.report(
+                    Status::Discard,
+                    &format!("{}: at t = {t} the state breaks {breach}; the derivatives are not usable (a solver may retry with a smaller step)", f.name()),
+                );
+            }
+            self.discarded = hard;
+            return Status::Discard;
+        }
+        self.discarded = hard;
         if let Some(i) = out.iter().position(|v| !v.is_finite()) {
             let name = self.state_name(i);
             let t = self.clock.time;

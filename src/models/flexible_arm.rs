@@ -2,12 +2,13 @@
 //! and exposes the equations of motion (`arm::dynamics`) and their exact Jacobian
 //! (`arm::jacobian`) to the FMI layer, which owns the state and integrates it.
 
+use super::clamped_hub::ClampedHub;
 use super::plant_options::PlantOptions;
 use crate::arm::jacobian::ArmOutput;
 use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
 use crate::interface::flexible_arm::vr;
 use crate::interface::{indexed, BaseType, Interface};
-use crate::model::{option_item, Model, Rejection};
+use crate::model::{option_item, Breaches, Model, Rejection, Severity, ValidityRule};
 use crate::snapshot::{ReadError, Reader, Writer};
 
 #[derive(Debug, Clone)]
@@ -23,12 +24,16 @@ pub struct FlexibleArm {
     delta_start: Vec<f64>,
     delta_dot_start: Vec<f64>,
     torque: f64,
+    /// The hard validity limit on |w(L)|, as a fraction of L.
+    tip_deflection_limit: f64,
     /// The equations for the present parameters, built by `prepare` (dropped when one changes).
     dynamics: Option<ArmDynamics>,
+    /// With `hub_clamped`: the equations of the beam on its clamped root, built beside them.
+    clamp: Option<ClampedHub>,
     /// What `prepare` found beside them: (the a_j in use, omega_clamped, omega_free).
     frequencies: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
     /// The energy the paper's equations have created since initialization, and the last
-    /// (time, spurious power) it was sampled at (see `outside_validity`).
+    /// (time, spurious power) it was sampled at (see `breaches`).
     spurious_work: f64,
     spurious_sample: Option<(f64, f64)>,
     /// The largest kinetic plus elastic energy since initialization, the scale of that record.
@@ -53,7 +58,9 @@ impl FlexibleArm {
             delta_start: vec![0.0; n],
             delta_dot_start: vec![0.0; n],
             torque: 0.0,
+            tip_deflection_limit: 0.0,
             dynamics: None,
+            clamp: None,
             frequencies: None,
             spurious_work: 0.0,
             spurious_sample: None,
@@ -82,6 +89,7 @@ impl FlexibleArm {
         match vr {
             vr::THETA_START => Some(&mut self.theta_start),
             vr::THETA_DOT_START => Some(&mut self.theta_dot_start),
+            vr::TIP_DEFLECTION_LIMIT => Some(&mut self.tip_deflection_limit),
             _ if PlantOptions::declares(name) => self.options.real_mut(name),
             _ => match indexed(name) {
                 Some(("delta_start", j)) => self.delta_start.get_mut(j),
@@ -115,6 +123,45 @@ impl FlexibleArm {
 /// The paper's equations are reported outside their validity once the energy they have created
 /// exceeds this share of the arm's kinetic and elastic energy.
 const SPURIOUS_SHARE: f64 = 0.01;
+/// The small-deflection range the assumed-modes model is derived for: |w(L)| up to this share of L.
+const SMALL_DEFLECTION_SHARE: f64 = 0.1;
+/// The unstiffened beam is reported from this share of its first clamped frequency on.
+const HUB_SPEED_SHARE: f64 = 0.8;
+
+/// The rules of `RULES`, by index.
+const SMALL_DEFLECTION: usize = 0;
+const HUB_SPEED: usize = 1;
+const CREATED_ENERGY: usize = 2;
+const TIP_DEFLECTION_LIMIT: usize = 3;
+const FINITE_STATE: usize = 4;
+
+/// The plant's validity rules: soft where the equations only lose accuracy, hard where they lose
+/// their meaning (docs/FlexibleArm.html, "Validity").
+static RULES: [ValidityRule; 5] = [
+    ValidityRule {
+        name: "small_deflection",
+        severity: Severity::Soft,
+    },
+    ValidityRule {
+        name: "hub_speed",
+        severity: Severity::Soft,
+    },
+    ValidityRule {
+        name: "created_energy",
+        severity: Severity::Soft,
+    },
+    ValidityRule {
+        name: "tip_deflection_limit",
+        severity: Severity::Hard,
+    },
+    ValidityRule {
+        name: "finite_state",
+        severity: Severity::Hard,
+    },
+];
+
+/// The longest state vector (8 modes), for evaluations on the stack.
+const STATES_MAX: usize = 2 * (8 + 1);
 
 fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
     let items = "1 = paper, 2 = full";
@@ -129,6 +176,22 @@ impl Model for FlexibleArm {
     fn get_real(&mut self, vr: u32, x: &[f64]) -> Option<f64> {
         if vr == vr::TORQUE {
             return Some(self.torque);
+        }
+        if vr == vr::HUB_REACTION_TORQUE {
+            self.prepare().ok()?;
+            return Some(self.clamp.as_ref().map_or(0.0, |c| {
+                let mut dx = [0.0; STATES_MAX];
+                let dx = &mut dx[..x.len()];
+                c.derivatives(x, dx);
+                c.reaction(x, dx, self.torque)
+            }));
+        }
+        if let (vr::TIP_ACCELERATION, Some(c)) = (vr, self.prepare().ok().and(self.clamp.as_ref()))
+        {
+            let mut dx = [0.0; STATES_MAX];
+            let dx = &mut dx[..x.len()];
+            c.derivatives(x, dx);
+            return Some(self.dynamics().tip_acceleration(x, dx));
         }
         if matches!(vr, vr::TIP_VELOCITY | vr::TIP_ACCELERATION) {
             self.prepare().ok()?;
@@ -177,7 +240,13 @@ impl Model for FlexibleArm {
         if let Some(rule) = PlantOptions::check_real(name, value) {
             return rule;
         }
+        if vr == vr::TIP_DEFLECTION_LIMIT && !(value.is_finite() && value > 0.0) {
+            return Err(Rejection::Error(format!(
+                "parameter {name} = {value} must be finite and > 0 (a fraction of L)"
+            )));
+        }
         match vr {
+            vr::TIP_DEFLECTION_LIMIT => Ok(()),
             _ if (free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START))
                 && value.is_finite() =>
             {
@@ -216,12 +285,19 @@ impl Model for FlexibleArm {
     }
 
     fn get_boolean(&mut self, vr: u32) -> Option<bool> {
-        self.options.boolean(vr, vr::GEOMETRIC_STIFFENING)
+        match vr {
+            vr::HUB_CLAMPED => Some(self.options.hub_clamped),
+            _ => self.options.boolean(vr, vr::GEOMETRIC_STIFFENING),
+        }
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), Rejection> {
-        self.options
-            .set_boolean(vr, vr::GEOMETRIC_STIFFENING, value)?;
+        match vr {
+            vr::HUB_CLAMPED => self.options.hub_clamped = value,
+            _ => self
+                .options
+                .set_boolean(vr, vr::GEOMETRIC_STIFFENING, value)?,
+        }
         self.dynamics = None;
         Ok(())
     }
@@ -250,7 +326,11 @@ impl Model for FlexibleArm {
     fn start_states(&self, x: &mut [f64]) {
         x[0] = self.theta_start;
         x[1..=self.n()].copy_from_slice(&self.delta_start);
-        x[self.n() + 1] = self.theta_dot_start;
+        // The clamp holds the hub at rest whatever theta_dot_start says.
+        x[self.n() + 1] = match self.options.hub_clamped {
+            true => 0.0,
+            false => self.theta_dot_start,
+        };
         x[self.n() + 2..].copy_from_slice(&self.delta_dot_start);
     }
 
@@ -271,6 +351,15 @@ impl Model for FlexibleArm {
             let arm = self.options.arm(&self.params, self.variant)?;
             let mut d = ArmDynamics::with_options(&arm.params, self.variant, &self.options.physics)
                 .map_err(|e| e.0)?;
+            self.clamp = match self.options.hub_clamped {
+                true => Some(ClampedHub::new(
+                    &arm.params,
+                    self.variant,
+                    &self.options.physics,
+                    self.theta_start,
+                )?),
+                false => None,
+            };
             self.frequencies = Some((arm.params.a, arm.omega_clamped, arm.omega_free));
             d.torque = self.torque;
             self.dynamics = Some(d);
@@ -278,17 +367,23 @@ impl Model for FlexibleArm {
         Ok(())
     }
 
-    fn outside_validity(&mut self, t: f64, x: &[f64]) -> Option<String> {
-        let d = self.dynamics.as_ref()?;
-        let (_, clamped, _) = self.frequencies.as_ref()?;
-        // No percent sign in the messages: some importers pass them through printf twice.
+    fn validity_rules(&self) -> &'static [ValidityRule] {
+        &RULES
+    }
+
+    fn breaches(&mut self, t: f64, x: &[f64]) -> Breaches {
+        let hard = self.hard_breaches(x);
+        let (Some(d), Some((_, clamped, _))) = (self.dynamics.as_ref(), self.frequencies.as_ref())
+        else {
+            return hard;
+        };
         // The paper's equations drop g1 and the delta-dependence of M: they create energy at the
-        // rate theta_dot^2 delta_dot' Mw delta (trapezoidal over the accepted steps), which
-        // averages out with a heavy hub and runs away without one.
-        // Against the most the arm has held: a controller that brings it to rest takes its
-        // energy, not the created energy, away. The full model creates none: nothing to record.
+        // rate theta_dot^2 delta_dot' Mw delta (trapezoidal over the accepted points), which
+        // averages out with a heavy hub and runs away without one. Against the most the arm
+        // has held: a controller that brings it to rest takes its energy, not the created
+        // energy, away. The full model creates none: nothing to record.
         let paper = self.variant == ModelVariant::Paper;
-        if paper {
+        if paper && hard.is_empty() {
             let power = d.spurious_power(x);
             if let Some((t0, p0)) = self.spurious_sample {
                 self.spurious_work += 0.5 * (p0 + power) * (t - t0);
@@ -297,33 +392,72 @@ impl Model for FlexibleArm {
             let energy = (d.energy(x) - d.gravity_potential(x)).abs();
             self.energy_max = self.energy_max.max(energy);
         }
-        let w = d.tip_deflection(x);
-        let l = self.params.l;
-        // The assumed-modes model is linear in the deflection (small slopes, no axial strain).
-        if w.abs() > 0.1 * l {
-            return Some(format!(
-                "the tip deflection |w(L)| = {:.4} m exceeds 0.1 L = {:.4} m: beyond the small-deflection range the equations are derived for",
-                w.abs(),
-                0.1 * l
-            ));
-        }
+        let w = d.tip_deflection(x).abs();
         let spin = x[self.n() + 1].abs();
-        if !self.options.physics.geometric_stiffening && spin > 0.8 * clamped[0] {
-            return Some(format!(
-                "the hub speed |theta_dot| = {spin:.3} rad/s passes 0.8 x the first clamped frequency {:.3} rad/s: without geometric_stiffening the rotating beam softens (omega^2 = omega_0^2 - theta_dot^2) and buckles at omega_0; set geometric_stiffening = true",
-                clamped[0]
-            ));
-        }
-        if paper && self.spurious_work.abs() > SPURIOUS_SHARE * self.energy_max {
-            return Some(format!(
+        let unstiffened = !self.options.physics.geometric_stiffening;
+        hard.with(SMALL_DEFLECTION, w > SMALL_DEFLECTION_SHARE * self.params.l)
+            .with(
+                HUB_SPEED,
+                unstiffened && spin > HUB_SPEED_SHARE * clamped[0],
+            )
+            .with(
+                CREATED_ENERGY,
+                paper && self.spurious_work.abs() > SPURIOUS_SHARE * self.energy_max,
+            )
+    }
+
+    fn hard_breaches(&self, x: &[f64]) -> Breaches {
+        let finite = x.iter().all(|v| v.is_finite());
+        let limit = self.tip_deflection_limit * self.params.l;
+        let beyond = self
+            .dynamics
+            .as_ref()
+            .is_some_and(|d| d.tip_deflection(x).abs() > limit);
+        Breaches::NONE
+            .with(FINITE_STATE, !finite)
+            .with(TIP_DEFLECTION_LIMIT, beyond)
+    }
+
+    fn explain_breach(&self, rule: usize, x: &[f64]) -> String {
+        // No percent sign in the messages: some importers pass them through printf twice.
+        let l = self.params.l;
+        let w = self
+            .dynamics
+            .as_ref()
+            .map_or(f64::NAN, |d| d.tip_deflection(x));
+        match rule {
+            SMALL_DEFLECTION => format!(
+                "the tip deflection |w(L)| = {:.4} m exceeds {SMALL_DEFLECTION_SHARE} L = {:.4} m: beyond the small-deflection range the equations are derived for (small slopes, no axial strain)",
+                w.abs(),
+                SMALL_DEFLECTION_SHARE * l
+            ),
+            HUB_SPEED => {
+                let omega = self.frequencies.as_ref().map_or(f64::NAN, |f| f.1[0]);
+                format!(
+                    "the hub speed |theta_dot| = {:.3} rad/s passes {HUB_SPEED_SHARE} x the first clamped frequency {omega:.3} rad/s: without geometric_stiffening the rotating beam softens (omega^2 = omega_0^2 - theta_dot^2) and buckles at omega_0; set geometric_stiffening = true",
+                    x[self.n() + 1].abs()
+                )
+            }
+            CREATED_ENERGY => format!(
                 "the paper's equations (model = 1) have created {:.3e} J from nothing since the start, {:.3} of the most kinetic and elastic energy the arm has held ({:.3e} J; the limit is {SPURIOUS_SHARE}): they are not energy-consistent (g1 = 0, M independent of delta) and run away with a light hub (J_h = {}); model = 2 (full) conserves energy",
                 self.spurious_work,
                 self.spurious_work.abs() / self.energy_max,
                 self.energy_max,
                 self.params.j_h
-            ));
+            ),
+            TIP_DEFLECTION_LIMIT => format!(
+                "the tip deflection |w(L)| = {:.4e} m exceeds tip_deflection_limit x L = {:.4} m: the assumed-modes beam has no meaning there",
+                w.abs(),
+                self.tip_deflection_limit * l
+            ),
+            _ => {
+                let names = self.interface.states.iter().zip(x).find(|(_, v)| !v.is_finite());
+                let (name, v) = names.map_or(("?", f64::NAN), |(&r, &v)| {
+                    (self.interface.find(BaseType::Real, r).map_or("?", |v| v.name), v)
+                });
+                format!("the state {name} = {v} is not finite: the equations cannot be evaluated")
+            }
         }
-        None
     }
 
     fn is_initialized(&self) -> bool {
@@ -341,16 +475,38 @@ impl Model for FlexibleArm {
 
     fn derivatives(&self, x: &[f64], dx: &mut [f64]) {
         use crate::integrator::OdeSystem;
-        self.dynamics().rhs(x, dx);
+        match &self.clamp {
+            Some(c) => c.derivatives(x, dx),
+            None => self.dynamics().rhs(x, dx),
+        }
     }
 
     fn derivatives_directional(&self, x: &[f64], dx: &[f64], du: &[f64], out: &mut [f64]) {
-        self.dynamics().rhs_directional(x, dx, du[0], out);
+        match &self.clamp {
+            Some(c) => c.derivatives_directional(dx, out),
+            None => self.dynamics().rhs_directional(x, dx, du[0], out),
+        }
     }
 
     fn output_directional(&self, vr: u32, x: &[f64], dx: &[f64], du: &[f64]) -> Option<f64> {
         let d = self.dynamics.as_ref()?;
+        if let Some(c) = &self.clamp {
+            let mut d_dx = [0.0; STATES_MAX];
+            let d_dx = &mut d_dx[..x.len()];
+            c.derivatives_directional(dx, d_dx);
+            match vr {
+                vr::HUB_REACTION_TORQUE => return Some(c.reaction_directional(x, dx, d_dx, du[0])),
+                // theta'' and theta' held at zero: the tip's acceleration is w''(L).
+                vr::TIP_ACCELERATION => {
+                    let n = self.n();
+                    let acc = d.phi_tip.iter().zip(&d_dx[n + 2..]).map(|(p, a)| p * a);
+                    return Some(acc.sum());
+                }
+                _ => {}
+            }
+        }
         match vr {
+            vr::HUB_REACTION_TORQUE => Some(0.0),
             vr::TIP_VELOCITY => Some(d.tip_velocity_directional(x, dx)),
             // The one output the torque reaches directly: the tip's acceleration.
             vr::TIP_ACCELERATION => Some(d.tip_acceleration_directional(x, dx, du[0])),
@@ -364,7 +520,12 @@ impl Model for FlexibleArm {
 
     fn save(&self, w: &mut Writer) {
         self.params.save(w);
-        for v in [self.theta_start, self.theta_dot_start, self.torque] {
+        for v in [
+            self.theta_start,
+            self.theta_dot_start,
+            self.torque,
+            self.tip_deflection_limit,
+        ] {
             w.f64(v);
         }
         w.i32(self.variant.to_fmi());
@@ -384,6 +545,12 @@ impl Model for FlexibleArm {
         fresh.theta_start = r.f64()?;
         fresh.theta_dot_start = r.f64()?;
         fresh.torque = r.f64()?;
+        fresh.tip_deflection_limit = r.f64()?;
+        if !(fresh.tip_deflection_limit.is_finite() && fresh.tip_deflection_limit > 0.0) {
+            return Err(ReadError(
+                "the state's tip_deflection_limit is not > 0".into(),
+            ));
+        }
         fresh.variant = ModelVariant::from_fmi(r.i32()?)
             .ok_or_else(|| ReadError("unknown model variant".into()))?;
         fresh.options = PlantOptions::load(r, self.n())?;

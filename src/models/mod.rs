@@ -1,6 +1,7 @@
 //! The FMUs this library implements, each a thin mapping of its modelDescription onto a model.
 
 pub mod arm_controller;
+mod clamped_hub;
 pub mod flexible_arm;
 mod plant_options;
 

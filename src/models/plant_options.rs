@@ -26,6 +26,8 @@ pub(crate) struct PlantOptions {
     pub physics: PhysicsOptions,
     /// `mode_shapes` = payload: the a_j from the frequency equation, not the `a[j]` set.
     pub payload_modes: bool,
+    /// `hub_clamped` (the plant's alone): theta and theta_dot held, the beam on a clamped root.
+    pub hub_clamped: bool,
 }
 
 impl PlantOptions {
@@ -37,6 +39,7 @@ impl PlantOptions {
                 ..PhysicsOptions::default()
             },
             payload_modes: false,
+            hub_clamped: false,
         }
     }
 
@@ -133,6 +136,7 @@ impl PlantOptions {
         w.f64(self.physics.g);
         w.f64s(&self.physics.zeta);
         w.u8(self.payload_modes as u8);
+        w.u8(self.hub_clamped as u8);
     }
 
     pub fn load(r: &mut Reader, modes: usize) -> Result<Self, ReadError> {
@@ -145,6 +149,7 @@ impl PlantOptions {
                 g,
             },
             payload_modes: flag(r, "mode_shapes")?,
+            hub_clamped: flag(r, "hub_clamped")?,
         };
         options
             .physics

@@ -60,6 +60,35 @@ impl Fmu {
         self.log.entries().into_iter().map(|e| e.message).collect()
     }
 
+    /// The validity breaches the FMU reported, in order: (rule, hard, logger status, message).
+    /// A soft one is "... entered the soft validity breach NAME ...", a hard one "... breaks the
+    /// hard validity limit NAME (...)".
+    pub fn breaches(&self) -> Vec<(String, bool, i32, String)> {
+        let mut out = Vec::new();
+        for e in self.log.entries() {
+            for (key, hard) in [
+                ("soft validity breach ", false),
+                ("hard validity limit ", true),
+            ] {
+                if let Some(i) = e.message.find(key) {
+                    let rest = &e.message[i + key.len()..];
+                    let name: String = rest
+                        .chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect();
+                    out.push((name, hard, e.status, e.message.clone()));
+                }
+            }
+        }
+        out
+    }
+
+    /// The soft breaches reported, by rule name, in order.
+    pub fn soft_breaches(&self) -> Vec<String> {
+        let b = self.breaches().into_iter();
+        b.filter(|b| !b.1).map(|b| b.0).collect()
+    }
+
     pub fn last_message(&self) -> String {
         self.messages().last().cloned().unwrap_or_default()
     }
