@@ -661,6 +661,12 @@ fn simulated_vibration_of_the_spinning_beam_has_the_stiffened_frequency() {
         let mut solver = Dopri5::new(y.len());
         let mut i = 0;
         while crossings.len() < 21 {
+            // Twice the time ten periods take: a frequency far off fails here, not by hanging.
+            assert!(
+                i < 4000,
+                "{variant:?}: {} crossings in 20 periods' time",
+                crossings.len()
+            );
             let (t0, t1) = (i as f64 * h, (i + 1) as f64 * h);
             solver
                 .advance(&d, &mut y, t0, t1, Tolerance::from_rtol(1e-12))
