@@ -17,7 +17,7 @@
   <ModelExchange
     modelIdentifier="FlexibleArm"
     needsExecutionTool="false"
-    completedIntegratorStepNotNeeded="true"
+    completedIntegratorStepNotNeeded="false"
     canBeInstantiatedOnlyOncePerProcess="false"
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"

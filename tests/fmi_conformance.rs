@@ -507,9 +507,10 @@ fn a_numerical_fault_is_a_discard_with_the_last_successful_time() {
     let mut last = f64::NAN;
     assert_eq!(fmi2GetRealStatus(fmu.c, 2, &mut last), OK);
     assert!((0.5..1.0).contains(&last), "{last}");
-    let mut terminated = 1;
+    // The slave cannot go on from a failed step (4.2.4: StepFailed), and says so.
+    let mut terminated = 0;
     assert_eq!(fmi2GetBooleanStatus(fmu.c, 3, &mut terminated), OK);
-    assert_eq!(terminated, 0);
+    assert_eq!(terminated, 1);
     let state = fmu.reals(&[
         vr::THETA,
         vr::DELTA_1,

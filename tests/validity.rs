@@ -277,6 +277,12 @@ fn each_breach_is_reported_when_entered_and_a_hard_limit_refuses_the_step() {
     // Refused, not taken: the FMU is at the start of the step, inside the limit, and says so.
     assert!((last_successful_time(&fmu) - failed_at).abs() < 1e-12);
     assert!(fmu.get_real(vr::TIP_DEFLECTION).abs() <= 0.6);
+    let mut terminated = 0;
+    assert_eq!(fmi2GetBooleanStatus(fmu.c, 3, &mut terminated), OK);
+    assert_eq!(
+        terminated, 1,
+        "fmi2Terminated: the slave cannot go on from here"
+    );
     assert_eq!(fmu.step(failed_at, 1e-3), ERROR);
     assert!(
         fmu.last_message().contains("tip_deflection_limit"),
@@ -286,6 +292,8 @@ fn each_breach_is_reported_when_entered_and_a_hard_limit_refuses_the_step() {
     // Usable: back to the saved state, the same motion again, the same breaches again.
     assert_eq!(fmi2SetFMUstate(fmu.c, saved), OK);
     assert_eq!(fmu.get_real(vr::THETA), theta_saved);
+    assert_eq!(fmi2GetBooleanStatus(fmu.c, 3, &mut terminated), OK);
+    assert_eq!(terminated, 0);
     let before = fmu.breaches().len();
     let (again, status) = held_torque(&fmu, 8.0, end, 8.0);
     assert_eq!((status, again), (DISCARD, failed_at));

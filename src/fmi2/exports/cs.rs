@@ -129,7 +129,10 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
             return inst.fail(Func::GetBooleanStatus, "argument value must not be NULL");
         };
         if kind == 3 {
-            *value = 0; // The slave never asks to end the simulation.
+            // fmi2Terminated: after a refused or failed step (fmi2Discard) the slave cannot go on
+            // from its state, and says so; fmpy, for one, then ends the run at
+            // fmi2LastSuccessfulTime instead of stepping into an error.
+            *value = (inst.state == crate::fmi2::state::State::StepFailed) as Fmi2Boolean;
             Status::Ok
         } else {
             inst.log(
