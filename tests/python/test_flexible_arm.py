@@ -33,12 +33,14 @@ def test_model_description_declares_the_interface(plant):
     assert variables["theta"].displayUnit == "deg"
     for name, start in dict(J_h=2, m_beam=0.2, m_payload=0.1, J_payload=0.001, L=1.2, EI=60).items():
         assert float(variables[name].start) == start
-    # Only the tip acceleration depends on the torque directly; every other output on the states.
+    # Only the tip acceleration and the clamp's reaction torque depend on the torque directly;
+    # every other output on the states.
     states = {d.variable.derivative.name for d in md.derivatives}
     assert states == set(STATE)
     for out in md.outputs:
         knowns = {d.name for d in out.dependencies}
-        allowed = states | ({"torque"} if out.variable.name == "tip_acceleration" else set())
+        direct = out.variable.name in ("tip_acceleration", "hub_reaction_torque")
+        allowed = states | ({"torque"} if direct else set())
         assert out.dependencies and knowns <= allowed, out.variable.name
     assert "torque" in {d.name for o in md.outputs if o.variable.name == "tip_acceleration" for d in o.dependencies}
     # Model Exchange and Co-Simulation from one binary, both with directional derivatives.
