@@ -12,7 +12,8 @@ use crate::integrator::Tolerance;
 impl Instance {
     pub fn do_step(&mut self, tc: f64, h: f64) -> Status {
         let f = Func::DoStep;
-        let end = match step_end(tc, h, self.clock.time, self.clock.stop_time) {
+        let time = self.clock.time;
+        let end = match step_end(tc, h, time, self.clock.stop_time) {
             Ok(end) => end,
             Err(why) => return self.fail(f, &why),
         };

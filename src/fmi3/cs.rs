@@ -58,9 +58,23 @@ impl Instance {
                 let mut why = format!(
                     "fmi3DoStep from t = {tc} by h = {h} stopped at t = {reached}: {stopped}"
                 );
-                if let Some(outside) = self.core.model.outside_validity(reached, &self.core.x) {
+                let model = &self.core.model;
+                let hard = model.hard_breaches(&self.core.x);
+                if !hard.is_empty() {
+                    let rules = model.validity_rules();
+                    let each: Vec<String> = hard
+                        .iter()
+                        .map(|r| {
+                            format!(
+                                "{} ({})",
+                                rules[r].name,
+                                model.explain_breach(r, &self.core.x)
+                            )
+                        })
+                        .collect();
                     why.push_str(&format!(
-                        "; the state reached is outside the model's validity: {outside}"
+                        "; the state reached breaks the hard validity limit {}",
+                        each.join("; ")
                     ));
                 }
                 self.log(Status::Discard, &why);

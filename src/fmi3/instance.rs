@@ -481,19 +481,36 @@ impl Instance {
     /// with the reason; not repeated until it comes back.
     pub(super) fn check_validity(&mut self, f: Func) -> Status {
         let core = &mut self.core;
-        match core.model.outside_validity(self.clock.time, &core.x) {
-            Some(why) if !self.outside => {
-                self.outside = true;
-                let t = self.clock.time;
-                self.log(Status::Warning, &format!("{}: at t = {t}, {why}", f.name()));
-                Status::Warning
-            }
-            Some(_) => Status::Ok,
-            None => {
-                self.outside = false;
-                Status::Ok
-            }
+        let now = core.model.breaches(self.clock.time, &core.x);
+        if now.is_empty() {
+            self.outside = false;
+            return Status::Ok;
         }
+        if self.outside {
+            return Status::Ok;
+        }
+        self.outside = true;
+        let rules = core.model.validity_rules();
+        let why: Vec<String> = now
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} ({})",
+                    rules[r].name,
+                    core.model.explain_breach(r, &core.x)
+                )
+            })
+            .collect();
+        let t = self.clock.time;
+        self.log(
+            Status::Warning,
+            &format!(
+                "{}: at t = {t}, validity breach {}",
+                f.name(),
+                why.join("; ")
+            ),
+        );
+        Status::Warning
     }
 
     pub(super) fn variable(
