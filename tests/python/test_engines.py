@@ -414,12 +414,6 @@ RAISED_LOG_LEVEL = {"ecos": "debug", "pyfmi": "4"}
 MISSING = {"omsimulator": OMSIMULATOR_MISSING, "pyfmi": PYFMI_MISSING}
 
 
-def _graded_validity(plant):
-    import fmpy
-    names = {v.name for v in fmpy.read_model_description(plant).modelVariables}
-    return "tip_deflection_limit" in names
-
-
 def breach_run(engine, plant, scenario, work, log_level=None):
     """`engine` running the plant alone under the scenario's torque, in a process of its own
     (what it prints at the chosen log level is its output): (time reached, output)."""
@@ -434,28 +428,15 @@ def breach_run(engine, plant, scenario, work, log_level=None):
     return float(reached[-1].split()[1]), output
 
 
-def graded(request, needed=True):
-    """The breach tests need the plant's graded validity (soft breaches returned as fmi2OK, a
-    hard deflection limit) where `needed`: an FMU without it is expected to fail them there
-    (a returned fmi2Warning stops OMSimulator and PyFMI; without a hard limit all run on)."""
-    plant = request.getfixturevalue("plant")
-    if needed and not _graded_validity(plant):
-        request.applymarker(pytest.mark.xfail(strict=True, reason="this FlexibleArm.fmu has no graded validity "
-                                                                   "(no tip_deflection_limit)"))
-    return plant
-
-
 @pytest.mark.parametrize("engine", engines.BREACH_ENGINES)
-def test_every_engine_runs_through_a_soft_breach_and_shows_it(engine, request, tmp_path):
-    plant = graded(request, needed=engine in ("omsimulator", "pyfmi"))
+def test_every_engine_runs_through_a_soft_breach_and_shows_it(engine, plant, tmp_path):
     reached, output = breach_run(engine, plant, SOFT, tmp_path, RAISED_LOG_LEVEL.get(engine))
     assert SOFT["message"] in output, output[-3000:]
     assert reached == pytest.approx(SOFT["stop"]), (engine, "stopped at", reached)
 
 
 @pytest.mark.parametrize("engine", engines.BREACH_ENGINES)
-def test_every_engine_stops_at_a_hard_breach_and_names_it(engine, request, tmp_path):
-    plant = graded(request)
+def test_every_engine_stops_at_a_hard_breach_and_names_it(engine, plant, tmp_path):
     reached, output = breach_run(engine, plant, HARD, tmp_path, RAISED_LOG_LEVEL.get(engine))
     assert any(m in output for m in HARD["messages"]), output[-3000:]
     assert reached < HARD["stop"] - 1e-9, (engine, "ran on to", reached)
