@@ -1,4 +1,4 @@
-//! The memory check of issue 4: many full lifecycles of both FMUs through the exported C
+//! The memory check: many full lifecycles of both FMUs through the exported C
 //! functions, for valgrind (scripts/leakcheck.sh) or any leak checker.
 //!
 //! Each cycle, for FlexibleArm and ArmController: fmi2Instantiate, fmi2SetupExperiment,

@@ -4,7 +4,7 @@
 # the committed seed corpus fuzz/corpus/fmi2_calls/ in the normal `cargo test` (tests/fuzz_replay.rs).
 #
 # Usage: scripts/fuzz.sh [SECONDS] [extra libFuzzer flags...]     (default 60 s)
-#   e.g. scripts/fuzz.sh 1860                # the 31-minute run of issue 4
+#   e.g. scripts/fuzz.sh 1860                # a 31-minute run
 #        scripts/fuzz.sh 300 -jobs=2 -workers=2
 # Environment:
 #   FUZZ_SANITIZER=address|none   (default address: AddressSanitizer + LeakSanitizer)
@@ -18,7 +18,7 @@
 # replay it with: RUSTC_BOOTSTRAP=1 cargo fuzz run fmi2_calls fuzz/artifacts/fmi2_calls/<file>
 # (from fuzz/), or with the trace: FUZZ_REPLAY_TRACE=<file> cargo test --test fuzz_replay -- --nocapture
 # Pick a grown corpus back into the committed one (a few dozen files; the hand-made seeds of
-# fuzz/seeds/make_seeds.py and the finding* reproducers are kept): see fuzz/seeds/select_corpus.py.
+# fuzz/seeds/make_seeds.py and the repro-* reproducers are kept): see fuzz/seeds/select_corpus.py.
 set -euo pipefail
 cd "$(dirname "$0")/../fuzz"
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Memory check of issue 4: examples/lifecycle.rs runs CYCLES full lifecycles of both FMUs
+# Memory check: examples/lifecycle.rs runs CYCLES full lifecycles of both FMUs
 # (instantiate / setup / init / set inputs / step / get outputs / get+serialize+deserialize+
 # set+free FMU states / free instance) through the exported C functions under valgrind.
 # Any definitely or indirectly lost block, or any memory error, fails with exit code 1.

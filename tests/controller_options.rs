@@ -2,7 +2,7 @@
 //! through the exported C functions, in closed loop with the plant FMU: the gravity-compensated
 //! law holds the arm where the reference says, the options reach the design, a state where the
 //! stiffened law has no quasi-steady deflection is an error that names the rule, and the torque's
-//! directional derivatives, no longer constant, match central differences.
+//! directional derivatives, which depend on the state under the options, match central differences.
 
 mod common;
 
@@ -79,7 +79,7 @@ fn the_compensated_law_holds_the_arm_against_gravity() {
         (uncompensated - theta_ref + 0.13845).abs() < 1e-4,
         "{uncompensated}"
     );
-    // Horizontal, as in the paper: nothing to compensate, the same law as before.
+    // Horizontal, as in the paper: nothing to compensate, the paper's law.
     assert!((hold(1, FRAC_PI_2, 0.0, 0.0, 5.0) - FRAC_PI_2).abs() < 1e-5);
 }
 

@@ -367,7 +367,7 @@ fn communication_steps_are_checked() {
             fmu.messages()
         );
     }
-    // Regression (found by the fuzzer): a step whose end overflows, or is lost to round-off.
+    // Regression: a step whose end overflows, or is lost to round-off.
     for (start, h) in [(1e308, 1e308), (0.5, 1e-300)] {
         let fmu = Fmu::instantiate(flexible_arm::INTERFACE.guid).unwrap();
         assert_eq!(fmu.setup(None, start, None), OK);

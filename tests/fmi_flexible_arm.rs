@@ -382,8 +382,8 @@ fn serialize(fmu: &Fmu) -> Vec<libc::c_char> {
     bytes
 }
 
-/// Regression: a state whose machine state was edited (checksum recomputed) claimed
-/// StepComplete for an arm never initialized, and fmi2DoStep then panicked (fmi2Fatal).
+/// Regression: a state whose machine state was edited (checksum recomputed) to claim
+/// StepComplete for an arm never initialized is refused, so fmi2DoStep cannot panic (fmi2Fatal).
 #[test]
 fn a_crafted_state_that_contradicts_itself_is_refused() {
     let fmu = plant();
@@ -412,8 +412,8 @@ fn a_crafted_state_that_contradicts_itself_is_refused() {
     );
 }
 
-/// Regression: handles were small per-instance counters, so instance B accepted A's handle
-/// and silently restored a state of its own.
+/// Regression: instance B must refuse A's handle, not restore a state of its own that happens to
+/// carry the same number.
 #[test]
 fn an_fmu_state_of_another_instance_is_refused() {
     let (a, b) = (plant(), plant());
@@ -425,7 +425,7 @@ fn an_fmu_state_of_another_instance_is_refused() {
     assert!(b.last_message().contains("not made by this instance"));
 }
 
-/// Regression: fmi2DeSerializeFMUstate with a non-NULL state made a new one and leaked the old.
+/// Regression: fmi2DeSerializeFMUstate with a non-NULL state reuses it (no new state, no leak).
 #[test]
 fn deserializing_into_an_existing_state_reuses_it() {
     let fmu = plant();
@@ -441,7 +441,7 @@ fn deserializing_into_an_existing_state_reuses_it() {
     assert_eq!(state, before);
 }
 
-/// Regression: [J_h = 5, m_beam = -1] in one call set J_h before refusing m_beam.
+/// Regression: [J_h = 5, m_beam = -1] in one call sets neither (not J_h before refusing m_beam).
 #[test]
 fn a_call_with_one_bad_value_sets_none() {
     let fmu = plant();
@@ -532,7 +532,7 @@ fn the_experiment_tolerance_reaches_the_integrator() {
 /// tip deflection below 0.014 m over 2 s), the default equations integrate every step with
 /// fmi2OK and keep the energy balance E(t) = integral of T theta_dot = T theta(t) (constant T);
 /// the paper's equations (model = 1), which are not energy-consistent, run away within a
-/// second. With `paper` as the default (as it was) the first half fails.
+/// second. With `paper` as the default the first half would fail.
 #[test]
 fn the_default_model_is_full_and_survives_a_steady_torque_without_joint_inertia() {
     let (torque, h) = (1.0, 1e-3);

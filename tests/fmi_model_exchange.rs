@@ -453,8 +453,8 @@ fn model_exchange_rules_are_enforced_with_the_rule_named() {
     assert_eq!(fmi2Terminate(fmu.c), OK);
 }
 
-/// Regression (fuzzing, finding 2): a finite state or seed that overflows the equations gave
-/// NaN or infinity with fmi2OK; now fmi2Discard, with the value written and the instance usable.
+/// Regression: a finite state or seed that overflows the equations must not give NaN or
+/// infinity with fmi2OK: fmi2Discard, with the value written and the instance usable.
 #[test]
 fn results_that_overflow_are_discarded_not_ok() {
     let fmu = plant_me(2, 2.0, 0.0);
@@ -476,13 +476,13 @@ fn results_that_overflow_are_discarded_not_ok() {
     assert_eq!(fmu.get_real(vr::ENERGY), 0.0);
 }
 
-/// Review findings, each failing before its fix: fmi2SetTime past stopTime (2.1.6, relaxed for
+/// Four rules at once: fmi2SetTime past stopTime (2.1.6, relaxed for
 /// fmpy), a state set
 /// by fmi2SetReal in Continuous-Time Mode (3.2.3 cell 5, FMI 2.0.1), the directional derivative
 /// in Initialization Mode with its own knowns (2.1.9), and a state saved in Error that
 /// deserializes again.
 #[test]
-fn review_findings_stop_time_states_by_set_real_initialization_derivatives_error_states() {
+fn stop_time_states_by_set_real_initialization_derivatives_error_states() {
     // fmi2SetTime beyond a defined stop time: 2.1.6 calls it an error, but fmpy's CVode steps past
     // the end and interpolates back (a CI run of tests/python/test_model_exchange.py failed on
     // exactly this), so it is accepted with a warning in the logStatusWarning category.

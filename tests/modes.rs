@@ -298,7 +298,7 @@ fn the_two_mode_variant_is_the_default_fmu() {
 }
 
 /// Plant and composite controller with N modes, connected by name (J_h = 2): the paper's 90
-/// degree step settles for every N, and the modes beyond the second, which the fast design now
+/// degree step settles for every N, and the modes beyond the second, which the fast design
 /// controls too, carry almost nothing. The LQR weighs every mode alike, so its fastest pole
 /// (`fast_pole_max`) grows with the highest mode and the communication step must shrink with
 /// it: h fast_pole_max <= 0.5 (1 ms up to N = 2).

@@ -623,7 +623,7 @@ fn with_a_tip_mass_the_stiffened_frequency_follows_the_rotating_beam() {
     eprintln!("tip mass: worst {worst:e}");
 }
 
-/// The test on the simulated motion itself (not the linearization): the hub spinning at
+/// The test on the simulated motion itself (not the linearization): the hub spinning at
 /// Omega = 2 omega_0, the beam released bent in its first clamped shape, the period from the
 /// zero crossings of the tip deflection over ten cycles; the frequency is the rotating beam's
 /// (the shooting reference) with stiffening, and without it the beam leaves the small-deflection

@@ -419,8 +419,8 @@ fn model_exchange_reports_soft_breaches_and_refuses_hard_ones() {
     assert_eq!(completed(&fmu), (OK, 0, 0));
 }
 
-/// Found by fuzzing: a beam length inside its range (L > 0) but so small that the mass matrix
-/// underflows made the frequencies' Cholesky factorization panic (fmi2Fatal). Both FMUs now
+/// Regression: a beam length inside its range (L > 0) but so small that the mass matrix
+/// underflows must not make the frequencies' Cholesky factorization panic (fmi2Fatal). Both FMUs
 /// refuse it with fmi2Error naming the rule, and the instance can be reset.
 #[test]
 fn an_underflowing_mass_matrix_is_an_error_not_a_panic() {

@@ -65,19 +65,18 @@ pub const OPS: u8 = 50;
 /// Vector lengths the harness passes at most (arrays are allocated that long).
 const MAX_VECTOR: usize = 40;
 
-/// Known findings that the harness steers around while they are open, so that fuzzing can look
-/// for new ones; each gets a reproducer in the corpus, replayed by tests/fuzz_replay.rs. None is
-/// open. Finding 1 (fmi2DoStep with tc + h overflowing to +inf, after which
-/// fmi2LastSuccessfulTime was +inf with fmi2OK) is fixed: finding1-doStep-tc-plus-h-overflows.
-///
-/// Fixed: finding 2, Real values that are not finite returned with fmi2OK in Model Exchange
-/// (now fmi2Discard, the value written):
-/// (a) fmi2SetContinuousStates accepts any finite x, e.g. 8.99e307 for every state, with fmi2OK;
-/// there fmi2GetDerivatives rightly returns fmi2Discard, but fmi2GetReal (energy, vr 30: NaN) and
-/// fmi2GetDirectionalDerivative (d der(theta_dot) / d theta_dot with seed 0: NaN) return fmi2OK;
-/// (b) fmi2GetDirectionalDerivative returns fmi2OK and -inf when J * seed overflows (seed
-/// 1.8e308 at the start state). Reproducers: corpus/fmi2_calls/finding2-*. While it was open the
-/// mask kept the values passed to fmi2SetContinuousStates and the seeds within +-1e6 (`steer`).
+/// Whether the harness steers around a known defect while it is open, so that fuzzing can look
+/// for others: the mask keeps the values passed to fmi2SetContinuousStates and the seeds within
+/// +-1e6 (`steer`). False: none is open. Each defect fixed keeps a reproducer in the corpus
+/// (corpus/fmi2_calls/repro-*), replayed by tests/fuzz_replay.rs:
+/// - repro-doStep-tc-plus-h-overflows: fmi2DoStep with tc + h overflowing to +inf must be an
+///   error, not fmi2OK with fmi2LastSuccessfulTime = +inf;
+/// - repro-me-huge-states-*, repro-dd-seed-overflow: Model Exchange states fmi2SetContinuousStates
+///   accepts (any finite x, e.g. 8.99e307 for every state) or a seed (1.8e308) for which
+///   fmi2GetReal (energy) or fmi2GetDirectionalDerivative overflows to NaN or infinity must give
+///   fmi2Discard, the value written, not fmi2OK;
+/// - repro-underflowing-mass-matrix: a beam length of 7.3e-304 m, inside its range, must be
+///   fmi2Error naming the rule, not a panic.
 pub const MASK_KNOWN_FINDINGS: bool = false;
 
 const OK: c_int = 0;
@@ -486,7 +485,7 @@ impl World {
         self.check(i, what, s);
     }
 
-    /// Known finding 2 (MASK_KNOWN_FINDINGS): a finite value beyond +-1e6 becomes +-1e6.
+    /// With the mask (MASK_KNOWN_FINDINGS): a finite value beyond +-1e6 becomes +-1e6.
     fn steer(&self, v: f64) -> f64 {
         if self.mask && v.is_finite() && v.abs() > 1e6 {
             1e6f64.copysign(v)

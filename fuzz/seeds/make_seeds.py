@@ -171,20 +171,20 @@ write("me-reset-terminate", me_inst() + me_init() + me_steps + bytes([25, 0]) + 
 write("me-event-mode", me_inst() + me_init() + me_step() + enter_event_mode() + set_real_one()
       + get_vector(GET_DERIVATIVES) + dd_all() + new_discrete_states() + enter_ct_mode() + me_step())
 
-# Finding 2 (harness.rs, MASK_KNOWN_FINDINGS): non-finite Reals with fmi2OK in Model Exchange.
+# Reproducers (harness.rs, MASK_KNOWN_FINDINGS): Model Exchange results that overflow must not be fmi2OK.
 HUGE = (7, 0, 0, 0, 0, 0, 0, 0xe0, 0x7f)  # 8.99e307
 MAX = (7, 7, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xef, 0x7f)  # a seed of 1.8e308
 
-def write_finding(name, data):
-    with open(os.path.join(OUT, "finding2-" + name), "wb") as f:
+def write_reproducer(name, data):
+    with open(os.path.join(OUT, "repro-" + name), "wb") as f:
         f.write(data)
 
-# x = 8.99e307 accepted; d der(theta_dot) / d theta_dot with seed 0 = NaN with fmi2OK
-write_finding("me-huge-states-dd-nan", me_inst() + me_init() + set_states(value=HUGE)
+# x = 8.99e307 accepted; d der(theta_dot) / d theta_dot with seed 0 overflows to NaN
+write_reproducer("me-huge-states-dd-nan", me_inst() + me_init() + set_states(value=HUGE)
               + dd_one(unknown=(2, 3), known=(0, 3), seed=(0, 3)))
-# fmi2GetDerivatives says fmi2Discard there, fmi2GetReal(energy) = NaN with fmi2OK
-write_finding("me-huge-states-getreal-nan", me_inst() + me_init() + set_states(value=HUGE)
+# fmi2GetDerivatives says fmi2Discard there, and fmi2GetReal(energy) overflows to NaN
+write_reproducer("me-huge-states-getreal-nan", me_inst() + me_init() + set_states(value=HUGE)
               + get_vector(GET_DERIVATIVES) + bytes([9, 0, 1, 0, 11]))
-# d der(delta_dot[1]) / d delta[1] with seed 1.8e308 at the start state = -inf with fmi2OK
-write_finding("dd-seed-overflow", me_inst() + me_init() + dd_one(unknown=(2, 4), known=(0, 1), seed=MAX))
+# d der(delta_dot[1]) / d delta[1] with seed 1.8e308 at the start state overflows to -inf
+write_reproducer("dd-seed-overflow", me_inst() + me_init() + dd_one(unknown=(2, 4), known=(0, 1), seed=MAX))
 print("wrote", len(os.listdir(OUT)), "files to", OUT)

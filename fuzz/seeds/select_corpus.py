@@ -9,7 +9,7 @@ cover of libFuzzer's features, using the per-file FT lines of a merge control fi
       /tmp/empty-dir target/corpus-work/fmi2_calls corpus/fmi2_calls
   python3 seeds/select_corpus.py /tmp/mcf corpus/fmi2_calls 40
 
-Hand-made seeds (corpus/fmi2_calls/seed-*) and findings' reproducers (finding*) are always
+Hand-made seeds (corpus/fmi2_calls/seed-*) and the reproducers of fixed defects (repro-*) are always
 kept; the rest of the target directory is replaced by the picked files, named by their SHA-1
 like libFuzzer's."""
 import hashlib, os, sys
@@ -27,7 +27,7 @@ for line in lines[2 + nfiles:]:
 
 size = {i: os.path.getsize(f) for i, f in enumerate(files) if os.path.exists(f)}
 cov = {i: c for i, c in cov.items() if i in size}
-KEPT = ("seed-", "finding")
+KEPT = ("seed-", "repro-")
 keep = [i for i, f in enumerate(files) if os.path.basename(f).startswith(KEPT)
         and os.path.dirname(os.path.abspath(f)) == os.path.abspath(target)]
 covered = set().union(*(cov.get(i, set()) for i in keep)) if keep else set()

@@ -317,7 +317,7 @@ impl OdeSystem for ArmDynamics {
         // The FMU's two modes get their own copy with the sizes known at compile time: the same
         // operations in the same order (so the same bits), unrolled and without bounds checks.
         // The options' forces (damping, gravity) get copies of their own, so the default
-        // equations run exactly the operations they ran before the options existed.
+        // equations run exactly the paper's operations, with no option code in between.
         match (self.n, self.option_forces) {
             (2, false) => self.rhs_n::<false>(2, y, dy),
             (n, false) => self.rhs_n::<false>(n, y, dy),
@@ -427,12 +427,12 @@ impl ArmDynamics {
     }
 }
 
-/// The rhs of the default equations, as the code before `PhysicsOptions` computed them.
+/// The rhs of the default equations, as the paper's equations alone compute them.
 #[cfg(test)]
 mod golden {
     use super::*;
 
-    /// rhs bits recorded from the commit before the options existed (3b274c4), for n = 2 (the
+    /// rhs bits recorded from the equations without any option code, for n = 2 (the
     /// fast path) and n = 3, both variants: default options must reproduce them exactly.
     #[test]
     fn default_options_leave_rhs_bit_for_bit_unchanged() {

@@ -367,7 +367,7 @@ mod tests {
 
     #[test]
     fn clamped_frequencies_are_the_papers() {
-        // The issue quotes about 26.4 and 206.7 rad/s; (22) gives 26 rad/s for the first.
+        // About 26.4 and 206.7 rad/s; the paper's (22) gives 26 rad/s for the first.
         let mats = ArmMatrices::new(&ArmParams::paper());
         let w = mats.clamped_frequencies(true);
         assert!((w[0] - 26.435).abs() < 5e-3, "{w:?}");

@@ -1,5 +1,5 @@
-//! `new` and `with_options` with default options against bits recorded before the options
-//! existed (7fa3de2).
+//! `new` and `with_options` with default options against golden bits of the paper's design
+//! computed without any option code: the options, off, must change no bit.
 
 use super::*;
 use crate::arm::ArmParams;
@@ -15,7 +15,7 @@ fn golden_inputs(n: usize, k: usize) -> Vec<f64> {
 }
 
 /// Gains, zeta_bar gain, fast eigenvalues, epsilon, (slow, fast, composite) at four inputs and
-/// the gradients, recorded from `new` at 7fa3de2, before the options: `new` and `with_options`
+/// the gradients, recorded from the design without options: `new` and `with_options`
 /// with default (or explicitly zero) options must reproduce every bit.
 #[test]
 fn default_options_reproduce_the_papers_design_bit_for_bit() {

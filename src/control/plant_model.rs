@@ -119,8 +119,8 @@ impl PlantTerms {
         }
     }
 
-    /// Whether the laws are the paper's (no gravity, no stiffening): then they run the code they
-    /// ran before the options existed, bit for bit. Damping only changes the gains.
+    /// Whether the laws are the paper's (no gravity, no stiffening): then they run the paper's
+    /// code path, with no option term, bit for bit. Damping only changes the gains.
     pub fn is_paper(&self) -> bool {
         self.g == 0.0 && !self.stiffening
     }

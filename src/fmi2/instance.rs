@@ -556,7 +556,7 @@ impl Instance {
             };
             match value {
                 Some(v) if v.is_finite() => *slot = v,
-                // Found by fuzzing: states an ME importer set may be finite but overflow the
+                // States an ME importer set may be finite but overflow the
                 // equations. The value is written, and the status says it is not usable.
                 Some(v) => {
                     *slot = v;

@@ -269,7 +269,7 @@ impl Instance {
                 }
             }
         }
-        // Found by fuzzing: a huge state or seed overflows the products; not a usable result.
+        // A huge state or seed can overflow the products: not a usable result.
         match unknowns
             .iter()
             .zip(dv_unknown.iter())

@@ -25,7 +25,7 @@ import pytest
 import engines
 import paper_study
 
-# The matrix of the issue: (J_h, law, communication step) at the study's steps.
+# The matrix: (J_h, law, communication step) at the study's steps.
 LOOPS = [(2.0, "computed_torque", 1e-3), (2.0, "composite", 1e-3), (0.0, "computed_torque", 2e-4)]
 STOP = 5.0
 SCHEME = 1e-12

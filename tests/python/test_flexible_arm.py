@@ -121,7 +121,7 @@ def test_free_vibration_frequencies_are_the_linearized_eigenvalues(plant, J_h, r
     expected = reference()
     np.testing.assert_allclose(measured, expected, rtol=2e-4)
     if J_h > 1e5:
-        # The clamped limit the issue quotes: about 26.4 and 206.7 rad/s.
+        # The clamped limit: about 26.4 and 206.7 rad/s.
         np.testing.assert_allclose(measured, [26.4, 206.7], rtol=2e-3)
 
 
