@@ -206,7 +206,7 @@
       <Unknown index="28" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41 49"/>
       <Unknown index="29" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41 49"/>
       <Unknown index="30" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41 49"/>
-      <Unknown index="31" dependencies="15 16 17 18 20 21 23 39 40 41"/>
+      <Unknown index="31" dependencies="15 16 17 18 20 21 23 39 40 41 49"/>
       <Unknown index="32" dependencies="2 14 15 16 17 18 19 20 21 22 23 24 33 34 35 36 37 38 39 40 41 49"/>
       <Unknown index="42" dependencies="15 16 17 18 20 41"/>
       <Unknown index="43" dependencies="15 16 17 18 21 41"/>
