@@ -93,6 +93,8 @@ impl Loop {
         assert_eq!(plant.set_real(fa::vr::J_H, j_h), OK);
         assert_eq!(controller.set_real(ac::vr::J_H, j_h), OK);
         assert_eq!(controller.set_integer(ac::vr::LAW, law), OK);
+        // The controller designs on the plant's model: the paper's too, as the core loop does.
+        assert_eq!(controller.set_integer(ac::vr::MODEL, 1), OK);
         for f in [&plant, &controller] {
             assert_eq!(f.setup(rtol, 0.0, None), OK);
             assert_eq!(common::fmi2EnterInitializationMode(f.c), OK);
