@@ -83,14 +83,16 @@ def variants():
 def test_every_n_mode_fmu_runs_through_metrics_sweep_plots_and_report(tmp_path, n, plant_n, controller_n):
     import matplotlib
     matplotlib.use("Agg")
-    r = flexarm.closed_loop(plant_n, controller_n, {"J_h": 2.0, "law": "composite"}, stop=1.0)
+    # Computed torque: its largest stable step stays above the default 1 ms for every N (the fast
+    # LQR's does not: docs/modes.md).
+    r = flexarm.closed_loop(plant_n, controller_n, {"J_h": 2.0, "law": "computed_torque"}, stop=1.0)
     assert [f"delta[{j}]" for j in range(1, n + 1)] == [c for c in r.columns if c.startswith("delta[")]
     m = flexarm.metrics(r)
     assert set(flexarm.METRICS) == set(m)
     assert m["delta1_peak"] == r["delta[1]"].to_numpy()[np.argmax(np.abs(r["delta[1]"].to_numpy()))]
     assert math.isnan(m["delta2_peak"]) if n == 1 else m["delta2_peak"] == r["delta[2]"].to_numpy()[
         np.argmax(np.abs(r["delta[2]"].to_numpy()))]
-    table = flexarm.sweep({"J_h": [1.0, 2.0]}, laws=(2,), stop=1.0, plant=plant_n, controller=controller_n, processes=1)
+    table = flexarm.sweep({"J_h": [1.0, 2.0]}, laws=(1,), stop=1.0, plant=plant_n, controller=controller_n, processes=1)
     assert len(table) == 2 and not table["status"].str.startswith("error").any(), list(table["status"])
     assert table["delta1_peak"][1] == m["delta1_peak"]
     fig = flexarm.plot_run(r)

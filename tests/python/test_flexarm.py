@@ -159,7 +159,7 @@ def test_sweep_reports_a_diverging_loop_and_lists(plant, controller):
                           stop=2.5, plant=plant, controller=controller, processes=1)
     assert frame["status"][0] == "ok"
     # The diverged row names when and why: the plant's logged reason for its fmi2Discard.
-    assert frame["status"][1].startswith("diverged: t = 0.375 s: ") and "tip deflection" in frame["status"][1]
+    assert frame["status"][1].startswith("diverged: t = 0.2375 s: ") and "tip_deflection_limit" in frame["status"][1]
     assert list(frame["stable"]) == [True, False]
     assert list(frame["step"]) == [1e-3, 0.0125]
     with pytest.raises(flexarm.SimulationError) as failure:

@@ -49,8 +49,14 @@ def test_the_runaway_at_50_ms_is_unstable_and_its_breaches_are_named(plant, cont
     beyond 10 rad at 5 s for a pi/2 target, every call fmi2OK. The envelope grows, the sampled loop's
     radius is 1.51, the FMUs' warnings are the run's breaches (time and message), the status
     says all three, and strict=True raises ValidityError."""
+    # The plant's hard limit (tip_deflection_limit = 0.5 L) refuses this run at t = 0.5 s; lifted
+    # here, so that the verdicts, not the plant, have to see the runaway.
+    with pytest.raises(flexarm.SimulationError) as refused:
+        flexarm.closed_loop(plant, controller, {"law": "composite"}, step=0.05, stop=5.0)
+    assert refused.value.status == 2 and "tip_deflection_limit" in str(refused.value)
+    lifted = {"law": "composite", "tip_deflection_limit": 1e9}
     with caplog.at_level(logging.WARNING, logger="flexarm"):
-        r = flexarm.closed_loop(plant, controller, {"law": "composite"}, step=0.05, stop=5.0)
+        r = flexarm.closed_loop(plant, controller, lifted, step=0.05, stop=5.0)
     assert abs(r["delta[1]"]).max() > 10 and abs(r["theta"].iloc[-1]) > 10
     m = flexarm.metrics(r)
     assert not m["stable"]
@@ -63,7 +69,7 @@ def test_the_runaway_at_50_ms_is_unstable_and_its_breaches_are_named(plant, cont
     status = flexarm.verdict(r, m)
     assert status.startswith("breach: t = 0.4 s (Warning): ") and "unstable: " in status and "off target: " in status
     with pytest.raises(flexarm.ValidityError) as failure:
-        flexarm.closed_loop(plant, controller, {"law": "composite"}, step=0.05, stop=5.0, strict=True)
+        flexarm.closed_loop(plant, controller, lifted, step=0.05, stop=5.0, strict=True)
     assert failure.value.time == pytest.approx(0.4) and "tip deflection" in str(failure.value)
     assert failure.value.breaches == breaches and len(failure.value.result) == len(r)
 
@@ -73,7 +79,8 @@ def test_a_loop_just_past_its_largest_stable_step_oscillates_without_decay(plant
     the oscillation grows (no bounded decay) and the verdict says unstable; at 0.9 x the same kick
     dies out and the verdict is stable. The truth here is the run itself: the late amplitude
     against the early one."""
-    parameters = {"J_h": 2.0, "law": "composite", "theta_start": math.pi / 2, "delta_start[1]": 1e-3}
+    parameters = {"J_h": 2.0, "law": "composite", "theta_start": math.pi / 2, "delta_start[1]": 1e-3,
+                  "tip_deflection_limit": 1e9}  # the verdicts, not the plant's hard limit, judge it
     bound = flexarm.max_stable_step(parameters, plant=plant, controller=controller)
     for factor, decays in ((0.9, True), (1.01, False)):
         h = bound * factor
@@ -119,7 +126,7 @@ def test_the_verdict_agrees_with_the_run_on_the_gravity_and_stiffening_arm():
 def test_a_sweep_does_not_call_ok_a_run_that_misses_its_target_or_breaches(plant, controller):
     """A run stopped at 0.5 s ends at theta = 0.95 rad, well short of pi/2: "off target"; the
     runaway's row names its first breach; strict=True raises ValidityError once all have run."""
-    runs = [{"law": 2, "J_h": 2.0, "step": 1e-3}, {"law": 2, "J_h": 2.0, "step": 0.05}]
+    runs = [{"law": 2, "J_h": 2.0, "step": 1e-3}, {"law": 2, "J_h": 2.0, "step": 0.05, "tip_deflection_limit": 1e9}]
     short = flexarm.sweep(runs[:1], stop=0.5, plant=plant, controller=controller, processes=1)
     assert 0.9 < short["theta_final"][0] < 1.05 and short["stable"][0]
     assert short["status"][0] == f"off target: theta ends at {short['theta_final'][0]:.4g} rad, target 1.571 rad"
