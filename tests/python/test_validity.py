@@ -1,6 +1,9 @@
 """Graded validity through fmpy at its default settings (debug logging off): a soft breach is a
 logger message with status fmi2Warning and the run goes on to the end; a hard one ends the run at
 the step that would pass it, with the reason in the log. Both interfaces."""
+import concurrent.futures
+import multiprocessing
+
 import fmpy
 import pytest
 from fmpy.fmi1 import FMICallException
@@ -8,8 +11,7 @@ from fmpy.fmi1 import FMICallException
 WARNING, DISCARD = 1, 2
 
 
-def simulate(plant, torque, stop, fmi_type):
-    """fmpy.simulate_fmu as a user calls it, with a logger that keeps (status, category, message)."""
+def _simulate(plant, torque, stop, fmi_type):
     log = []
 
     def logger(component, instance, status, category, message):
@@ -20,8 +22,17 @@ def simulate(plant, torque, stop, fmi_type):
                                    step_size=1e-3, start_values={"torque": torque}, logger=logger,
                                    output=["theta", "theta_dot", "tip_deflection"])
     except (FMICallException, RuntimeError) as error:  # ME: CVode's "right-hand side routine failed"
-        return None, log, error
+        return None, log, f"{type(error).__name__}: {error}"
     return result, log, None
+
+
+def simulate(plant, torque, stop, fmi_type):
+    """fmpy.simulate_fmu as a user calls it, with a logger that keeps (status, category, message),
+    in a process of its own: fmpy 0.3.32's logger proxy keeps a pointer to the callback after the
+    run, and a later plain run in the same process crashed through it."""
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as pool:
+        return pool.submit(_simulate, plant, torque, stop, fmi_type).result()
 
 
 @pytest.mark.parametrize("fmi_type", ["CoSimulation", "ModelExchange"])
