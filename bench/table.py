@@ -7,7 +7,7 @@ alternating rounds: the plant's fmi2SetReal(torque) + fmi2DoStep + fmi2GetReal(8
 1 ms on both models (J_h = 2, a hub PD torque); the closed loop (both FMUs, every value exchanged)
 for the paper's J_h = 0 composite case at 2 us; the Reference FMU VanDerPol's fmi2DoStep +
 fmi2GetReal built from source with -O3 (the cost of an FMU call that does almost nothing). Beside
-them, from the same `bench/run.sh` run: the native bench (benches/native.rs, the crate linked
+them, from the same `bench/run.sh` run: the native bench (bench/native.rs, the crate linked
 in) and bench/bench.py's SciPy at equal error and fmpy loops, where their outputs are present.
 
 The Reference FMUs' sources: $REFERENCE_FMUS (a checkout or a git directory), else a shallow
@@ -286,7 +286,7 @@ def write(rows, baseline):
     extra = native_rows()
     nat = extra.get("native")
     if nat:
-        L += ["", "## Native bench (benches/native.rs: the crate linked in, through the exported FMI functions)", "",
+        L += ["", "## Native bench (bench/native.rs: the crate linked in, through the exported FMI functions)", "",
               "| case | h | 5 s run | per step | floor (counted flops) | evaluations | Dormand-Prince / cheap steps |",
               "|---|---|---|---|---|---|---|"]
         for c in nat["cases"]:

@@ -3,15 +3,15 @@
 //! FMI 3.0 4.2.1: the communication point is the FMU's time; the step ends later and finitely,
 //! and not past a defined stop time).
 
+use crate::block::Block;
 use crate::integrator::OdeSystem;
-use crate::model::Model;
 
 /// How far `currentCommunicationPoint` may differ from the FMU's time, relative to
 /// max(1, |time|): room for a master that sums its steps while the FMU assigns tc + h.
 pub const TIME_MATCH_TOLERANCE: f64 = 1e-9;
 
 /// The model's f(x, u) as the integrator sees it.
-pub struct Equations<'a>(pub &'a dyn Model);
+pub struct Equations<'a>(pub &'a dyn Block);
 
 impl OdeSystem for Equations<'_> {
     fn dim(&self) -> usize {

@@ -1,6 +1,6 @@
 //! flexarm-fmu: the one-link flexible arm of the paper and its controllers as FMI 2.0 and
 //! FMI 3.0 FMUs, Model Exchange and Co-Simulation from one continuous-model core
-//! (`model::Model`).
+//! (`block::Block`).
 //!
 //! The physics (`arm`, `control`, `integrator`) is safe Rust that knows nothing of FMI;
 //! `fmi2` and `fmi3` are the FMI layers, and their `exports` the boundaries with C.
@@ -12,13 +12,13 @@
 #![deny(unsafe_code)]
 
 pub mod arm;
+pub mod block;
+pub mod blocks;
+pub mod byte_codec;
 pub mod control;
 pub mod cosim;
 pub mod fmi2;
 pub mod fmi3;
 pub mod integrator;
 pub mod interface;
-pub mod model;
-pub mod models;
 pub mod quadrature;
-pub mod snapshot;

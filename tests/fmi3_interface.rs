@@ -7,11 +7,11 @@ mod common;
 #[path = "common/fmi3.rs"]
 mod fmi3h;
 
+use flexarm_fmu::blocks::with_modes;
 use flexarm_fmu::fmi3::interface::{
     Fmi3Interface, Fmi3Type, ALL, ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3,
 };
 use flexarm_fmu::interface::{arm_controller, flexible_arm, BaseType, Interface, VarType};
-use flexarm_fmu::models::with_modes;
 
 fn template(iface: &Fmi3Interface) -> &'static Interface {
     match iface.model_identifier {

@@ -968,7 +968,7 @@ impl World {
                         let body = bytes.len() - 8;
                         let k = b.u16() as usize % body;
                         bytes[k] = b.u8();
-                        let sum = flexarm_fmu::snapshot::checksum(&bytes[..body]);
+                        let sum = flexarm_fmu::byte_codec::checksum(&bytes[..body]);
                         bytes[body..].copy_from_slice(&sum.to_le_bytes());
                     }
                 }

@@ -14,9 +14,9 @@
 //! With `--modes N` (1 to 8): FlexibleArm_<N>modes.fmu and ArmController_<N>modes.fmu, the same
 //! binary and models with N assumed modes (their variables `delta[1]` ... `delta[N]` and so on).
 
+use flexarm_fmu::blocks::REGISTRY;
 use flexarm_fmu::fmi3::interface::{Fmi3Causality, Fmi3Interface};
 use flexarm_fmu::interface::{Causality, Interface, Start, Variable};
-use flexarm_fmu::models::REGISTRY;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -280,7 +280,7 @@ fn arguments() -> Result<(PathBuf, Option<usize>), String> {
             let n: usize = value
                 .parse()
                 .map_err(|_| format!("--modes {value}: not a number of modes (1 to 8)"))?;
-            if flexarm_fmu::models::with_modes(n).is_none() {
+            if flexarm_fmu::blocks::with_modes(n).is_none() {
                 return Err(format!("--modes {n}: the FMUs are built with 1 to 8 modes"));
             }
             modes = Some(n);
@@ -312,7 +312,7 @@ fn main() {
         (interface, path)
     };
     if let Some(n) = modes {
-        for model in flexarm_fmu::models::with_modes(n).expect("checked above") {
+        for model in flexarm_fmu::blocks::with_modes(n).expect("checked above") {
             write(model.interface);
         }
         return;

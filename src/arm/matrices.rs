@@ -50,7 +50,7 @@
 //! not what the paper simulated: its own printed fast gains are reproduced only with the form
 //! above (see `control::composite` tests). The FMU uses the derived form.
 
-use super::modes::Mode;
+use super::mode_shapes::Mode;
 use super::params::{ArmParams, ParamError};
 use crate::quadrature::UnitRule;
 use nalgebra::DMatrix;

@@ -4,7 +4,7 @@ pub mod dynamics;
 pub mod frequency;
 pub mod jacobian;
 pub mod matrices;
-pub mod modes;
+pub mod mode_shapes;
 pub mod params;
 
 pub use dynamics::ArmDynamics;

@@ -164,7 +164,7 @@ impl ArmParams {
     }
 
     /// The FMU-state form of the parameters; `load` reads it back for `modes` modes.
-    pub fn save(&self, w: &mut crate::snapshot::Writer) {
+    pub fn save(&self, w: &mut crate::byte_codec::Writer) {
         for v in [
             self.j_h,
             self.m_beam,
@@ -179,9 +179,9 @@ impl ArmParams {
     }
 
     pub fn load(
-        r: &mut crate::snapshot::Reader,
+        r: &mut crate::byte_codec::Reader,
         modes: usize,
-    ) -> Result<Self, crate::snapshot::ReadError> {
+    ) -> Result<Self, crate::byte_codec::ReadError> {
         let mut p = ArmParams::paper();
         for slot in [
             &mut p.j_h,
@@ -202,10 +202,10 @@ impl ArmParams {
         ];
         let more = [("J_payload", p.j_payload), ("L", p.l), ("EI", p.ei)];
         for (name, v) in named.into_iter().chain(more) {
-            Self::check_named(name, v).map_err(|e| crate::snapshot::ReadError(e.0))?;
+            Self::check_named(name, v).map_err(|e| crate::byte_codec::ReadError(e.0))?;
         }
         for &a in &p.a {
-            Self::check_named("a[j]", a).map_err(|e| crate::snapshot::ReadError(e.0))?;
+            Self::check_named("a[j]", a).map_err(|e| crate::byte_codec::ReadError(e.0))?;
         }
         Ok(p)
     }

@@ -5,7 +5,7 @@ pub mod care;
 pub mod closed_loop;
 pub mod composite;
 pub mod eig;
-pub mod jacobian;
+pub mod law_gradient;
 pub mod plant_model;
 
 pub use care::{care, lqr, CareError, Lqr};

@@ -26,7 +26,7 @@ impl Instance {
         let tolerance = Tolerance::from_rtol(self.clock.tolerance);
         self.scratch.x_start.copy_from_slice(&self.x);
         let h_start = self.solver.h_next;
-        let equations = Equations(self.model.as_ref());
+        let equations = Equations(self.block.as_ref());
         match self
             .solver
             .advance(&equations, &mut self.x, tc, end, tolerance)
@@ -59,7 +59,7 @@ impl Instance {
                 if let Some(breach) = self.hard_breach_message(&self.x) {
                     why.push_str(&format!("; the state reached breaks {breach}"));
                 } else if !self.breached.is_empty() {
-                    let rules = self.model.validity_rules();
+                    let rules = self.block.validity_rules();
                     let names: Vec<&str> = self.breached.iter().map(|r| rules[r].name).collect();
                     why.push_str(&format!(
                         "; the state was in the soft validity breaches {} since they were reported",

@@ -3,8 +3,8 @@
 
 use super::instance::{Clock, Instance, Status};
 use super::state::{Func, State};
-use crate::model::{Breaches, Model};
-use crate::snapshot::{checksum, ReadError, Reader, Writer};
+use crate::block::{Block, Breaches};
+use crate::byte_codec::{checksum, ReadError, Reader, Writer};
 
 const STATE_MAGIC: &[u8; 4] = b"FXAS";
 /// 2: the continuous state and the stepper's proposed step belong to the layer; 3: the plant's
@@ -16,7 +16,7 @@ const STATE_FORMAT: u32 = 5;
 
 /// Everything an FMU state holds: the model and the layer's own part.
 pub(super) struct Snapshot {
-    model: Box<dyn Model>,
+    block: Box<dyn Block>,
     clock: Clock,
     state: State,
     x: Vec<f64>,
@@ -28,7 +28,7 @@ pub(super) struct Snapshot {
 impl Instance {
     fn snapshot(&self) -> Snapshot {
         Snapshot {
-            model: self.model.clone_box(),
+            block: self.block.clone_box(),
             clock: self.clock,
             state: self.state,
             x: self.x.clone(),
@@ -70,7 +70,7 @@ impl Instance {
     pub fn set_fmu_state(&mut self, handle: usize) -> Status {
         match self.snapshots.get(&handle) {
             Some(s) => {
-                self.model = s.model.clone_box();
+                self.block = s.block.clone_box();
                 self.clock = s.clock;
                 self.state = s.state;
                 self.x.copy_from_slice(&s.x);
@@ -120,7 +120,7 @@ impl Instance {
         w.f64(s.h_next);
         w.u32(s.breached.0);
         w.str(s.stopped.as_deref().unwrap_or(""));
-        s.model.save(&mut w);
+        s.block.save(&mut w);
         let sum = checksum(&w.bytes);
         w.u64(sum);
         w.bytes
@@ -228,7 +228,7 @@ impl Instance {
             )));
         }
         Ok(Snapshot {
-            model,
+            block: model,
             clock,
             state,
             x,

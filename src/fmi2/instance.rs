@@ -4,9 +4,9 @@
 //! into slices and calls in.
 
 use super::state::{Func, Kind, State};
+use crate::block::{Block, Breaches, Rejection, Severity};
 use crate::integrator::Dopri5;
 use crate::interface::{BaseType, Causality, Initial, Interface, Variability, Variable};
-use crate::model::{Breaches, Model, Rejection, Severity};
 use std::collections::HashMap;
 
 #[repr(C)]
@@ -57,7 +57,7 @@ pub(super) enum Role {
     Independent,
     State(usize),
     Derivative(usize),
-    Model,
+    Block,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -82,7 +82,7 @@ fn index_by_reference(interface: &'static Interface) -> Vec<[Option<Slot>; 4]> {
             _ if var.causality == Causality::Independent => Role::Independent,
             (Some(i), _) => Role::State(i),
             (_, Some(i)) => Role::Derivative(i),
-            _ => Role::Model,
+            _ => Role::Block,
         };
         table[var.vr as usize][var.ty.base() as usize] = Some(Slot { var, role });
     }
@@ -117,8 +117,8 @@ pub struct Instance {
     pub name: String,
     pub kind: Kind,
     pub(super) interface: &'static Interface,
-    pub(super) create: fn(&'static Interface) -> Box<dyn Model>,
-    pub(super) model: Box<dyn Model>,
+    pub(super) create: fn(&'static Interface) -> Box<dyn Block>,
+    pub(super) block: Box<dyn Block>,
     pub(super) clock: Clock,
     /// The continuous states, in the order of `Interface::states`.
     pub(super) x: Vec<f64>,
@@ -153,19 +153,19 @@ impl Instance {
         name: &str,
         kind: Kind,
         interface: &'static Interface,
-        create: fn(&'static Interface) -> Box<dyn Model>,
+        create: fn(&'static Interface) -> Box<dyn Block>,
         logger: Logger,
         logging_on: bool,
     ) -> Self {
-        let model = create(interface);
+        let block = create(interface);
         let mut x = vec![0.0; interface.states.len()];
-        model.start_states(&mut x);
+        block.start_states(&mut x);
         Instance {
             name: name.to_owned(),
             kind,
             interface,
             create,
-            model,
+            block,
             clock: Clock::new(interface),
             x,
             solver: Dopri5::new(interface.states.len()),
@@ -230,15 +230,15 @@ impl Instance {
     /// is noted under logStatusWarning (status fmi2OK) when that category is on, and is reported
     /// again when it is entered again. The hard rules are the caller's: it refuses the state.
     pub(super) fn record_validity(&mut self, f: Func) {
-        let now = self.model.breaches(self.clock.time, &self.x);
+        let now = self.block.breaches(self.clock.time, &self.x);
         if now == self.breached {
             return;
         }
         let t = self.clock.time;
-        let rules = self.model.validity_rules();
+        let rules = self.block.validity_rules();
         for rule in now.minus(self.breached).iter() {
             if rules[rule].severity == Severity::Soft {
-                let why = self.model.explain_breach(rule, &self.x);
+                let why = self.block.explain_breach(rule, &self.x);
                 let name = rules[rule].name;
                 self.report(
                     Status::Warning,
@@ -264,14 +264,14 @@ impl Instance {
 
     /// The hard rules the state `x` breaks, each named and explained, or None inside them.
     pub(super) fn hard_breach_message(&self, x: &[f64]) -> Option<String> {
-        let hard = self.model.hard_breaches(x);
+        let hard = self.block.hard_breaches(x);
         if hard.is_empty() {
             return None;
         }
-        let rules = self.model.validity_rules();
+        let rules = self.block.validity_rules();
         let each: Vec<String> = hard
             .iter()
-            .map(|r| format!("{} ({})", rules[r].name, self.model.explain_breach(r, x)))
+            .map(|r| format!("{} ({})", rules[r].name, self.block.explain_breach(r, x)))
             .collect();
         Some(format!("the hard validity limit {}", each.join("; ")))
     }
@@ -401,9 +401,9 @@ impl Instance {
     }
 
     pub fn exit_initialization_mode(&mut self) -> Status {
-        match self.model.exit_initialization() {
+        match self.block.exit_initialization() {
             Ok(()) => {
-                self.model.start_states(&mut self.x);
+                self.block.start_states(&mut self.x);
                 self.clock.last_successful_time = self.clock.time;
                 // 3.2.3: Model Exchange goes on in Event Mode; 4.2.4: Co-Simulation steps next.
                 self.state = match self.kind {
@@ -422,9 +422,9 @@ impl Instance {
     }
 
     pub fn reset(&mut self) -> Status {
-        self.model = (self.create)(self.interface);
+        self.block = (self.create)(self.interface);
         self.clock = Clock::new(self.interface);
-        self.model.start_states(&mut self.x);
+        self.block.start_states(&mut self.x);
         self.solver.h_next = 0.0;
         self.stopped = None;
         self.breached = Breaches::NONE;
@@ -552,7 +552,7 @@ impl Instance {
                     }
                     Err(s) => return s,
                 },
-                Role::Model => self.model.get_real(vr, &self.x),
+                Role::Block => self.block.get_real(vr, &self.x),
             };
             match value {
                 Some(v) if v.is_finite() => *slot = v,
@@ -581,9 +581,9 @@ impl Instance {
     /// A value the model cannot give: its parameters do not describe an arm (the reason), or
     /// the variable has no value of this type.
     fn unavailable(&mut self, f: Func, v: &Variable) -> Status {
-        let why = match self.model.prepare() {
+        let why = match self.block.prepare() {
             Err(why) => why,
-            Ok(()) => match self.model.why_unavailable(v.vr) {
+            Ok(()) => match self.block.why_unavailable(v.vr) {
                 // The inputs or the state, not the parameters: like a value out of range, the
                 // importer may go on from elsewhere (2.1.3), so fmi2Discard.
                 Some(why) => {
@@ -599,10 +599,10 @@ impl Instance {
 
     /// dx = f(x, u) into the scratch vector, after the model is prepared.
     pub(super) fn evaluate_derivatives(&mut self, f: Func) -> Result<(), Status> {
-        if let Err(why) = self.model.prepare() {
+        if let Err(why) = self.block.prepare() {
             return Err(self.fail(f, &format!("the equations cannot be evaluated: {why}")));
         }
-        self.model.derivatives(&self.x, &mut self.scratch.dx);
+        self.block.derivatives(&self.x, &mut self.scratch.dx);
         Ok(())
     }
 
@@ -613,7 +613,7 @@ impl Instance {
                 Ok(s) => s,
                 Err(s) => return s,
             };
-            match self.model.get_integer(vr) {
+            match self.block.get_integer(vr) {
                 Some(v) => *slot = v,
                 None => return self.unavailable(f, found.var),
             }
@@ -651,7 +651,7 @@ impl Instance {
         for (&vr, &v) in vrs.iter().zip(values) {
             let state = matches!(self.slot_quiet(vr), Some(Role::State(_)));
             if !state {
-                if let Err(Rejection::Error(msg)) = self.model.check_real(vr, v) {
+                if let Err(Rejection::Error(msg)) = self.block.check_real(vr, v) {
                     return self.fail(f, &msg);
                 }
             }
@@ -672,7 +672,7 @@ impl Instance {
                     var.name,
                     self.x[self.interface.states.iter().position(|&r| r == vr).unwrap()]
                 ))),
-                _ => self.model.set_real(vr, v),
+                _ => self.block.set_real(vr, v),
             };
             if let Err(r) = result {
                 let s = self.rejected(f, var, r);
@@ -693,8 +693,8 @@ impl Instance {
         base: BaseType,
         vrs: &[u32],
         values: &[T],
-        check: fn(&dyn Model, u32, T) -> Result<(), Rejection>,
-        set: fn(&mut dyn Model, u32, T) -> Result<(), Rejection>,
+        check: fn(&dyn Block, u32, T) -> Result<(), Rejection>,
+        set: fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
     ) -> Status {
         for &vr in vrs {
             if let Err(s) = self.check_set(f, base, vr) {
@@ -702,13 +702,13 @@ impl Instance {
             }
         }
         for (&vr, &x) in vrs.iter().zip(values) {
-            if let Err(Rejection::Error(msg)) = check(self.model.as_ref(), vr, x) {
+            if let Err(Rejection::Error(msg)) = check(self.block.as_ref(), vr, x) {
                 return self.fail(f, &msg);
             }
         }
         let mut worst = Status::Ok;
         for (&vr, &x) in vrs.iter().zip(values) {
-            if let Err(r) = set(self.model.as_mut(), vr, x) {
+            if let Err(r) = set(self.block.as_mut(), vr, x) {
                 let v = self.interface.find(base, vr).expect("checked above");
                 let s = self.rejected(f, v, r);
                 if s >= Status::Error {
@@ -719,7 +719,7 @@ impl Instance {
         }
         if matches!(self.state, State::Instantiated | State::InitializationMode) {
             // Until initialization ends, the states are the ones the parameters start from.
-            self.model.start_states(&mut self.x);
+            self.block.start_states(&mut self.x);
         }
         worst
     }
@@ -743,7 +743,7 @@ impl Instance {
                 Ok(s) => s,
                 Err(s) => return s,
             };
-            match self.model.get_boolean(vr) {
+            match self.block.get_boolean(vr) {
                 Some(v) => *slot = v as i32,
                 None => return self.unavailable(f, found.var),
             }

@@ -155,7 +155,7 @@ impl Instance {
         }
         out.copy_from_slice(&self.scratch.dx);
         // 3.2.2 allows fmi2Discard here: a solver retries with a smaller step, or stops.
-        let hard = self.model.hard_breaches(&self.x);
+        let hard = self.block.hard_breaches(&self.x);
         if !hard.is_empty() {
             if !hard.minus(self.discarded).is_empty() {
                 let t = self.clock.time;
@@ -205,7 +205,7 @@ impl Instance {
         let f = Func::GetDirectionalDerivative;
         // 2.1.9: Initialization Mode has its own knowns (inputs, exact parameters, time).
         let initializing = self.state == State::InitializationMode;
-        if let Err(why) = self.model.prepare() {
+        if let Err(why) = self.block.prepare() {
             return self.fail(f, &format!("the equations cannot be evaluated: {why}"));
         }
         self.scratch.seed_x.fill(0.0);
@@ -219,7 +219,7 @@ impl Instance {
                 Err(s) => return s,
             };
             let input = self.interface.inputs.iter().position(|&r| r == vr);
-            let start = self.model.start_parameter(vr).filter(|_| initializing);
+            let start = self.block.start_parameter(vr).filter(|_| initializing);
             match (slot.role, input, start) {
                 (_, Some(i), _) => self.scratch.seed_u[i] = dv,
                 (Role::State(i), None, _) if !initializing => self.scratch.seed_x[i] = dv,
@@ -242,7 +242,7 @@ impl Instance {
         });
         if wants_derivatives {
             let s = &mut self.scratch;
-            self.model
+            self.block
                 .derivatives_directional(&self.x, &s.seed_x, &s.seed_u, &mut s.d_der);
         }
         for (&vr, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
@@ -254,9 +254,9 @@ impl Instance {
             let value = match slot.role {
                 Role::Derivative(i) => Some(self.scratch.d_der[i]),
                 Role::State(i) if output => Some(self.scratch.seed_x[i]),
-                Role::Model if output || slot.var.causality == Causality::Local => {
+                Role::Block if output || slot.var.causality == Causality::Local => {
                     let s = &self.scratch;
-                    self.model
+                    self.block
                         .output_directional(vr, &self.x, &s.seed_x, &s.seed_u)
                 }
                 _ => None,

@@ -37,7 +37,7 @@ impl Instance {
         }
         let tolerance = Tolerance::from_rtol(self.clock.tolerance);
         let core = &mut self.core;
-        let equations = Equations(core.model.as_ref());
+        let equations = Equations(core.block.as_ref());
         match core
             .solver
             .advance(&equations, &mut core.x, tc, end, tolerance)
@@ -58,7 +58,7 @@ impl Instance {
                 let mut why = format!(
                     "fmi3DoStep from t = {tc} by h = {h} stopped at t = {reached}: {stopped}"
                 );
-                let model = &self.core.model;
+                let model = &self.core.block;
                 let hard = model.hard_breaches(&self.core.x);
                 if !hard.is_empty() {
                     let rules = model.validity_rules();

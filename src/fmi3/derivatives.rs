@@ -32,7 +32,7 @@ impl Instance {
                 let core = &mut self.core;
                 let input = core.variant.inputs.iter().position(|&r| r == evr);
                 let start = match self.state {
-                    State::InitializationMode => core.model.start_parameter(evr),
+                    State::InitializationMode => core.block.start_parameter(evr),
                     _ => None,
                 };
                 match (core.roles[k][e], input, start) {
@@ -73,7 +73,7 @@ impl Instance {
     ) -> Result<(), Status> {
         self.seed(f, knowns, seed)?;
         let core = &mut self.core;
-        core.model
+        core.block
             .derivatives_directional(&core.x, &core.seed_x, &core.seed_u, &mut core.d_der);
         let mut i = 0;
         for &vr in unknowns {
@@ -84,10 +84,10 @@ impl Instance {
                 let value = match core.roles[k][e] {
                     Role::Derivative(j) => Some(core.d_der[j]),
                     Role::State(j) => Some(core.seed_x[j]),
-                    Role::Model
+                    Role::Block
                         if matches!(v.causality, Fmi3Causality::Output | Fmi3Causality::Local) =>
                     {
-                        core.model
+                        core.block
                             .output_directional(evr, &core.x, &core.seed_x, &core.seed_u)
                     }
                     _ => None,
@@ -105,7 +105,7 @@ impl Instance {
     }
 
     fn prepared(&mut self, f: Func) -> Result<(), Status> {
-        match self.core.model.prepare() {
+        match self.core.block.prepare() {
             Ok(()) => Ok(()),
             Err(why) => Err(self.fail(f, &format!("the equations cannot be evaluated: {why}"))),
         }

@@ -4,8 +4,8 @@
 
 use super::instance::{Clock, Core, Instance, Status};
 use super::state::{Func, State};
-use crate::model::Model;
-use crate::snapshot::{checksum, ReadError, Reader, Writer};
+use crate::block::Block;
+use crate::byte_codec::{checksum, ReadError, Reader, Writer};
 
 const STATE_MAGIC: &[u8; 4] = b"FX3S";
 const STATE_FORMAT: u32 = 1;
@@ -13,7 +13,7 @@ const STATE_FORMAT: u32 = 1;
 pub(super) struct Snapshot {
     n: usize,
     n_pending: usize,
-    model: Box<dyn Model>,
+    block: Box<dyn Block>,
     clock: Clock,
     state: State,
     x: Vec<f64>,
@@ -25,7 +25,7 @@ impl Instance {
         Snapshot {
             n: self.core.n,
             n_pending: self.n_pending,
-            model: self.core.model.clone_box(),
+            block: self.core.block.clone_box(),
             clock: self.clock,
             state: self.state,
             x: self.core.x.clone(),
@@ -69,9 +69,9 @@ impl Instance {
         let Some(s) = self.snapshots.get(&handle) else {
             return self.unknown_handle(Func::SetFMUState, handle);
         };
-        let model = s.model.clone_box();
+        let model = s.block.clone_box();
         if s.n == self.core.n {
-            self.core.replace_model(model);
+            self.core.replace_block(model);
         } else {
             self.core = Core::rebuild_with(self.iface, s.n, model);
         }
@@ -113,7 +113,7 @@ impl Instance {
         w.u8(c.stop_time.is_some() as u8);
         w.f64s(&s.x);
         w.f64(s.h_next);
-        s.model.save(&mut w);
+        s.block.save(&mut w);
         let sum = checksum(&w.bytes);
         w.u64(sum);
         w.bytes
@@ -219,7 +219,7 @@ impl Instance {
         Ok(Snapshot {
             n,
             n_pending,
-            model,
+            block: model,
             clock,
             state,
             x,

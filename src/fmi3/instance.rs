@@ -1,15 +1,15 @@
 //! One FMI 3.0 instance, safe: the structural parameter n_modes and the model of that many
 //! modes, the clock, the continuous state x, the state machine, argument and access checks,
-//! logging. The model is the FMI 2.0 FMUs' (`models::with_modes(n)`): an array element of the
+//! logging. The model is the FMI 2.0 FMUs' (`blocks::with_modes(n)`): an array element of the
 //! FMI 3.0 description is the member of its family in the N-mode variant, so the same value
 //! references reach the same physics. Model Exchange, Co-Simulation, derivatives and FMU states
 //! are in `me.rs`, `cs.rs`, `derivatives.rs` and `fmu_state.rs`; the C boundary is `exports`.
 
 use super::interface::{Fmi3Causality, Fmi3Interface, Fmi3Type, Fmi3Variable};
 use super::state::{Func, Kind, State, VType};
+use crate::block::{Block, Rejection};
 use crate::integrator::Dopri5;
 use crate::interface::{Initial, Interface, Variability};
-use crate::model::{Model, Rejection};
 use std::collections::HashMap;
 
 #[repr(C)]
@@ -56,7 +56,7 @@ pub(super) enum Role {
     Derivative(usize),
     /// The n_modes structural parameter.
     Structural,
-    Model,
+    Block,
 }
 
 /// The model of one n_modes and everything sized by it, built at instantiation and whenever
@@ -65,8 +65,8 @@ pub(super) struct Core {
     pub n: usize,
     /// The FMI 2.0 description of the N-mode variant: the model's value references.
     pub variant: &'static Interface,
-    pub create: fn(&'static Interface) -> Box<dyn Model>,
-    pub model: Box<dyn Model>,
+    pub create: fn(&'static Interface) -> Box<dyn Block>,
+    pub block: Box<dyn Block>,
     pub x: Vec<f64>,
     pub solver: Dopri5,
     /// Per FMI 3.0 variable (in the description's order): the variant's value references of
@@ -84,7 +84,7 @@ pub(super) struct Core {
 
 impl Core {
     pub fn new(iface: &'static Fmi3Interface, n: usize) -> Core {
-        let pair = crate::models::with_modes(n).expect("n_modes is checked against its range");
+        let pair = crate::blocks::with_modes(n).expect("n_modes is checked against its range");
         let registered = pair
             .iter()
             .find(|r| {
@@ -94,15 +94,15 @@ impl Core {
             .expect("every FMI 3.0 FMU has its FMI 2.0 variants");
         let variant = registered.interface;
         let model = (registered.create)(variant);
-        Core::with_model(iface, n, variant, registered.create, model)
+        Core::with_block(iface, n, variant, registered.create, model)
     }
 
-    fn with_model(
+    fn with_block(
         iface: &'static Fmi3Interface,
         n: usize,
         variant: &'static Interface,
-        create: fn(&'static Interface) -> Box<dyn Model>,
-        model: Box<dyn Model>,
+        create: fn(&'static Interface) -> Box<dyn Block>,
+        block: Box<dyn Block>,
     ) -> Core {
         let mut elements = Vec::with_capacity(iface.variables.len());
         let mut roles = Vec::with_capacity(iface.variables.len());
@@ -132,9 +132,9 @@ impl Core {
                     ) {
                         (Some(i), _) => Role::State(i),
                         (_, Some(i)) => Role::Derivative(i),
-                        _ => Role::Model,
+                        _ => Role::Block,
                     },
-                    _ => Role::Model,
+                    _ => Role::Block,
                 }
             };
             roles.push(refs.iter().map(|&r| role_of(r)).collect());
@@ -147,12 +147,12 @@ impl Core {
         }
         let nx = variant.states.len();
         let mut x = vec![0.0; nx];
-        model.start_states(&mut x);
+        block.start_states(&mut x);
         Core {
             n,
             variant,
             create,
-            model,
+            block,
             x,
             solver: Dopri5::new(nx),
             elements,
@@ -166,13 +166,13 @@ impl Core {
     }
 
     /// The same core with another model (an FMU state of the same n_modes).
-    pub fn replace_model(&mut self, model: Box<dyn Model>) {
-        self.model = model;
+    pub fn replace_block(&mut self, block: Box<dyn Block>) {
+        self.block = block;
     }
 
-    pub fn rebuild_with(iface: &'static Fmi3Interface, n: usize, model: Box<dyn Model>) -> Core {
+    pub fn rebuild_with(iface: &'static Fmi3Interface, n: usize, block: Box<dyn Block>) -> Core {
         let fresh = Core::new(iface, n);
-        Core::with_model(iface, n, fresh.variant, fresh.create, model)
+        Core::with_block(iface, n, fresh.variant, fresh.create, block)
     }
 }
 
@@ -380,13 +380,13 @@ impl Instance {
                     continue;
                 }
                 let vr = self.core.elements[k][0];
-                let old = self.core.model.as_mut();
+                let old = self.core.block.as_mut();
                 let carried = match v.ty {
                     Fmi3Type::Float64 => old
                         .get_real(vr, &self.core.x)
-                        .map(|x| core.model.set_real(vr, x)),
-                    Fmi3Type::Int32 => old.get_integer(vr).map(|x| core.model.set_integer(vr, x)),
-                    Fmi3Type::Boolean => old.get_boolean(vr).map(|x| core.model.set_boolean(vr, x)),
+                        .map(|x| core.block.set_real(vr, x)),
+                    Fmi3Type::Int32 => old.get_integer(vr).map(|x| core.block.set_integer(vr, x)),
+                    Fmi3Type::Boolean => old.get_boolean(vr).map(|x| core.block.set_boolean(vr, x)),
                     _ => None,
                 };
                 if let Some(Err(e)) = carried {
@@ -399,7 +399,7 @@ impl Instance {
                     );
                 }
             }
-            core.model.start_states(&mut core.x);
+            core.block.start_states(&mut core.x);
             self.core = core;
         }
         self.state = State::Instantiated;
@@ -439,10 +439,10 @@ impl Instance {
     }
 
     pub fn exit_initialization_mode(&mut self) -> Status {
-        match self.core.model.exit_initialization() {
+        match self.core.block.exit_initialization() {
             Ok(()) => {
                 let core = &mut self.core;
-                core.model.start_states(&mut core.x);
+                core.block.start_states(&mut core.x);
                 self.clock.last_successful_time = self.clock.time;
                 // 2.3: Model Exchange goes on in Event Mode; Co-Simulation in Step Mode, or in
                 // Event Mode with eventModeUsed.
@@ -481,7 +481,7 @@ impl Instance {
     /// with the reason; not repeated until it comes back.
     pub(super) fn check_validity(&mut self, f: Func) -> Status {
         let core = &mut self.core;
-        let now = core.model.breaches(self.clock.time, &core.x);
+        let now = core.block.breaches(self.clock.time, &core.x);
         if now.is_empty() {
             self.outside = false;
             return Status::Ok;
@@ -490,14 +490,14 @@ impl Instance {
             return Status::Ok;
         }
         self.outside = true;
-        let rules = core.model.validity_rules();
+        let rules = core.block.validity_rules();
         let why: Vec<String> = now
             .iter()
             .map(|r| {
                 format!(
                     "{} ({})",
                     rules[r].name,
-                    core.model.explain_breach(r, &core.x)
+                    core.block.explain_breach(r, &core.x)
                 )
             })
             .collect();
@@ -659,7 +659,7 @@ impl Instance {
                         Err(s) => return s,
                     },
                     Role::Structural => Some(self.core.n as f64),
-                    Role::Model => self.core.model.get_real(evr, &self.core.x),
+                    Role::Block => self.core.block.get_real(evr, &self.core.x),
                 };
                 match value {
                     Some(v) if v.is_finite() => out[i] = v,
@@ -699,9 +699,9 @@ impl Instance {
 
     fn unavailable(&mut self, f: Func, k: usize, evr: u32) -> Status {
         let name = self.iface.variables[k].name;
-        let why = match self.core.model.prepare() {
+        let why = match self.core.block.prepare() {
             Err(why) => why,
-            Ok(()) => match self.core.model.why_unavailable(evr) {
+            Ok(()) => match self.core.block.why_unavailable(evr) {
                 Some(why) => {
                     self.log(
                         Status::Discard,
@@ -716,11 +716,11 @@ impl Instance {
     }
 
     pub(super) fn evaluate_derivatives(&mut self, f: Func) -> Result<(), Status> {
-        if let Err(why) = self.core.model.prepare() {
+        if let Err(why) = self.core.block.prepare() {
             return Err(self.fail(f, &format!("the equations cannot be evaluated: {why}")));
         }
         let core = &mut self.core;
-        core.model.derivatives(&core.x, &mut core.dx);
+        core.block.derivatives(&core.x, &mut core.dx);
         Ok(())
     }
 
@@ -731,8 +731,8 @@ impl Instance {
         t: VType,
         vrs: &[u32],
         values: &[T],
-        check: fn(&dyn Model, u32, T) -> Result<(), Rejection>,
-        set: fn(&mut dyn Model, u32, T) -> Result<(), Rejection>,
+        check: fn(&dyn Block, u32, T) -> Result<(), Rejection>,
+        set: fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
     ) -> Status {
         let f = Func::Set(t);
         if let Err(s) = self.check_count(f, t, vrs, values.len()) {
@@ -748,7 +748,7 @@ impl Instance {
         for &vr in vrs {
             let k = self.by_vr[&vr];
             for &evr in &self.core.elements[k] {
-                if let Err(Rejection::Error(msg)) = check(self.core.model.as_ref(), evr, values[i])
+                if let Err(Rejection::Error(msg)) = check(self.core.block.as_ref(), evr, values[i])
                 {
                     return self.fail(f, &msg);
                 }
@@ -761,7 +761,7 @@ impl Instance {
             let k = self.by_vr[&vr];
             for e in 0..self.core.elements[k].len() {
                 let evr = self.core.elements[k][e];
-                if let Err(r) = set(self.core.model.as_mut(), evr, values[i]) {
+                if let Err(r) = set(self.core.block.as_mut(), evr, values[i]) {
                     let s = self.rejected(f, self.iface.variables[k].name, r);
                     if s >= Status::Error {
                         return s;
@@ -774,7 +774,7 @@ impl Instance {
         if matches!(self.state, State::Instantiated | State::InitializationMode) {
             // Until initialization ends, the states are the ones the parameters start from.
             let core = &mut self.core;
-            core.model.start_states(&mut core.x);
+            core.block.start_states(&mut core.x);
         }
         worst
     }
@@ -817,7 +817,7 @@ impl Instance {
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let k = self.by_vr[&vr];
             let evr = self.core.elements[k][0];
-            match self.core.model.get_integer(evr) {
+            match self.core.block.get_integer(evr) {
                 Some(v) => *slot = v,
                 None => return self.unavailable(f, k, evr),
             }
@@ -833,7 +833,7 @@ impl Instance {
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let k = self.by_vr[&vr];
             let evr = self.core.elements[k][0];
-            match self.core.model.get_boolean(evr) {
+            match self.core.block.get_boolean(evr) {
                 Some(v) => *slot = v,
                 None => return self.unavailable(f, k, evr),
             }

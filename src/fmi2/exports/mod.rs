@@ -229,8 +229,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let Some(guid) = text(guid) else {
             return refuse("fmuGUID must not be NULL");
         };
-        let Some(model) = crate::models::by_guid(guid) else {
-            let known: Vec<String> = crate::models::all()
+        let Some(model) = crate::blocks::by_guid(guid) else {
+            let known: Vec<String> = crate::blocks::all()
                 .map(|r| format!("{} {}", r.interface.model_identifier, r.interface.guid))
                 .collect();
             return refuse(&format!(

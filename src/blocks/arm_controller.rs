@@ -1,7 +1,7 @@
 //! The ArmController FMU's model: the paper's two laws as a direct-feedthrough block without
 //! states. The torque is a pure function of the inputs (linear without the plant options),
 //! evaluated when it is read, so a master can set the plant's outputs and read the torque at the
-//! same communication point; its gradient (`control::jacobian`) is the exact directional
+//! same communication point; its gradient (`control::law_gradient`) is the exact directional
 //! derivative. The plant options it follows (the equations `model`, gravity, damping,
 //! stiffening, the mode shapes) carry the plant's names and defaults; the arm's matrices and
 //! frequencies come from the code the plant uses (`PlantOptions::arm`), and leaving
@@ -10,12 +10,12 @@
 
 use super::plant_options::PlantOptions;
 use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
+use crate::block::{option_item, Block, Rejection};
+use crate::byte_codec::{ReadError, Reader, Writer};
 use crate::control::closed_loop;
 use crate::control::composite::{split_inputs, CompositeDesign, ControlParams};
 use crate::interface::arm_controller::vr;
 use crate::interface::{BaseType, Interface};
-use crate::model::{option_item, Model, Rejection};
-use crate::snapshot::{ReadError, Reader, Writer};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Law {
@@ -125,8 +125,8 @@ impl ArmController {
         }
     }
 
-    pub fn create(interface: &'static Interface) -> Box<dyn Model> {
-        crate::model::with_start_values(Box::new(Self::blank(interface)))
+    pub fn create(interface: &'static Interface) -> Box<dyn Block> {
+        crate::block::with_start_values(Box::new(Self::blank(interface)))
     }
 
     fn design(&mut self) -> Result<&Designed, String> {
@@ -228,7 +228,7 @@ impl ArmController {
     }
 }
 
-impl Model for ArmController {
+impl Block for ArmController {
     fn interface(&self) -> &'static Interface {
         self.interface
     }
@@ -398,7 +398,7 @@ impl Model for ArmController {
         }
     }
 
-    fn clone_box(&self) -> Box<dyn Model> {
+    fn clone_box(&self) -> Box<dyn Block> {
         Box::new(self.clone())
     }
 

@@ -6,10 +6,10 @@ use super::clamped_hub::ClampedHub;
 use super::plant_options::PlantOptions;
 use crate::arm::jacobian::ArmOutput;
 use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
+use crate::block::{option_item, Block, Breaches, Rejection, Severity, ValidityRule};
+use crate::byte_codec::{ReadError, Reader, Writer};
 use crate::interface::flexible_arm::vr;
 use crate::interface::{indexed, BaseType, Interface};
-use crate::model::{option_item, Breaches, Model, Rejection, Severity, ValidityRule};
-use crate::snapshot::{ReadError, Reader, Writer};
 
 #[derive(Debug, Clone)]
 pub struct FlexibleArm {
@@ -42,7 +42,7 @@ pub struct FlexibleArm {
 }
 
 impl FlexibleArm {
-    /// The model before start values; `model::with_start_values` gives the FMU's defaults.
+    /// The model before start values; `block::with_start_values` gives the FMU's defaults.
     pub fn blank(interface: &'static Interface) -> Self {
         let n = interface.modes;
         FlexibleArm {
@@ -69,8 +69,8 @@ impl FlexibleArm {
         }
     }
 
-    pub fn create(interface: &'static Interface) -> Box<dyn Model> {
-        crate::model::with_start_values(Box::new(Self::blank(interface)))
+    pub fn create(interface: &'static Interface) -> Box<dyn Block> {
+        crate::block::with_start_values(Box::new(Self::blank(interface)))
     }
 
     /// The number of assumed modes.
@@ -168,7 +168,7 @@ fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
     option_item(vr, vr::MODEL, value, ModelVariant::from_fmi, "model", items)
 }
 
-impl Model for FlexibleArm {
+impl Block for FlexibleArm {
     fn interface(&self) -> &'static Interface {
         self.interface
     }
@@ -514,7 +514,7 @@ impl Model for FlexibleArm {
         }
     }
 
-    fn clone_box(&self) -> Box<dyn Model> {
+    fn clone_box(&self) -> Box<dyn Block> {
         Box::new(self.clone())
     }
 

@@ -4,9 +4,9 @@
 
 use crate::arm::frequency::payload_eigenvalues;
 use crate::arm::{ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
+use crate::block::{option_item, Rejection};
+use crate::byte_codec::{ReadError, Reader, Writer};
 use crate::interface::indexed;
-use crate::model::{option_item, Rejection};
-use crate::snapshot::{ReadError, Reader, Writer};
 
 /// The arm both FMUs describe for one parameter set: the parameters with the mode eigenvalues in
 /// use, the matrices, and the frequencies of the equations `model` selects. The plant integrates

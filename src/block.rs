@@ -1,11 +1,11 @@
-//! The one continuous-model trait both FMI interfaces export: parameters and inputs u,
-//! continuous states x, their derivatives dx/dt = f(x, u), outputs y = g(x, u), and the exact
-//! partial derivatives of f and g. Models are safe Rust and know nothing of C; the FMI layer owns
-//! time, the state vector x, the call state machines, and the Co-Simulation stepper that
-//! integrates f. A model without states (the controller) is the same trait with x empty.
+//! `Block`: the equations and parameters of one FMU, which both FMI interfaces export: parameters
+//! and inputs u, continuous states x, their derivatives dx/dt = f(x, u), outputs y = g(x, u), and
+//! the exact partial derivatives of f and g. Blocks are safe Rust and know nothing of C; the FMI
+//! layer owns time, the state vector x, the call state machines, and the Co-Simulation stepper
+//! that integrates f. A block without states (the controller) is the same trait with x empty.
 
+use crate::byte_codec::{ReadError, Reader, Writer};
 use crate::interface::Interface;
-use crate::snapshot::{ReadError, Reader, Writer};
 
 /// Why a model refused a value. `Discard` leaves the instance usable (FMI 2.0 2.1.3 allows it for
 /// fmi2SetXXX of a value outside its validity range); `Error` is a broken rule.
@@ -32,7 +32,7 @@ pub struct ValidityRule {
     pub severity: Severity,
 }
 
-/// A set of validity rules, bit i for rule i of `Model::validity_rules` (at most 32).
+/// A set of validity rules, bit i for rule i of `Block::validity_rules` (at most 32).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Breaches(pub u32);
 
@@ -62,7 +62,7 @@ impl Breaches {
     }
 }
 
-pub trait Model: Send {
+pub trait Block: Send {
     fn interface(&self) -> &'static Interface;
 
     /// A Real variable other than time, a state or a state derivative (the layer answers those):
@@ -144,14 +144,14 @@ pub trait Model: Send {
     /// (x, u) along (dx, du); `None` if `vr` has none.
     fn output_directional(&self, vr: u32, x: &[f64], dx: &[f64], du: &[f64]) -> Option<f64>;
 
-    fn clone_box(&self) -> Box<dyn Model>;
+    fn clone_box(&self) -> Box<dyn Block>;
     fn save(&self, w: &mut Writer);
     fn load(&mut self, r: &mut Reader) -> Result<(), ReadError>;
 }
 
 /// A fresh model with every start value of its modelDescription applied: the XML holds the
 /// defaults, the Rust code none of its own.
-pub fn with_start_values(mut model: Box<dyn Model>) -> Box<dyn Model> {
+pub fn with_start_values(mut model: Box<dyn Block>) -> Box<dyn Block> {
     use crate::interface::{Start, VarType};
     for v in model.interface().variables {
         if let Some(Start::Number(x)) = v.start {

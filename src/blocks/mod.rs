@@ -5,14 +5,14 @@ mod clamped_hub;
 pub mod flexible_arm;
 mod plant_options;
 
+use crate::block::Block;
 use crate::interface::Interface;
-use crate::model::Model;
 
 /// A model the shared library can instantiate, found by its GUID.
 #[derive(Clone, Copy)]
 pub struct Registered {
     pub interface: &'static Interface,
-    pub create: fn(&'static Interface) -> Box<dyn Model>,
+    pub create: fn(&'static Interface) -> Box<dyn Block>,
 }
 
 /// The two FMUs of `fmus/` (two modes each), the plant first.
