@@ -21,10 +21,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
 FMUS = ROOT / "fmus"
-sys.path.insert(0, str(ROOT / "bench"))
-sys.path.insert(0, str(ROOT / "python"))
-import flexarm  # noqa: E402
-import scipy_arm  # noqa: E402
+import flexarm
+from bench import scipy_arm
 
 QUICK = "--quick" in sys.argv
 CASES = [(2.0, "computed_torque", 1e-3), (2.0, "composite", 1e-3), (0.0, "computed_torque", 2e-4),

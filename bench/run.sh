@@ -28,10 +28,10 @@ if [ "$table_only" = 0 ]; then
     for a in "${args[@]}"; do [ "$a" = --quick ] && quick=(--quick); done
     cargo bench --bench native -- "${quick[@]}"
     cargo run --quiet --release --bin package
-    "$root/.venv/bin/python" bench/bench.py "${quick[@]}"
+    "$root/.venv/bin/python" -m bench.bench "${quick[@]}"
     # flexarm.sweep: 400 closed-loop runs serial, on 2 processes and on a Dask LocalCluster (bench/out/sweep.md).
-    "$root/.venv/bin/python" bench/sweep.py "${quick[@]}"
+    "$root/.venv/bin/python" -m bench.sweep "${quick[@]}"
 fi
 with_bench=()
 [ "$table_only" = 0 ] && with_bench=(--with-bench)
-"$root/.venv/bin/python" bench/table.py "${args[@]}" "${with_bench[@]}"
+"$root/.venv/bin/python" -m bench.table "${args[@]}" "${with_bench[@]}"

@@ -2,15 +2,12 @@
 of the FMUs. The paper's equations (1) (diagonal K, no Coriolis term g1), the matrices from
 study/arm_reference.py (SciPy quadrature), the law evaluated inside the right-hand side (the
 continuous closed loop; the FMUs hold the torque over each communication step), solve_ivp."""
-import pathlib
-import sys
 
 import numpy as np
 from scipy.integrate import quad, solve_ivp
 from scipy.linalg import solve_continuous_are
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "study"))
-import arm_reference  # noqa: E402
+from study import arm_reference
 
 THETA_REF = np.pi / 2
 GAINS = dict(k_p=16.0, k_v=8.0, q=30.0, r=5.0)

@@ -2,7 +2,7 @@
 m_payload x both laws) serial, on 2 local processes and on a Dask LocalCluster of 2 worker
 processes; the three results must be identical bit for bit. Then where one run's time goes
 (instantiation and initialization with the Riccati design, the stepping loop, the metrics).
-Writes bench/out/sweep.md and sweep.json. Run by bench/run.sh; alone: python bench/sweep.py
+Writes bench/out/sweep.md and sweep.json. Run by bench/run.sh; alone: python -m bench.sweep
 [--quick] (--quick: 40 runs)."""
 import json
 import os
@@ -17,8 +17,7 @@ import pandas as pd
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
-sys.path.insert(0, str(ROOT / "python"))
-import flexarm  # noqa: E402
+import flexarm
 
 QUICK = "--quick" in sys.argv
 GRID = {"J_h": list(np.linspace(0.25, 2.5, 5 if QUICK else 20)), "m_payload": [0.05, 0.1, 0.2, 0.4, 0.8][:4 if QUICK else 10]}

@@ -14,6 +14,10 @@ if ! cat "$root/tests/requirements.txt" "$root/tests/requirements.lock" | cmp -s
     -r "$root/tests/requirements.txt" -c "$root/tests/requirements.lock"
   cat "$root/tests/requirements.txt" "$root/tests/requirements.lock" > "$stamp"
 fi
+# This checkout's Python on the venv's path, as an editable install does: the package flexarm
+# (python/) and the study's and bench's modules (`import study.paper_study`, `bench.scipy_arm`).
+site=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+printf '%s\n%s\n' "$root/python" "$root" > "$site/flexarm-checkout.pth"
 # Debian packages (CI runs as root on a fresh machine): ecospy (tests/requirements.txt) loads
 # libtbb12; the report test renders the pages in headless Chromium; OMSimulator's build needs
 # libxerces-c3.2; PyFMI's Assimulo loads SUNDIALS, LAPACK and OpenBLAS.

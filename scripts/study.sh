@@ -11,4 +11,4 @@ cargo run --quiet --release --example convergence -- out/study
 for n in 1 3 4; do
     cargo run --quiet --release --bin package -- target/fmus-modes --modes "$n" >/dev/null
 done
-"$root/.venv/bin/python" study/paper_study.py --out out/study --fmus fmus --modes-fmus target/fmus-modes "$@"
+"$root/.venv/bin/python" -m study.paper_study --out out/study --fmus fmus --modes-fmus target/fmus-modes "$@"

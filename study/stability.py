@@ -8,15 +8,9 @@ independent SciPy model of the arm (arm_reference); the radius and the scan for 
 stable step are flexarm's (flexarm.stability), applied here to that independent model."""
 import numpy as np
 
-import arm_reference
+from study import arm_reference
 
-try:
-    from flexarm.stability import H_MIN, largest_stable_step_of, spectral_radius  # noqa: F401 (used by the study)
-except ImportError:  # not installed: the package of this tree
-    import pathlib
-    import sys
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
-    from flexarm.stability import H_MIN, largest_stable_step_of, spectral_radius  # noqa: F401
+from flexarm.stability import H_MIN, largest_stable_step_of, spectral_radius  # noqa: F401 (used by the study)
 
 
 def feedback(law, J_h, gains, k_p=16.0, k_v=8.0):

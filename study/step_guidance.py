@@ -20,7 +20,7 @@ on the plant's accelerations with the exact Jacobians: with the paper's equation
 0 exactly and delta = -g K_d^-1 G; with the full ones the controller's diagonal K leaves theta a
 little off 0 (3.4e-4 rad for J_h = 2).
 
-    python study/step_guidance.py [--fmus fmus] [--modes-fmus DIR] [--out DIR]
+    python -m study.step_guidance [--fmus fmus] [--modes-fmus DIR] [--out DIR]
 """
 import argparse
 import itertools
@@ -32,15 +32,9 @@ import time
 
 import numpy as np
 
-HERE = pathlib.Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-try:
-    import flexarm
-except ImportError:  # not installed: the package of this tree
-    sys.path.insert(0, str(HERE.parent / "python"))
-    import flexarm
-import flexarm.stability  # noqa: E402
-import stability  # noqa: E402
+import flexarm
+import flexarm.stability
+from study import stability
 
 G = 9.81
 OPTIONS = {"off": {}, "zeta = 0.05": "zeta", "geometric_stiffening": {"geometric_stiffening": True}, "g = 9.81": {"g": G}}

@@ -6,10 +6,6 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMUS = ROOT / "fmus"
-# The study's modules (the independent SciPy model of the arm, the container loop) serve the tests too.
-sys.path.insert(0, str(ROOT / "study"))
-# The package flexarm from this tree (python/flexarm; pip installs the same).
-sys.path.insert(0, str(ROOT / "python"))
 
 
 def fmu_path(name):

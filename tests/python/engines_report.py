@@ -10,11 +10,8 @@ import sys
 import tempfile
 import time
 
-HERE = pathlib.Path(__file__).resolve().parent
-sys.path[:0] = [str(HERE), str(HERE.parents[1] / "study")]
-
-import engines  # noqa: E402
-import test_engines as matrix  # noqa: E402
+import engines
+import test_engines as matrix
 
 
 def main(fmus):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fmpy.fmi2 import FMU2Slave
 
-import paper_study
+from study import paper_study
 
 
 @pytest.fixture(scope="module")

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import engines
-import paper_study
+from study import paper_study
 
 # The matrix: (J_h, law, communication step) at the study's steps.
 LOOPS = [(2.0, "computed_torque", 1e-3), (2.0, "composite", 1e-3), (0.0, "computed_torque", 2e-4)]

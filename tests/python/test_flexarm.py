@@ -13,11 +13,8 @@ import pandas as pd
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "python"))
-import flexarm  # noqa: E402
-
-import arm_reference  # noqa: E402  (study/, on sys.path by conftest)
-import stability  # noqa: E402
+import flexarm
+from study import arm_reference, stability
 
 STIFF = 6e6  # EI of a beam so stiff that the arm is the rigid one to within the tolerances below
 

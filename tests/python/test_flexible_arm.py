@@ -10,7 +10,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 from scipy.optimize import minimize_scalar
 
-import arm_reference
+from study import arm_reference
 
 STATE = ["theta", "delta[1]", "delta[2]", "theta_dot", "delta_dot[1]", "delta_dot[2]"]
 
@@ -159,7 +159,7 @@ def test_get_set_fmu_state_round_trip_is_bit_identical(plant):
 
 RESTORE = """
 import pickle, sys
-sys.path[:0] = [{here!r}, {here!r} + '/../../study']
+sys.path.insert(0, {here!r})
 from test_flexible_arm import run_slave
 from fmpy.fmi2 import FMU2Slave
 import fmpy

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from fmpy.fmi2 import FMU2Model
 
-import arm_reference
+from study import arm_reference
 
 STATES = ["theta", "delta[1]", "delta[2]", "theta_dot", "delta_dot[1]", "delta_dot[2]"]
 OUTPUTS = STATES + ["tip_x", "tip_y", "tip_deflection"]

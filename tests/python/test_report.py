@@ -3,13 +3,11 @@ scripts/env.sh installs): every figure loaded, the console clean, the paper's ta
 import http.server
 import pathlib
 import shutil
-import sys
 import threading
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "python"))
 import flexarm  # noqa: E402
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
@@ -72,7 +70,7 @@ def test_the_checker_sees_a_missing_figure_and_a_console_error(browser, tmp_path
 
 
 def test_the_study_page(browser, tmp_path):
-    import paper_study  # study/, on sys.path by conftest
+    from study import paper_study
     assert paper_study.main(["--out", str(tmp_path), "--fmus", str(ROOT / "fmus")]) == 0
     images, errors, text = render(browser, tmp_path)
     assert errors == []

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import flexarm
-import paper_study  # study/, on sys.path by conftest
-import stability
-import step_guidance
+from study import paper_study
+from study import stability
+from study import step_guidance
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 

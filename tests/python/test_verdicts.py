@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import flexarm
-import paper_study  # study/, on sys.path by conftest
-import stability
+from study import paper_study
+from study import stability
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMUS = ROOT / "fmus"

@@ -1,0 +1,1 @@
+"""The Python side of the benchmark (bench/run.sh)."""
