@@ -1,16 +1,12 @@
 //! The FMI 3.0 layer, beside `fmi2` and from the same models: one FMU per model for every
 //! number of modes (the arrays' dimension is the structural parameter `n_modes`), Model
-//! Exchange and Co-Simulation. The state machine (`state`), one safe instance (`instance`) with
-//! Model Exchange (`me`), the Co-Simulation step (`cs`, the stepper shared in `crate::cosim`),
-//! partial derivatives and dependencies (`derivatives`), FMU states (`fmu_state`), and the C
-//! boundary (`exports`), the only module with `unsafe` code.
+//! Exchange and Co-Simulation. The state machine as data (`state`), the variable table
+//! (`interface`), one safe instance (`instance`: Model Exchange, the Co-Simulation step with the
+//! stepper shared in `crate::cosim`, partial derivatives and dependencies, FMU states, one file
+//! each), and the C boundary (`exports`), the only module with `unsafe` code.
 
-pub mod cs;
-pub mod derivatives;
 #[allow(unsafe_code)]
 pub mod exports;
-pub mod fmu_state;
 pub mod instance;
 pub mod interface;
-pub mod me;
 pub mod state;

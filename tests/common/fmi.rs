@@ -10,9 +10,9 @@
 )]
 
 use flexarm_fmu::fmi2::exports as x;
-pub use flexarm_fmu::fmi2::exports::me::Fmi2EventInfo;
 #[allow(unused_imports)]
 pub use flexarm_fmu::fmi2::exports::recorder::{LogEntry, Recorder};
+pub use flexarm_fmu::fmi2::exports::Fmi2EventInfo;
 #[allow(unused_imports)]
 pub use flexarm_fmu::fmi2::exports::{
     CallbackFunctions, Fmi2Boolean, Fmi2Component, Fmi2Status, Fmi2String, LoggerFn,

@@ -1,5 +1,5 @@
 //! The C boundary: every exported fmi2 function, common ones here, the Model Exchange and
-//! Co-Simulation ones in `me` and `cs`. The only `unsafe` of the crate is in this module: it
+//! Co-Simulation ones in `model_exchange` and `co_simulation`. The only `unsafe` of the crate is in this module: it
 //! turns the importer's pointers into Rust references and slices after checking them, catches
 //! every panic (returned as fmi2Fatal), and hands the call to the safe `Instance`.
 //!
@@ -9,12 +9,12 @@
 
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
-pub mod cs;
-pub mod me;
+pub mod co_simulation;
+pub mod model_exchange;
 pub mod recorder;
 
-pub use cs::*;
-pub use me::*;
+pub use co_simulation::*;
+pub use model_exchange::*;
 
 use super::instance::{Instance, Status};
 use super::state::{Func, Kind, State};

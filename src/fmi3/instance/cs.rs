@@ -3,9 +3,9 @@
 //! (Dormand-Prince 5(4) with error control, landing on tc + h exactly). No events, no early
 //! return: eventHandlingNeeded, terminateSimulation and earlyReturn are always false.
 
-use super::instance::{Instance, Status};
-use super::state::Func;
+use super::{Instance, Status};
 use crate::cosim::{step_end, Equations};
+use crate::fmi3::state::Func;
 use crate::integrator::Tolerance;
 
 /// fmi3DoStep's results besides the status.

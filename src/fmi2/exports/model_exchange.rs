@@ -1,7 +1,7 @@
 //! The Model Exchange functions of the C boundary (FMI 2.0 3.2).
 
 use super::{call, null_argument, slice, slice_mut, Fmi2Boolean, Fmi2Component, Fmi2Status};
-use crate::fmi2::me::EventInfo;
+use crate::fmi2::instance::EventInfo;
 use crate::fmi2::state::Func;
 use libc::size_t;
 

@@ -7,9 +7,9 @@
 //! derivatives: the adjoint is the transpose product, one column of J per known element,
 //! never a finite difference.
 
-use super::instance::{Instance, Role, Status};
-use super::interface::Fmi3Causality;
-use super::state::{Func, State};
+use super::{Instance, Role, Status};
+use crate::fmi3::interface::Fmi3Causality;
+use crate::fmi3::state::{Func, State};
 
 /// fmi3DependencyKind `fmi3Dependent`: ModelStructure states no finer kind.
 pub const DEPENDENT: i32 = 5;

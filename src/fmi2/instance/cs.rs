@@ -4,9 +4,9 @@
 //! allows), landing on tc + h exactly. The argument checks and the equations' adapter are shared
 //! with the FMI 3.0 layer (`crate::cosim`).
 
-use super::instance::{Instance, Status};
-use super::state::{Func, State};
+use super::{Instance, Status};
 use crate::cosim::{step_end, Equations};
+use crate::fmi2::state::{Func, State};
 use crate::integrator::Tolerance;
 
 impl Instance {

@@ -2,8 +2,18 @@
 //! modes, the clock, the continuous state x, the state machine, argument and access checks,
 //! logging. The model is the FMI 2.0 FMUs' (`blocks::with_modes(n)`): an array element of the
 //! FMI 3.0 description is the member of its family in the N-mode variant, so the same value
-//! references reach the same physics. Model Exchange, Co-Simulation, derivatives and FMU states
-//! are in `me.rs`, `cs.rs`, `derivatives.rs` and `fmu_state.rs`; the C boundary is `exports`.
+//! references reach the same physics. Model Exchange, Co-Simulation, derivatives (both
+//! interfaces) and FMU states are in `me.rs`, `cs.rs`, `derivatives.rs` and `fmu_state.rs`; the C
+//! boundary is `fmi3::exports`.
+
+mod cs;
+mod derivatives;
+mod fmu_state;
+mod me;
+
+pub use cs::StepResult;
+pub use derivatives::{Dependency, DEPENDENT};
+pub use me::DiscreteUpdate;
 
 use super::interface::{Fmi3Causality, Fmi3Interface, Fmi3Type, Fmi3Variable};
 use super::state::{Func, Kind, State, VType};
@@ -26,7 +36,7 @@ pub enum Status {
 pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Clock {
+struct Clock {
     pub time: f64,
     pub start_time: f64,
     pub stop_time: Option<f64>,
@@ -50,7 +60,7 @@ impl Clock {
 
 /// What one element is to the layer.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum Role {
+enum Role {
     Independent,
     State(usize),
     Derivative(usize),
@@ -61,7 +71,7 @@ pub(super) enum Role {
 
 /// The model of one n_modes and everything sized by it, built at instantiation and whenever
 /// fmi3ExitConfigurationMode changes n_modes; nothing in it is allocated per call.
-pub(super) struct Core {
+struct Core {
     pub n: usize,
     /// The FMI 2.0 description of the N-mode variant: the model's value references.
     pub variant: &'static Interface,
@@ -179,22 +189,22 @@ impl Core {
 pub struct Instance {
     pub name: String,
     pub kind: Kind,
-    pub(super) iface: &'static Fmi3Interface,
+    iface: &'static Fmi3Interface,
     /// Co-Simulation with eventModeUsed: Event Mode between steps.
-    pub(super) event_mode: bool,
-    pub(super) core: Core,
+    event_mode: bool,
+    core: Core,
     /// n_modes as set in Configuration Mode, applied by fmi3ExitConfigurationMode.
-    pub(super) n_pending: usize,
-    pub(super) clock: Clock,
+    n_pending: usize,
+    clock: Clock,
     /// Whether the state was outside the model's validity at the last check (warned once).
-    pub(super) outside: bool,
+    outside: bool,
     pub state: State,
     logger: Logger,
     categories: Vec<bool>,
     calls_on: bool,
     /// FMI 3.0 value reference -> index of its variable.
     by_vr: HashMap<u32, usize>,
-    pub(super) snapshots: HashMap<usize, Box<super::fmu_state::Snapshot>>,
+    snapshots: HashMap<usize, Box<fmu_state::Snapshot>>,
     #[cfg(feature = "test-hooks")]
     pub panic_on_next_call: bool,
 }
@@ -479,7 +489,7 @@ impl Instance {
 
     /// After an accepted step: a state that has just left the model's validity is fmi3Warning
     /// with the reason; not repeated until it comes back.
-    pub(super) fn check_validity(&mut self, f: Func) -> Status {
+    fn check_validity(&mut self, f: Func) -> Status {
         let core = &mut self.core;
         let now = core.block.breaches(self.clock.time, &core.x);
         if now.is_empty() {
@@ -513,11 +523,7 @@ impl Instance {
         Status::Warning
     }
 
-    pub(super) fn variable(
-        &mut self,
-        f: Func,
-        vr: u32,
-    ) -> Result<(usize, &'static Fmi3Variable), Status> {
+    fn variable(&mut self, f: Func, vr: u32) -> Result<(usize, &'static Fmi3Variable), Status> {
         match self.by_vr.get(&vr) {
             Some(&k) => Ok((k, &self.iface.variables[k])),
             None => Err(self.fail(
@@ -549,7 +555,7 @@ impl Instance {
     }
 
     /// The number of values of variable k: its elements (n_modes for an array).
-    pub(super) fn size(&self, k: usize) -> usize {
+    fn size(&self, k: usize) -> usize {
         self.core.elements[k].len()
     }
 
@@ -715,7 +721,7 @@ impl Instance {
         self.fail(f, &format!("{name} is not available: {why}"))
     }
 
-    pub(super) fn evaluate_derivatives(&mut self, f: Func) -> Result<(), Status> {
+    fn evaluate_derivatives(&mut self, f: Func) -> Result<(), Status> {
         if let Err(why) = self.core.block.prepare() {
             return Err(self.fail(f, &format!("the equations cannot be evaluated: {why}")));
         }

@@ -2,10 +2,10 @@
 //! serialized form: versioned, little-endian, checksummed, and checked for consistency when
 //! read back (`snapshot`, the same byte format as the FMI 2.0 layer's).
 
-use super::instance::{Clock, Core, Instance, Status};
-use super::state::{Func, State};
+use super::{Clock, Core, Instance, Status};
 use crate::block::Block;
 use crate::byte_codec::{checksum, ReadError, Reader, Writer};
+use crate::fmi3::state::{Func, State};
 
 const STATE_MAGIC: &[u8; 4] = b"FX3S";
 const STATE_FORMAT: u32 = 1;

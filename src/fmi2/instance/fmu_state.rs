@@ -1,10 +1,10 @@
 //! FMU states (FMI 2.0 2.1.8): snapshots of an instance by handle, and their serialized form:
 //! versioned, little-endian, checksummed, and checked for consistency when read back.
 
-use super::instance::{Clock, Instance, Status};
-use super::state::{Func, State};
+use super::{Clock, Instance, Status};
 use crate::block::{Block, Breaches};
 use crate::byte_codec::{checksum, ReadError, Reader, Writer};
+use crate::fmi2::state::{Func, State};
 
 const STATE_MAGIC: &[u8; 4] = b"FXAS";
 /// 2: the continuous state and the stepper's proposed step belong to the layer; 3: the plant's

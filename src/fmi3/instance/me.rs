@@ -2,9 +2,9 @@
 //! instance answers f(x, u), g(x, u) and their exact derivatives. No event indicators, no time
 //! events: event iterations end at once. The number of states follows n_modes (2 + 2 N).
 
-use super::instance::{Instance, Status};
-use super::state::Func;
+use super::{Instance, Status};
 use crate::cosim::TIME_MATCH_TOLERANCE;
+use crate::fmi3::state::Func;
 
 /// fmi3UpdateDiscreteStates' results.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -39,7 +39,7 @@ impl Instance {
     }
 
     pub fn enter_continuous_time_mode(&mut self) -> Status {
-        self.state = super::state::State::ContinuousTimeMode;
+        self.state = crate::fmi3::state::State::ContinuousTimeMode;
         Status::Ok
     }
 
