@@ -475,41 +475,53 @@ class Loop:
                         pass
                     if any(_DISCARD.search(m["message"]) for m in self._messages):
                         status = 2
-            reasons = [m for m in messages if m["level"] >= 1 and m["phase"] != "terminate"]
-            worst = [m for m in reasons if m["level"] >= 2] or reasons
-            reason = worst[-1]["message"] if worst else None
-            frame = pd.DataFrame(failed.data[:failed.k + 1], columns=names)
-            frame.insert(0, "time", times[:failed.k + 1])
-            when = failed.k * interval
-            text = f"{failed.call} failed" + (f" at t = {when:g} s" if failed.call.startswith("fmi2DoStep") else "")
-            text += f" ({'fmi2Discard' if status == 2 else STATUS_NAMES[min(status, 5)]})"
-            text += f": {reason}" if reason else ": the FMUs logged no reason"
-            breaches = [m for m in messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]
-            if status == 2 and strict:
-                raise ValidityError(text, status, when, frame, breaches, call=failed.call) from None
-            raise SimulationError(text, status, when, frame, call=failed.call, messages=messages,
-                                  reason=reason) from None
-        frame = pd.DataFrame(data, columns=names)
-        frame.insert(0, "time", times)
-        settings = {n: _number(self.parameters[n].start) for n in self.parameters}
-        settings.update(values)
-        for n in order:
-            if "." not in n:
-                for r, _ in self.parameters[n].targets:
-                    if f"{r}.{n}" in settings:
-                        settings[f"{r}.{n}"] = values[n]
-        breaches = [m for m in self._messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]
-        frame.attrs.update(parameters=settings, given=values, calculated=calculated, step=self.step, stop=float(stop),
-                           output_interval=interval, plant=self.plant, controller=self.controller,
-                           breaches=breaches, messages=list(self._messages))
-        if echo:
-            for b in breaches:
-                log.warning("flexarm: %s", describe_breach(b))
-        if strict and breaches:
-            more = f" (and {len(breaches) - 1} more)" if len(breaches) > 1 else ""
-            raise ValidityError(f"the run left the model's validity at {describe_breach(breaches[0])}{more}",
-                                1, breaches[0]["time"], frame, breaches)
-        return frame
+            raise_failure(failed, status, messages, names, times, interval, strict, "fmi2")
+        return finish(self, data, names, times, values, order, calculated, list(self._messages), stop, interval, strict,
+                      echo)
+
+
+def raise_failure(failed, status, messages, names, times, interval, strict, standard):
+    """Raises the SimulationError (ValidityError for a refused step with strict) of a failed run
+    of a loop, with the samples up to the failure and the FMUs' logged reason."""
+    reasons = [m for m in messages if m["level"] >= 1 and m["phase"] != "terminate"]
+    worst = [m for m in reasons if m["level"] >= 2] or reasons
+    reason = worst[-1]["message"] if worst else None
+    frame = pd.DataFrame(failed.data[:failed.k + 1], columns=names)
+    frame.insert(0, "time", times[:failed.k + 1])
+    when = failed.k * interval
+    text = f"{failed.call} failed" + (f" at t = {when:g} s" if failed.call.startswith(f"{standard}DoStep") else "")
+    text += f" ({f'{standard}Discard' if status == 2 else STATUS_NAMES[min(status, 5)]})"
+    text += f": {reason}" if reason else ": the FMUs logged no reason"
+    breaches = [m for m in messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]
+    if status == 2 and strict:
+        raise ValidityError(text, status, when, frame, breaches, call=failed.call) from None
+    raise SimulationError(text, status, when, frame, call=failed.call, messages=messages, reason=reason) from None
+
+
+def finish(lp, data, names, times, values, order, calculated, messages, stop, interval, strict, echo, **attrs):
+    """The DataFrame of a completed run of the loop `lp`, with its attrs (closed_loop's); logs
+    and, with strict, raises the breaches."""
+    frame = pd.DataFrame(data, columns=names)
+    frame.insert(0, "time", times)
+    settings = {n: _number(lp.parameters[n].start) for n in lp.parameters}
+    settings.update(values)
+    for n in order:
+        if "." not in n:
+            for r, _ in lp.parameters[n].targets:
+                if f"{r}.{n}" in settings:
+                    settings[f"{r}.{n}"] = values[n]
+    breaches = [m for m in messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]
+    frame.attrs.update(parameters=settings, given=values, calculated=calculated, step=lp.step, stop=float(stop),
+                       output_interval=interval, plant=lp.plant, controller=lp.controller,
+                       breaches=breaches, messages=messages, **attrs)
+    if echo:
+        for b in breaches:
+            log.warning("flexarm: %s", describe_breach(b))
+    if strict and breaches:
+        more = f" (and {len(breaches) - 1} more)" if len(breaches) > 1 else ""
+        raise ValidityError(f"the run left the model's validity at {describe_breach(breaches[0])}{more}",
+                            1, breaches[0]["time"], frame, breaches)
+    return frame
 
 
 def _positive(what, value):
@@ -532,8 +544,10 @@ def _number(text):
 _key = _fmus._file_key
 
 
-def loop(plant=None, controller=None, step=1e-3):
-    """The Loop of these FMUs at this step, built once per process."""
+def loop(plant=None, controller=None, step=1e-3, n_modes=None):
+    """The Loop of these FMUs at this step, built once per process. FMI 3.0 FMUs get the loop of
+    flexarm.fmi3 with `n_modes` modes (None: 2); an FMI 2.0 FMU has its number of modes fixed,
+    which `n_modes`, if given, must equal."""
     plant = plant or _fmus.plant_fmu()
     controller = controller or _fmus.controller_fmu()
     step = _positive("step", step)
@@ -541,6 +555,11 @@ def loop(plant=None, controller=None, step=1e-3):
         key = (_key(plant), _key(controller), step)
     except FileNotFoundError as e:
         raise FileNotFoundError(f"FMU {e.filename} does not exist") from None
+    from . import _fmi3
+    if _fmi3.is_fmi3(plant) or _fmi3.is_fmi3(controller):
+        return _fmi3.loop(plant, controller, step, n_modes)
+    if n_modes is not None:
+        _fmi3.check_fixed_modes(plant, n_modes)
     if key not in _LOOPS:
         _LOOPS[key] = Loop(plant, controller, step)
     return _LOOPS[key]
@@ -552,11 +571,11 @@ AUTO_FRACTION = 1 / 3
 AUTO_STEP_MAX = 1e-3
 
 
-def auto_step(parameters=None, plant=None, controller=None, stop=5.0, output_interval=None):
+def auto_step(parameters=None, plant=None, controller=None, stop=5.0, output_interval=None, n_modes=None):
     """The step closed_loop(step="auto") takes: the largest that divides `output_interval` (or
     `stop`) and is at most AUTO_FRACTION x max_stable_step and AUTO_STEP_MAX."""
     from .stability import max_stable_step
-    bound = max_stable_step(parameters, plant=plant, controller=controller)
+    bound = max_stable_step(parameters, plant=plant, controller=controller, n_modes=n_modes)
     if bound <= 0:
         raise ValueError("step='auto': the sampled loop of these parameters is unstable at every step down to "
                          "1e-8 s (flexarm.max_stable_step is 0): the design cannot hold this arm")
@@ -567,7 +586,7 @@ def auto_step(parameters=None, plant=None, controller=None, stop=5.0, output_int
 
 
 def closed_loop(plant=None, controller=None, parameters=None, step=1e-3, stop=5.0, output_interval=None, outputs=None,
-                strict=False):
+                strict=False, n_modes=None):
     """Runs plant and controller in closed loop at the fixed communication step `step` from 0 to
     `stop` and returns the sampled outputs as a pandas DataFrame (column `time` first).
 
@@ -590,12 +609,15 @@ def closed_loop(plant=None, controller=None, parameters=None, step=1e-3, stop=5.
     The DataFrame's attrs hold the parameters in effect, the calculated parameters (the
     controller's gains), step, stop, output_interval, the FMUs' paths and `breaches`: the
     validity breaches the FMUs logged (time, status, category, message; also logged to the
-    Python logger "flexarm"). Raises SimulationError if an FMI call fails (its message carries
+    Python logger "flexarm").
+    n_modes: the number of modes of FMI 3.0 FMUs (fmus/fmi3/, 1 to 8, default 2; the result's
+    attrs then hold n_modes and fmi_version "3.0"); for FMI 2.0 FMUs, if given, it must be the
+    FMU's own. Raises SimulationError if an FMI call fails (its message carries
     the call and the FMU's logged reason; `result` holds the samples up to the failure) and
     ValueError, with one sentence naming the rule, for a value the loop cannot take."""
     if isinstance(step, str):
         if step != "auto":
             raise ValueError(f"step must be a number of seconds or 'auto', got {step!r}")
-        step = auto_step(parameters, plant, controller, stop=stop, output_interval=output_interval)
-    return loop(plant, controller, step).run(parameters, stop=stop, output_interval=output_interval, outputs=outputs,
+        step = auto_step(parameters, plant, controller, stop=stop, output_interval=output_interval, n_modes=n_modes)
+    return loop(plant, controller, step, n_modes).run(parameters, stop=stop, output_interval=output_interval, outputs=outputs,
                                              strict=strict)

@@ -9,17 +9,24 @@ it, and hands both to simulate_fmu. Array variables come back as columns of shap
                       start_values={"torque": 0.5}, output=["theta", "delta"])
     r["delta"][:, 4]      # the fifth mode's deflection
 
-closed_loop, sweep and linearize drive the FMI 2.0 FMUs (docs/fmi3.md says which tool takes which).
+The loop, the sweep, the stability step and the linearization take the FMI 3.0 FMUs with n_modes
+as an argument (flexarm.closed_loop(..., n_modes=N) with these FMUs does the same):
+
+    run = fmi3.closed_loop(n_modes=5, parameters={"law": "computed_torque"}, stop=2.0)
+    lin = fmi3.linearize(n_modes=5)       # A, B, C, D from fmi3GetDirectionalDerivative
+
+fmpy's container FMU, which runs the FMI 2.0 loop natively, cannot set a structural parameter, so
+the FMI 3.0 loop runs in Python over two fmpy instances (flexarm._fmi3), with the same calls in the
+same order: its samples equal the FMI 2.0 loop's of the same N bit for bit.
 """
 import pathlib
-import re
 import shutil
-import zipfile
 
 import fmpy
 import numpy as np
 from fmpy import fmi3 as _fmi3
 
+from . import _fmi3 as _impl
 from ._fmus import fmu_dir
 
 
@@ -33,10 +40,37 @@ def fmu_path(model):
 
 def _range(path):
     """n_modes' min and max, from the XML (fmpy 0.3 does not read them for UInt64)."""
-    with zipfile.ZipFile(path) as z:
-        xml = z.read("modelDescription.xml").decode()
-    element = re.search(r'<UInt64 name="n_modes"[^>]*>', xml).group(0)
-    return tuple(int(re.search(f'{key}="([0-9]+)"', element).group(1)) for key in ("min", "max"))
+    return _impl.modes_range(path)[:2]
+
+
+def _paths(plant, controller):
+    return plant or fmu_path("FlexibleArm"), controller or fmu_path("ArmController")
+
+
+def closed_loop(n_modes=2, plant=None, controller=None, **kwargs):
+    """flexarm.closed_loop on the FMI 3.0 FMUs (default: fmus/fmi3/) with n_modes modes."""
+    from ._loop import closed_loop as run
+    plant, controller = _paths(plant, controller)
+    return run(plant, controller, n_modes=n_modes, **kwargs)
+
+
+def sweep(parameters=None, n_modes=2, plant=None, controller=None, **kwargs):
+    """flexarm.sweep on the FMI 3.0 FMUs; a grid or set may name its own n_modes."""
+    from .sweep import sweep as run
+    plant, controller = _paths(plant, controller)
+    return run(parameters, plant=plant, controller=controller, n_modes=n_modes, **kwargs)
+
+
+def max_stable_step(parameters=None, n_modes=2, law=None, plant=None, controller=None, **kwargs):
+    """flexarm.max_stable_step on the FMI 3.0 FMUs with n_modes modes."""
+    from .stability import max_stable_step as bound
+    plant, controller = _paths(plant, controller)
+    return bound(parameters, law=law, plant=plant, controller=controller, n_modes=n_modes, **kwargs)
+
+
+def linearize(fmu=None, n_modes=2, **kwargs):
+    """flexarm.linearize of an FMI 3.0 FMU (default: the plant) with n_modes modes."""
+    return _impl.linearize(fmu or fmu_path("FlexibleArm"), n_modes=n_modes, **kwargs)
 
 
 def configured(path, n_modes, fmi_type="CoSimulation"):

@@ -1,4 +1,5 @@
-"""Linearization of an FMU from its directional derivatives (FMI 2.0 fmi2GetDirectionalDerivative)."""
+"""Linearization of an FMU from its directional derivatives (fmi2GetDirectionalDerivative, or
+fmi3GetDirectionalDerivative for the FMI 3.0 FMUs)."""
 import ctypes
 
 import attrs
@@ -23,11 +24,14 @@ class Linearization:
 
 
 def provides_model_exchange(fmu):
+    from . import _fmi3
+    if _fmi3.is_fmi3(fmu):
+        return _fmi3.provides_model_exchange(fmu)
     md = fmpy.read_model_description(str(fmu))
     return md.modelExchange is not None and bool(md.modelExchange.providesDirectionalDerivative)
 
 
-def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=None, time=0.0):
+def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=None, time=0.0, n_modes=None):
     """A, B, C, D of an FMU about an operating point, column by column from
     fmi2GetDirectionalDerivative (exact, no finite differences here).
 
@@ -37,8 +41,16 @@ def linearize(fmu, operating_point=None, parameters=None, inputs=None, outputs=N
     the controller).
     operating_point: {name: value} of states and inputs (default: the state after
     initialization and the inputs' start values). parameters: {name: value} set before
-    initialization. inputs, outputs: names (default: every input, every output)."""
+    initialization. inputs, outputs: names (default: every input, every output).
+    n_modes: for an FMI 3.0 FMU, its structural parameter (1 to 8, default 2), set in
+    Configuration Mode; the matrices are then from fmi3GetDirectionalDerivative, over the
+    element names of the FMI 2.0 FMU of that N (delta[1], ...). An FMI 2.0 FMU's is fixed."""
     fmu = str(fmu)
+    from . import _fmi3
+    if _fmi3.is_fmi3(fmu):
+        return _fmi3.linearize(fmu, operating_point, parameters, inputs, outputs, time, n_modes)
+    if n_modes is not None:
+        _fmi3.check_fixed_modes(fmu, n_modes)
     md = fmpy.read_model_description(fmu)
     variables = {v.name: v for v in md.modelVariables}
     me = md.modelExchange is not None and md.modelExchange.providesDirectionalDerivative

@@ -106,7 +106,8 @@ def _radius(frame):
         return math.nan
     parameters = attrs["given"]
     try:
-        return stability.spectral_radius_at(attrs["step"], parameters, attrs["plant"], attrs["controller"])
+        return stability.spectral_radius_at(attrs["step"], parameters, attrs["plant"], attrs["controller"],
+                                            n_modes=attrs.get("n_modes"))
     except (ValueError, np.linalg.LinAlgError):
         return math.nan
 

@@ -199,17 +199,20 @@ def set_parameter(instance, variable, value):
 def provides_derivatives(plant, controller):
     """Whether the plant's Model Exchange interface and the controller provide directional
     derivatives (what the spectral radius needs)."""
+    from . import _fmi3
+    if _fmi3.is_fmi3(plant):
+        return _fmi3.provides_derivatives(plant, controller)
     p, c = _fmus.model_description(plant), _fmus.model_description(controller)
     return bool(p.modelExchange is not None and p.modelExchange.providesDirectionalDerivative
                 and any(bool(getattr(k, "providesDirectionalDerivative", False)) for k in (c.coSimulation, c.modelExchange)
                         if k is not None))
 
 
-def split_parameters(parameters, plant, controller):
+def split_parameters(parameters, plant, controller, n_modes=None):
     """{plant parameters}, {controller parameters}, {reference inputs}: the loop's parameters
     (checked as closed_loop checks them) as each FMU takes them."""
     from ._loop import loop
-    lp = loop(plant, controller, 1e-3)
+    lp = loop(plant, controller, 1e-3, n_modes)
     given = dict(parameters or {})
     lp._check_names(given, lp.parameters, "parameters")
     values = {n: lp.value(n, v) for n, v in given.items()}
@@ -224,10 +227,12 @@ def split_parameters(parameters, plant, controller):
 class _Pair:
     """The plant and the controller, each initialized, for the loop's matrices at a point."""
 
-    def __init__(self, plant, controller, plant_parameters, controller_parameters):
-        self.p = Instance(plant, plant_parameters)
+    def __init__(self, plant, controller, plant_parameters, controller_parameters, n_modes=None):
+        from . import _fmi3
+        make = Instance if not _fmi3.is_fmi3(plant) else lambda fmu, p: _fmi3.Instance(fmu, p, n_modes)
+        self.p = make(plant, plant_parameters)
         try:
-            self.c = Instance(controller, controller_parameters)
+            self.c = make(controller, controller_parameters)
         except Exception:
             self.p.close()
             raise
@@ -272,7 +277,7 @@ class _Pair:
         self.c.close()
 
 
-def operating_point(plant, controller, parameters=None):
+def operating_point(plant, controller, parameters=None, n_modes=None):
     """The linearized loop about the arm held at theta_ref (see the module's text), a dict: A, B
     (the plant's), F (the controller's feedback, T = -F x + ...), states (their names), point
     (the state), torque (there), residual (of the accelerations there) and the controller's
@@ -281,8 +286,8 @@ def operating_point(plant, controller, parameters=None):
     if not provides_derivatives(plant, controller):
         raise NotImplementedError("the spectral radius needs directional derivatives of both FMUs (the plant's Model "
                                   "Exchange interface and the controller): one of them provides none")
-    plant_parameters, controller_parameters, reference = split_parameters(parameters, plant, controller)
-    pair = _Pair(plant, controller, plant_parameters, controller_parameters)
+    plant_parameters, controller_parameters, reference = split_parameters(parameters, plant, controller, n_modes)
+    pair = _Pair(plant, controller, plant_parameters, controller_parameters, n_modes)
     try:
         theta_ref = reference.get("theta_ref", float(pair.c.variables["theta_ref"].start)
                                   if "theta_ref" in pair.c.variables else 0.0)
@@ -304,19 +309,19 @@ def operating_point(plant, controller, parameters=None):
         pair.close()
 
 
-def max_stable_step(parameters=None, law=None, plant=None, controller=None, h_max=H_MAX):
+def max_stable_step(parameters=None, law=None, plant=None, controller=None, h_max=H_MAX, n_modes=None):
     """The largest communication step [s] at which the sampled closed loop of `plant` and
     `controller` with these parameters (closed_loop's names and values) is stable, about the arm
     held at theta_ref. `law` overrides parameters["law"]. h_max if stable at every step up to it,
-    0 if unstable even at 1e-8 s. Any number of modes (the FMUs' own)."""
+    0 if unstable even at 1e-8 s. Any number of modes (the FMUs' own; n_modes for FMI 3.0 FMUs)."""
     parameters = dict(parameters or {})
     if law is not None:
         parameters["law"] = law
-    op = operating_point(plant, controller, parameters)
+    op = operating_point(plant, controller, parameters, n_modes)
     return largest_stable_step_of(op["A"], op["B"], op["F"], h_max=h_max)
 
 
-def spectral_radius_at(step, parameters=None, plant=None, controller=None):
+def spectral_radius_at(step, parameters=None, plant=None, controller=None, n_modes=None):
     """The spectral radius of the sampled loop at `step` (below 1: stable)."""
-    op = operating_point(plant, controller, parameters)
+    op = operating_point(plant, controller, parameters, n_modes)
     return spectral_radius(op["A"], op["B"], op["F"], float(step))

@@ -54,11 +54,11 @@ def _one(task):
     """One run of a sweep: (index, row, breached). Failures are rows too (status), never
     exceptions: a value the loop cannot take is an "error: ..." row like a failed FMI call."""
     index, plant, controller, run, stop, output_interval = task
-    parameters = {k: v for k, v in run.items() if k != "step"}
+    parameters = {k: v for k, v in run.items() if k not in ("step", "n_modes")}
     row = dict(run)
     breached = False
     try:
-        lp = _loop.loop(plant, controller, run["step"])
+        lp = _loop.loop(plant, controller, run["step"], run.get("n_modes"))
         frame = lp.run(parameters, stop=stop, output_interval=output_interval, outputs=_outputs(lp), echo=False)
         m = metrics(frame)
         row.update(m, status=verdict(frame, m))
@@ -123,7 +123,7 @@ def _bar(total, progress):
 
 
 def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, controller=None, client=None,
-          processes=None, progress=None, output_interval=None, strict=False):
+          processes=None, progress=None, output_interval=None, strict=False, n_modes=None):
     """Runs the closed loop over a grid or list of parameter sets (see runs()) and returns a
     pandas DataFrame: one row per run, in the order of runs(), with the run's law, step and
     parameters, then the study's metrics (flexarm.METRICS) and `status`: "ok" (stable, no
@@ -137,10 +137,14 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
     Where it runs: `client` (a dask.distributed.Client) sends the runs to that cluster, with the
     FMUs shipped to the workers (they need flexarm installed, not the FMUs); else `processes`
     local processes (default: every core this process may use; 1 runs in this process).
-    progress: a tqdm bar (None: on a terminal or in a notebook, from PROGRESS_MIN_RUNS runs on)."""
+    progress: a tqdm bar (None: on a terminal or in a notebook, from PROGRESS_MIN_RUNS runs on).
+    n_modes: the FMI 3.0 FMUs' number of modes for every run (a column of the table); a
+    parameter set or grid may name its own `n_modes` instead, so one sweep covers several N."""
     plant = str(plant or _fmus.plant_fmu())
     controller = str(controller or _fmus.controller_fmu())
     todo = runs(parameters, laws, steps)
+    if n_modes is not None:
+        todo = [{**run, "n_modes": run.get("n_modes", n_modes)} for run in todo]
     tasks = [(i, plant, controller, run, float(stop), output_interval) for i, run in enumerate(todo)]
     rows = [None] * len(tasks)
     pool, bar = None, None

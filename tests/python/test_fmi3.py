@@ -6,12 +6,15 @@ Co-Simulation and in Model Exchange with CVode, for 1, 2, 5 and 8 modes.
 fmpy's simulate_fmu does not enter Configuration Mode itself: flexarm.fmi3.simulate instantiates
 the FMU, sets n_modes there, resizes the model description's arrays to match, and hands both to
 simulate_fmu (its fmu_instance and model_description arguments)."""
+import math
+import os
 import pathlib
 import shutil
 import subprocess
 
 import fmpy
 import numpy as np
+import pandas as pd
 import pytest
 from fmpy import fmi3
 from fmpy.validation import validate_fmu
@@ -167,7 +170,6 @@ def test_fmi_sim_0_7_cannot_load_these_fmus_and_the_fmu_names_why(tmp_path):
     """rust-fmi's fmi-sim 0.7 rejects the unit, nominal, min and max attributes of Float64 (the
     FMI 3.0 schema allows them) and, with those removed, reads an array as one value: the FMU
     refuses that call and says why (docs/fmi3.md)."""
-    import os
     import zipfile
     fmi_sim = checker("fmi-sim")
     run = subprocess.run([fmi_sim, "--model", fmi3_path("FlexibleArm"), "co-simulation"], capture_output=True,
@@ -185,3 +187,213 @@ def test_fmi_sim_0_7_cannot_load_these_fmus_and_the_fmu_names_why(tmp_path):
                          timeout=300, env={**os.environ, "RUST_LOG": "info"})
     assert run.returncode == 1
     assert "fmi3GetFloat64: nValues = 1, the 1 value references hold 2 values" in run.stdout + run.stderr
+
+
+# --- flexarm's loop, sweep, stability and linearization on the FMI 3.0 FMUs.
+
+LOOP = {"law": "computed_torque", "zeta[1]": 0.02, "J_h": 1.5}
+
+
+@pytest.mark.parametrize("n", MODES)
+def test_the_fmi3_closed_loop_is_the_fmi2_closed_loop_of_the_same_n_bit_for_bit(variants, n):
+    import flexarm
+    r3 = flexarm.closed_loop(fmi3_path("FlexibleArm"), fmi3_path("ArmController"), parameters=LOOP, stop=5.0, n_modes=n)
+    r2 = flexarm.closed_loop(str(variants / f"FlexibleArm_{n}modes.fmu"), str(variants / f"ArmController_{n}modes.fmu"),
+                             parameters=LOOP, stop=5.0)
+    assert list(r3.columns) == list(r2.columns)
+    np.testing.assert_array_equal(r3.to_numpy(), r2.to_numpy())
+    assert r3.attrs["calculated"] == r2.attrs["calculated"] and r3.attrs["parameters"] == r2.attrs["parameters"]
+    assert r3.attrs["n_modes"] == n and r3.attrs["fmi_version"] == "3.0"
+    m3, m2 = flexarm.metrics(r3), flexarm.metrics(r2)
+    assert pd.Series(m3).equals(pd.Series(m2)), (m3, m2)
+    assert m3["spectral_radius"] > 0 and flexarm.verdict(r3, m3) == flexarm.verdict(r2, m2)
+    assert abs(r3["theta"].iloc[-1] - r3["theta"].iloc[0]) > 0.1, "the arm moved"
+
+
+@pytest.mark.parametrize("n", MODES)
+def test_fmi3_linearize_and_max_stable_step_equal_the_fmi2_ones(variants, n):
+    import flexarm
+    point = {"theta_dot": 3.0, "delta[1]": 1e-3, "torque": 0.2}
+    given = {"geometric_stiffening": True, "m_payload": 0.3}
+    l3 = flexarm.fmi3.linearize(n_modes=n, operating_point=point, parameters=given)
+    l2 = flexarm.linearize(variants / f"FlexibleArm_{n}modes.fmu", operating_point=point, parameters=given)
+    assert (l3.states, l3.inputs, l3.outputs) == (l2.states, l2.inputs, l2.outputs)
+    assert len(l3.states) == 2 + 2 * n
+    for k in "ABCD":
+        np.testing.assert_array_equal(getattr(l3, k), getattr(l2, k))
+    assert np.max(np.abs(l3.A)) > 0 and l3.A[0, n + 1] == 1.0  # d theta / dt = theta_dot
+    h3 = flexarm.fmi3.max_stable_step({"J_h": 0.5}, n_modes=n, law="composite")
+    h2 = flexarm.max_stable_step({"J_h": 0.5}, law="composite", plant=str(variants / f"FlexibleArm_{n}modes.fmu"),
+                                 controller=str(variants / f"ArmController_{n}modes.fmu"))
+    assert h3 == h2 > 0
+
+
+def test_one_fmi3_sweep_covers_several_n_modes_as_the_fmi2_variants_do(variants):
+    import flexarm
+    table = flexarm.fmi3.sweep({"n_modes": [1, 5], "J_h": [0.5, 2.0]}, laws=("computed_torque",), stop=1.0, processes=1)
+    assert list(table["n_modes"]) == [1, 1, 5, 5]
+    for n in (1, 5):
+        fmi2 = flexarm.sweep({"J_h": [0.5, 2.0]}, laws=("computed_torque",), stop=1.0, processes=1,
+                             plant=str(variants / f"FlexibleArm_{n}modes.fmu"),
+                             controller=str(variants / f"ArmController_{n}modes.fmu"))
+        rows = table[table["n_modes"] == n].drop(columns="n_modes").reset_index(drop=True)
+        assert rows[fmi2.columns].equals(fmi2), (rows, fmi2)
+
+
+def test_the_fmi3_loop_refuses_what_it_cannot_take_and_says_why(variants, plant, controller):
+    import flexarm
+    with pytest.raises(ValueError, match="structural parameter: give it as closed_loop"):
+        flexarm.fmi3.closed_loop(n_modes=2, parameters={"n_modes": 3}, stop=0.01)
+    with pytest.raises(ValueError, match="outside 1..8"):
+        flexarm.fmi3.closed_loop(n_modes=9, stop=0.01)
+    with pytest.raises(ValueError, match="FMI 2.0 FMU with 2 modes fixed: n_modes = 5 needs the FMI 3.0"):
+        flexarm.closed_loop(plant, controller, n_modes=5, stop=0.01)
+    with pytest.raises(ValueError, match="must be an FMI 3.0 FMU too"):
+        flexarm.closed_loop(fmi3_path("FlexibleArm"), controller, stop=0.01)
+    with pytest.raises(ValueError, match="did you mean 'delta_start\\[2\\]'"):
+        flexarm.fmi3.closed_loop(n_modes=2, parameters={"delta_strat[2]": 0.0}, stop=0.01)
+    # The same FMU sized for 2 modes has no delta[3]; sized for 3 it has.
+    with pytest.raises(ValueError, match="unknown outputs 'delta\\[3\\]'"):
+        flexarm.fmi3.closed_loop(n_modes=2, outputs=["delta[3]"], stop=0.01)
+    assert list(flexarm.fmi3.closed_loop(n_modes=3, outputs=["delta[3]"], stop=0.01).columns) == ["time", "delta[3]"]
+
+
+def test_the_fmi3_loop_reports_the_fmus_reasons_as_the_fmi2_loop_does():
+    import flexarm
+    with pytest.raises(flexarm.SimulationError, match="fmi3SetFloat64: parameter L = -1 must be finite and > 0") as e:
+        flexarm.fmi3.closed_loop(n_modes=3, parameters={"L": -1.0}, stop=0.1)
+    assert e.value.status == 3
+    # The 50 ms composite loop without hub inertia runs away: the breach is logged at the time the
+    # FMU names, and the verdict says unstable (the sampled loop's spectral radius is far above 1).
+    run = flexarm.fmi3.closed_loop(n_modes=3, parameters={"law": "composite", "J_h": 0.0}, step=0.05, stop=2.0)
+    first = run.attrs["breaches"][0]
+    assert first["time"] == 0.05 and "small_deflection" in first["message"]
+    m = flexarm.metrics(run)
+    assert m["spectral_radius"] > 1 and not m["stable"] and "unstable" in flexarm.verdict(run, m)
+
+
+# --- Calibration: the FMI 3.0 Reference FMUs through the same checkers and importers. A checker
+# that ran StateSpace with changed structural parameters and refused ours would be our bug; one
+# that refuses both the same way has the limit itself.
+
+@pytest.fixture(scope="module")
+def reference():
+    import reference_fmus
+    return reference_fmus.build()
+
+
+STATE_SPACE_1 = ["--start-value", "m", "1", "--start-value", "n", "1", "--start-value", "r", "1", "--start-value", "A", "-1",
+                 "--start-value", "B", "1", "--start-value", "C", "1", "--start-value", "D", "0", "--start-value", "x0", "0",
+                 "--start-value", "u", "1"]
+
+
+@pytest.mark.parametrize("args", [["--interface-type", "cs"], ["--interface-type", "me", "--solver", "cvode"]])
+def test_fmusim_runs_state_space_with_its_structural_parameters_changed_as_it_runs_ours(reference, tmp_path, args):
+    """StateSpace sized to one state by m = n = r = 1, dx/dt = -x + 1, x(0) = 0: y(t) = 1 - exp(-t)."""
+    fmusim = checker("fmusim")
+    out = tmp_path / "ss.csv"
+    run = subprocess.run([fmusim, *args, "--stop-time", "1", "--output-interval", "0.5", *STATE_SPACE_1, "--output-file",
+                          str(out), str(reference["StateSpace"])], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    rows = [line.split(",") for line in out.read_text().splitlines()[1:]]
+    assert [float(r[0]) for r in rows] == [0.0, 0.5, 1.0]
+    for t, y in rows:
+        # fmusim's Co-Simulation takes the FMU's fixed Euler steps, its CVode its default tolerance.
+        assert abs(float(y) - (1 - math.exp(-float(t)))) < 1e-3
+    out = tmp_path / "arm.csv"
+    run = subprocess.run([fmusim, *args, "--stop-time", "1", "--start-value", "n_modes", "5", "--start-value", "torque", "0.5",
+                          "--output-file", str(out), fmi3_path("FlexibleArm")], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert len(out.read_text().splitlines()[-1].split(",")[3].split()) == 5
+
+
+def test_fmi_sim_reads_state_space_s_arrays_as_one_value_as_it_reads_ours(reference, tmp_path):
+    fmi_sim = checker("fmi-sim")
+    for interface in ("co-simulation", "model-exchange"):
+        run = subprocess.run([fmi_sim, "--model", str(reference["StateSpace"]), interface], capture_output=True, text=True,
+                             timeout=300, env={**os.environ, "RUST_LOG": "info"})
+        assert run.returncode == 1 and "Expected nValues >= 3 but was 1." in run.stdout + run.stderr
+    # With scalars only it runs, with fmusim's arithmetic: VanDerPol's x0 at 20 s, Co-Simulation.
+    run = subprocess.run([fmi_sim, "--model", str(reference["VanDerPol"]), "co-simulation"], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    last = [c.strip() for c in run.stdout.strip().splitlines()[-2].strip("|").split("|")]
+    out = tmp_path / "vdp.csv"
+    subprocess.run([checker("fmusim"), "--interface-type", "cs", "--stop-time", "20", "--output-interval", "0.01",
+                    "--output-file", str(out), str(reference["VanDerPol"])], check=True, capture_output=True)
+    final = out.read_text().strip().splitlines()[-1].split(",")
+    assert float(last[0]) == float(final[0]) == 20.0
+    assert abs(float(last[1]) - float(final[1])) < 1e-12
+
+
+# --- PyFMI 2.21's FMI 3.0 Model Exchange (its Co-Simulation import of FMI 3.0 does not exist).
+
+def pyfmi():
+    import engines
+    why = engines.pyfmi_missing()
+    if why:
+        pytest.skip(why)
+    import pyfmi as module
+    return module
+
+
+def test_pyfmi_runs_fmi3_model_exchange_with_scalars_and_counts_an_array_as_one_state(reference, tmp_path):
+    module = pyfmi()
+    from pyfmi.exceptions import FMUException
+    model = module.load_fmu(str(reference["VanDerPol"]), kind="ME", log_level=1)
+    opts = model.simulate_options()
+    opts.update(solver="CVode", ncp=2000, result_handling="binary", result_file_name=str(tmp_path / "vdp.mat"))
+    opts["CVode_options"].update(rtol=1e-8, atol=1e-10, verbosity=50)
+    res = model.simulate(final_time=20.0, options=opts)
+    truth = fmpy.simulate_fmu(str(reference["VanDerPol"]), fmi_type="ModelExchange", solver="CVode", stop_time=20.0,
+                              relative_tolerance=1e-10, output_interval=0.01)
+    assert res["time"][-1] == 20.0 and abs(res["x0"][-1] - truth["x0"][-1]) < 1e-5
+    # StateSpace and FlexibleArm: PyFMI counts each array state as one continuous state.
+    for path, states, message in ((reference["StateSpace"], 1, "Invalid argument nContinuousStates = 1. Expected 3."),
+                                  (fmi3_path("FlexibleArm"), 4, "nContinuousStates = 4, the FMU has 6 for n_modes = 2")):
+        model = module.load_fmu(str(path), kind="ME", log_level=4)
+        assert model.get_ode_sizes()[0] == states
+        with pytest.raises(FMUException):
+            model.initialize()
+            model.continuous_states
+        assert any(message in line for line in model.get_log()), model.get_log()[-5:]
+    # No Configuration Mode: n_modes is refused where PyFMI sets it, with the rule named.
+    model = module.load_fmu(fmi3_path("FlexibleArm"), kind="ME", log_level=4)
+    assert list(model.get("n_modes")) == [2]
+    with pytest.raises(FMUException, match="UInt64"):
+        model.set("n_modes", 5)
+    assert any("n_modes is a structural parameter: settable only in Configuration Mode" in line for line in model.get_log())
+    with pytest.raises(Exception, match="FMI3 Co-Simulation FMUs is not yet supported"):
+        module.load_fmu(fmi3_path("FlexibleArm"), kind="CS")
+
+
+# --- OMSimulator's FMI 3.0 import: Co-Simulation reads an array as one value; no Model Exchange.
+
+def omsimulator(path, mode, work):
+    import engines
+    why = engines.omsimulator_missing()
+    if why:
+        pytest.skip(why)
+    result = work / f"{pathlib.Path(path).stem}_{mode}.csv"
+    run = subprocess.run([str(engines.OMSIMULATOR / "bin" / "OMSimulator"), f"--mode={mode}", "--stopTime=1",
+                          f"--resultFile={result}", str(path)], capture_output=True, text=True, cwd=work, timeout=300)
+    return run.stdout + run.stderr, result
+
+
+def test_omsimulator_runs_fmi3_co_simulation_with_scalars_and_reads_an_array_as_one_value(reference, tmp_path):
+    log, result = omsimulator(reference["VanDerPol"], "cs", tmp_path)
+    assert "error" not in log.lower(), log
+    header, *rows = result.read_text().splitlines()
+    assert '"x0"' in header and float(rows[-1].split(",")[0]) == 1.0
+    out = tmp_path / "vdp.csv"
+    subprocess.run([checker("fmusim"), "--interface-type", "cs", "--stop-time", "1", "--output-interval", "0.01",
+                    "--output-file", str(out), str(reference["VanDerPol"])], check=True, capture_output=True)
+    column = [c.strip('"') for c in header.split(",")].index("x0")
+    assert abs(float(rows[-1].split(",")[column]) - float(out.read_text().strip().splitlines()[-1].split(",")[1])) < 1e-9
+    log, _ = omsimulator(reference["StateSpace"], "cs", tmp_path)
+    assert "Expected nValues >= 9 but was 1." in log
+    log, _ = omsimulator(fmi3_path("FlexibleArm"), "cs", tmp_path)
+    assert "fmi3GetFloat64: nValues = 1, the 1 value references hold 2 values" in log
+    for path in (reference["VanDerPol"], fmi3_path("FlexibleArm")):
+        log, _ = omsimulator(path, "me", tmp_path)
+        assert "Unsupported FMI version: 3" in log
