@@ -8,7 +8,7 @@ cannot be set through it. The FMI 3.0 loop therefore runs here, in Python, over 
 3.0 Co-Simulation instances, making the calls the container makes for the FMI 2.0 FMUs in the
 same order: at every fixed communication step the plant's measured outputs go to the
 controller, its torque to the plant, then the plant and the controller step. It gives the FMI
-2.0 loop's samples bit for bit (tests/python/test_fmi3.py) at a few microseconds more a step.
+2.0 loop's samples bit for bit (tests/python/test_fmi3.py).
 
 Every per-mode array appears element by element under the FMI 2.0 names (`delta[1]`, `a[2]`,
 `omega_clamped[1]`, ...), so results, parameters and metrics read the same for both standards."""
@@ -171,7 +171,8 @@ class Configured:
         lib = self.library
         lib.instantiate(loggingOn=True, logMessage=self._log)
         self.live = True
-        lib.setDebugLogging(True, ["logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal"])
+        # Every category but the trace of each call (logCalls), which would cost a callback per call.
+        lib.setDebugLogging(False, ["logCalls"])
         lib.enterConfigurationMode()
         lib.setUInt64([self.by_name[STRUCTURAL].valueReference], [self.n_modes])
         lib.exitConfigurationMode()

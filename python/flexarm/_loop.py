@@ -150,6 +150,10 @@ class Loop:
     def __init__(self, plant, controller, step):
         self.plant, self.controller, self.step = str(plant), str(controller), float(step)
         mds = {"plant": fmpy.read_model_description(self.plant), "controller": fmpy.read_model_description(self.controller)}
+        if any(md.fmiVersion.startswith("3.") for md in mds.values()):
+            raise NotImplementedError("fmpy's container FMU sets its components' start values right after instantiation, "
+                                      "without Configuration Mode, so it cannot set an FMI 3.0 FMU's structural parameter "
+                                      "n_modes: flexarm.loop and closed_loop run FMI 3.0 FMUs in the loop of flexarm.fmi3")
         variables = {role: {v.name: v for v in md.modelVariables} for role, md in mds.items()}
         components = {role: Component(name=role, filename=pathlib.Path(path), modelDescription=mds[role])
                       for role, path in (("plant", self.plant), ("controller", self.controller))}

@@ -397,3 +397,55 @@ def test_omsimulator_runs_fmi3_co_simulation_with_scalars_and_reads_an_array_as_
     for path in (reference["VanDerPol"], fmi3_path("FlexibleArm")):
         log, _ = omsimulator(path, "me", tmp_path)
         assert "Unsupported FMI version: 3" in log
+
+
+def test_fmpys_container_cannot_set_n_modes_so_the_fmi3_loop_runs_in_python(tmp_path, monkeypatch, capfd):
+    """Why flexarm does not run the FMI 3.0 FMUs in fmpy's container FMU (as it runs the FMI 2.0
+    ones): its configuration writer fails on an array connection, and with that worked around the
+    container runs them at the description's n_modes only: it sets start values right after
+    instantiation, with no Configuration Mode and as Int32, which the FMU refuses."""
+    import types
+    import fmpy.container_fmu as container
+    from fmpy.container_fmu.config import Component, Configuration, Connection
+    from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
+    import flexarm
+    from flexarm import _loop
+    with pytest.raises(NotImplementedError, match="cannot set an FMI 3.0 FMU's structural parameter n_modes"):
+        flexarm.Loop(fmi3_path("FlexibleArm"), fmi3_path("ArmController"), 1e-3)
+    mds = {m: fmpy.read_model_description(fmi3_path(m)) for m in ("FlexibleArm", "ArmController")}
+    var = {m: {v.name: v for v in md.modelVariables} for m, md in mds.items()}
+    parts = {m: Component(name=m, filename=pathlib.Path(fmi3_path(m)), modelDescription=mds[m]) for m in mds}
+    names = ["theta", "theta_dot", "delta", "delta_dot"]
+    connections = [Connection(parts["FlexibleArm"], [var["FlexibleArm"][n] for n in names], parts["ArmController"],
+                              [var["ArmController"][n] for n in names]),
+                   Connection(parts["ArmController"], [var["ArmController"]["torque"]], parts["FlexibleArm"],
+                              [var["FlexibleArm"]["torque"]])]
+
+    def build(with_n_modes):
+        time = ModelVariable(type="Real", variability="continuous", causality="independent", name="time")
+        theta = ModelVariable(type="Real", variability="continuous", causality="output", initial="calculated", name="theta")
+        n_modes = ModelVariable(type="Integer", variability="fixed", causality="parameter", initial="exact", name="n_modes",
+                                start="3")
+        mappings = {theta: [(parts["FlexibleArm"], var["FlexibleArm"]["theta"])]}
+        if with_n_modes:
+            mappings[n_modes] = [(parts["FlexibleArm"], var["FlexibleArm"]["n_modes"])]
+        md = ModelDescription(fmiVersion="2.0", modelName="Loop3", instantiationToken="",
+                              defaultExperiment=DefaultExperiment(stopTime="1", stepSize="1e-3"),
+                              coSimulation=CoSimulation(fixedInternalStepSize=1e-3), modelVariables=[time, theta, n_modes])
+        folder = tmp_path / f"container{len(list(tmp_path.iterdir()))}"
+        folder.mkdir()
+        _loop._write_container(Configuration(parallelDoStep=False, modelDescription=md, components=list(parts.values()),
+                                             connections=connections, variableMappings=mappings), folder)
+        return folder
+
+    with pytest.raises(TypeError, match="int64 is not JSON serializable"):
+        build(False)
+    monkeypatch.setattr(container, "np", types.SimpleNamespace(prod=lambda shape: int(np.prod(shape))))
+    r = fmpy.simulate_fmu(str(build(False)), stop_time=0.5, output_interval=0.1, start_values={})
+    assert np.isfinite(r["theta"]).all()
+    capfd.readouterr()
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        fmpy.simulate_fmu(str(build(True)), stop_time=0.5, start_values={"n_modes": 3}, debug_logging=True)
+    log = "".join(capfd.readouterr())
+    assert "fmi3EnterConfigurationMode" not in log
+    assert "fmi3SetInt32: n_modes (value reference 900) is a UInt64 variable, not Int32" in log
