@@ -150,10 +150,26 @@ def run_python(block, namespace):
     return checked
 
 
+# Third-party programs a page's shell block may call, by the folder that has them: a block that
+# starts with one that is absent is reported and not run (the pages' other blocks still are).
+CHECKERS = pathlib.Path(os.environ.get("FLEXARM_CHECKERS") or ROOT.parent / "shared" / "checkers" / "bin")
+OPTIONAL_COMMANDS = {"fmusim": CHECKERS}
+
+
+def missing_command(block):
+    """The optional program a shell block needs that is not installed here, or None."""
+    for line in block.code.splitlines():
+        words = line.split()
+        if words and words[0] in OPTIONAL_COMMANDS and not (OPTIONAL_COMMANDS[words[0]] / words[0]).exists():
+            return words[0]
+    return None
+
+
 def run_shell(block):
     env = dict(os.environ)
     venv = ROOT / ".venv" / "bin"
-    env["PATH"] = f"{venv}{os.pathsep}{env.get('PATH', '')}"
+    folders = [str(venv)] + sorted({str(f) for f in OPTIONAL_COMMANDS.values() if f.is_dir()})
+    env["PATH"] = os.pathsep.join(folders + [env.get("PATH", "")])
     env["VIRTUAL_ENV"] = str(venv.parent)
     run = subprocess.run(["bash", "-euo", "pipefail", "-c", block.code], cwd=ROOT, env=env,
                          capture_output=True, text=True, timeout=600)
@@ -238,6 +254,10 @@ def test_the_page_s_blocks_run_and_their_figures_hold(page):
             if block.skip:
                 continue
             if block.lang in SHELL:
+                absent = missing_command(block)
+                if absent:
+                    print(f"{block.where()}: not run: {absent} is not installed here ({OPTIONAL_COMMANDS[absent]})")
+                    continue
                 run_shell(block)
                 continue
             try:

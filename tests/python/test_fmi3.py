@@ -347,7 +347,7 @@ def test_pyfmi_runs_fmi3_model_exchange_with_scalars_and_counts_an_array_as_one_
     res = model.simulate(final_time=20.0, options=opts)
     truth = fmpy.simulate_fmu(str(reference["VanDerPol"]), fmi_type="ModelExchange", solver="CVode", stop_time=20.0,
                               relative_tolerance=1e-10, output_interval=0.01)
-    assert res["time"][-1] == 20.0 and abs(res["x0"][-1] - truth["x0"][-1]) < 1e-5
+    assert res["time"][-1] == 20.0 and abs(res["x0"][-1] - truth["x0"][-1]) < 1e-6  # 4.9e-9 measured
     # StateSpace and FlexibleArm: PyFMI counts each array state as one continuous state.
     for path, states, message in ((reference["StateSpace"], 1, "Invalid argument nContinuousStates = 1. Expected 3."),
                                   (fmi3_path("FlexibleArm"), 4, "nContinuousStates = 4, the FMU has 6 for n_modes = 2")):
