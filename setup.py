@@ -30,12 +30,21 @@ def cargo():
     return found or (str(home) if home.exists() else None)
 
 
+def copy_fmi3(source, target):
+    """The FMI 3.0 FMUs (source/fmi3/, where present) into target/fmi3/."""
+    for name in NAMES:
+        if (source / "fmi3" / name).is_file():
+            (target / "fmi3").mkdir(exist_ok=True)
+            shutil.copyfile(source / "fmi3" / name, target / "fmi3" / name)
+
+
 def build_fmus(target):
     target.mkdir(parents=True, exist_ok=True)
     given = os.environ.get("FLEXARM_FMUS")
     if given:
         for name in NAMES:
             shutil.copyfile(pathlib.Path(given) / name, target / name)
+        copy_fmi3(pathlib.Path(given), target)
         return
     exe = cargo()
     if exe:
@@ -43,6 +52,7 @@ def build_fmus(target):
     elif all((ROOT / "fmus" / n).is_file() for n in NAMES):
         for name in NAMES:
             shutil.copyfile(ROOT / "fmus" / name, target / name)
+        copy_fmi3(ROOT / "fmus", target)
     else:
         raise SystemExit("flexarm: cargo not found and no prebuilt FMUs: install Rust (https://rustup.rs), "
                          "or set FLEXARM_FMUS to a folder holding FlexibleArm.fmu and ArmController.fmu")

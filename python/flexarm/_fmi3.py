@@ -4,11 +4,12 @@
 fmpy's container FMU, which runs the FMI 2.0 loop in native code, cannot run these FMUs for
 another n_modes than the description's start value: it instantiates its components and sets
 their parameters without entering Configuration Mode, so the structural parameter n_modes
-cannot be set through it. The FMI 3.0 loop therefore runs here, in Python, over two fmpy FMI
-3.0 Co-Simulation instances, making the calls the container makes for the FMI 2.0 FMUs in the
-same order: at every fixed communication step the plant's measured outputs go to the
-controller, its torque to the plant, then the plant and the controller step. It gives the FMI
-2.0 loop's samples bit for bit (tests/python/test_fmi3.py).
+cannot be set through it. The FMI 3.0 loop therefore runs here, over two fmpy FMI 3.0
+Co-Simulation instances, making the calls the container makes for the FMI 2.0 FMUs in the same
+order: after initialization and after every fixed step of both FMUs (the plant first), the
+plant's measured outputs go to the controller and its torque to the plant. The steps run in
+native code (_loop3.c, compiled on first use), else in Python with the same calls; both give the
+FMI 2.0 loop's samples bit for bit (tests/python/test_fmi3.py).
 
 Every per-mode array appears element by element under the FMI 2.0 names (`delta[1]`, `a[2]`,
 `omega_clamped[1]`, ...), so results, parameters and metrics read the same for both standards."""
@@ -19,7 +20,6 @@ import zipfile
 import attrs
 import fmpy
 import numpy as np
-import pandas as pd
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from . import _fmus, _loop
@@ -125,12 +125,13 @@ class Messages:
 
     def __init__(self):
         self.records, self.phase, self.time = [], "setup", None
+        self.clock = None  # a ctypes.c_double the native loop keeps at the time of its step
 
     def callback(self):
         """The logMessage function (fmpy wraps it in fmi3LogMessageCallback itself)."""
         def log(env, status, category, message):
             text = message.decode(errors="replace") if message else ""
-            when = self.time
+            when = self.clock.value if self.clock is not None else self.time
             m = _loop._AT_TIME.search(text) if self.phase == "step" else None
             if m:
                 try:
@@ -362,6 +363,10 @@ class Loop3:
             for inst in insts.values():
                 inst.messages.phase = "step"
             call = "fmi3DoStep"
+            native = _native_loop() if self.sampling == "native" else None
+            if native is not None:
+                k = self._run_native(native, links, readers, n, per, data)
+                return self._terminate(data, calculated)
             steppers = [(insts[r], insts[r].library.dll.fmi3DoStep, insts[r].library.component) for r in ("plant", "controller")]
             flags = [ctypes.c_bool() for _ in range(3)]
             last = ctypes.c_double()
@@ -381,11 +386,7 @@ class Loop3:
                     self._exchange(links)
                     i += 1
                 data[k + 1] = self._sample(readers)
-            for inst in insts.values():
-                inst.messages.phase = "terminate"
-            for role in ("plant", "controller"):
-                call = f"fmi3Terminate ({role})"
-                insts[role].library.terminate()
+            return self._terminate(data, calculated)
         except _loop._Failed:
             raise
         except Exception as e:
@@ -393,8 +394,59 @@ class Loop3:
             raise _loop._Failed(call, status if isinstance(status, int) else 3, k, data) from e
         finally:
             for inst in insts.values():
+                inst.messages.clock = None
                 inst.free()
+
+    def _terminate(self, data, calculated):
+        for inst in self.instances.values():
+            inst.messages.phase = "terminate"
+        for role in ("plant", "controller"):
+            try:
+                self.instances[role].library.terminate()
+            except Exception as e:
+                status = getattr(e, "status", 3)
+                raise _loop._Failed(f"fmi3Terminate ({role})", status if isinstance(status, int) else 3, len(data) - 1,
+                                    data) from e
         return data, calculated
+
+    # How the steps run: "native" (the C loop of _loop3.c, if it can be had) or "python" (a
+    # ctypes call per FMI call); both make the same calls and give the same samples.
+    sampling = "native"
+
+    def _run_native(self, native, links, readers, n, per, data):
+        """The steps and samples through _loop3.c; returns the number of samples taken or raises
+        _Failed as the Python loop does."""
+        insts = self.instances
+        keep = []
+
+        def address(function):
+            return ctypes.cast(function, ctypes.c_void_p).value
+
+        link_array = (_Link * max(len(links), 1))()
+        for i, (src, svrs, ns, dst, dvrs, nd, buffer, total) in enumerate(links):
+            link_array[i] = _Link(address(src.dll.fmi3GetFloat64), src.component, ctypes.addressof(svrs), ns,
+                                  address(dst.dll.fmi3SetFloat64), dst.component, ctypes.addressof(dvrs), nd,
+                                  ctypes.addressof(buffer), total)
+        reader_array = (_Reader * max(len(readers), 1))()
+        for i, (inst, vrs, nvr, buffer, total, view, columns, picks) in enumerate(readers):
+            columns, picks = np.ascontiguousarray(columns, dtype=np.int64), np.ascontiguousarray(picks, dtype=np.int64)
+            keep += [columns, picks]
+            lib = inst.library
+            reader_array[i] = _Reader(address(lib.dll.fmi3GetFloat64), lib.component, ctypes.addressof(vrs), nvr,
+                                      ctypes.addressof(buffer), total, columns.ctypes.data, picks.ctypes.data,
+                                      len(columns))
+        progress, now, failed = ctypes.c_long(0), ctypes.c_double(0.0), ctypes.c_int(-1)
+        for inst in insts.values():
+            inst.messages.clock = now
+        p, c = insts["plant"].library, insts["controller"].library
+        status = native(address(p.dll.fmi3DoStep), p.component, address(c.dll.fmi3DoStep), c.component, self.step, per, n,
+                        link_array, len(links), reader_array, len(readers), data.ctypes.data, data.shape[1],
+                        ctypes.byref(progress), ctypes.byref(now), ctypes.byref(failed))
+        if status > 1:
+            call = ("fmi3DoStep (plant)", "fmi3DoStep (controller)", "exchanging the connected values",
+                    "fmi3GetFloat64")[failed.value]
+            raise _loop._Failed(call, status, progress.value, data)
+        return progress.value
 
     @staticmethod
     def _exchange(links):
@@ -442,6 +494,45 @@ class Loop3:
     def _messages(self):
         records = self.instances["plant"].messages.records + self.instances["controller"].messages.records
         return sorted(records, key=lambda m: -1.0 if m["time"] is None else m["time"])
+
+
+class _Link(ctypes.Structure):
+    _fields_ = [("get", ctypes.c_void_p), ("source", ctypes.c_void_p), ("source_vrs", ctypes.c_void_p),
+                ("n_source", ctypes.c_size_t), ("set", ctypes.c_void_p), ("target", ctypes.c_void_p),
+                ("target_vrs", ctypes.c_void_p), ("n_target", ctypes.c_size_t), ("buffer", ctypes.c_void_p),
+                ("total", ctypes.c_size_t)]
+
+
+class _Reader(ctypes.Structure):
+    _fields_ = [("get", ctypes.c_void_p), ("instance", ctypes.c_void_p), ("vrs", ctypes.c_void_p), ("nvr", ctypes.c_size_t),
+                ("buffer", ctypes.c_void_p), ("total", ctypes.c_size_t), ("columns", ctypes.c_void_p),
+                ("picks", ctypes.c_void_p), ("count", ctypes.c_size_t)]
+
+
+_NATIVE = {}
+
+
+def _native_loop():
+    """flexarm_loop3 of _loop3.c as a ctypes function (compiled once per machine), or None where
+    no C compiler is at hand: the loop then runs in Python, with the same calls."""
+    if "function" not in _NATIVE:
+        _NATIVE["function"] = None
+        import pathlib
+        from . import _native
+        try:
+            path = _native._compile(pathlib.Path(__file__).resolve().parent / "_loop3.c", "loop3")
+        except OSError as e:
+            _loop.log.warning("flexarm: no native FMI 3.0 loop (%s); it runs in Python", e)
+            path = None
+        if path is not None:
+            function = ctypes.CDLL(str(path)).flexarm_loop3
+            function.restype = ctypes.c_int
+            function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double,
+                                 ctypes.c_long, ctypes.c_long, ctypes.POINTER(_Link), ctypes.c_size_t,
+                                 ctypes.POINTER(_Reader), ctypes.c_size_t, ctypes.c_void_p, ctypes.c_size_t,
+                                 ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)]
+            _NATIVE["function"] = function
+    return _NATIVE["function"]
 
 
 def loop(plant, controller, step, n_modes=None):

@@ -18,23 +18,24 @@ _tried = False
 log = logging.getLogger("flexarm")
 
 
-def _compile():
-    source = _SOURCE.read_bytes()
+def _compile(path=_SOURCE, stem="sampler"):
+    """The C file `path` compiled once per machine and content into the temporary folder (its
+    path), or None without a C compiler."""
+    source = path.read_bytes()
     digest = hashlib.sha256(source).hexdigest()[:16]
     folder = pathlib.Path(tempfile.gettempdir()) / f"flexarm_native_{os.getuid() if hasattr(os, 'getuid') else 0}"
-    target = folder / f"sampler-{digest}.so"
+    target = folder / f"{stem}-{digest}.so"
     if target.is_file():
         return target
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         return None
     folder.mkdir(parents=True, exist_ok=True)
-    partial = folder / f"sampler-{digest}.{os.getpid()}.part"
-    result = subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(partial), str(_SOURCE)],
+    partial = folder / f"{stem}-{digest}.{os.getpid()}.part"
+    result = subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(partial), str(path)],
                             capture_output=True, text=True)
     if result.returncode != 0:
-        log.warning("flexarm: compiling the native sampling loop failed (%s); sampling from Python",
-                    result.stderr.strip()[:200])
+        log.warning("flexarm: compiling %s failed (%s); its loop runs in Python", path.name, result.stderr.strip()[:200])
         return None
     os.replace(partial, target)
     return target

@@ -16,15 +16,15 @@ as an argument (flexarm.closed_loop(..., n_modes=N) with these FMUs does the sam
     lin = fmi3.linearize(n_modes=5)       # A, B, C, D from fmi3GetDirectionalDerivative
 
 fmpy's container FMU, which runs the FMI 2.0 loop natively, cannot set a structural parameter, so
-the FMI 3.0 loop runs in Python over two fmpy instances (flexarm._fmi3), with the same calls in the
-same order: its samples equal the FMI 2.0 loop's of the same N bit for bit.
+the FMI 3.0 loop runs over two fmpy instances (flexarm._fmi3, its steps in native code), with the
+container's calls in its order: its samples equal the FMI 2.0 loop's of the same N bit for bit.
 """
 import pathlib
 import shutil
 
 import fmpy
 import numpy as np
-from fmpy import fmi3 as _fmi3
+from fmpy import fmi3 as _fmpy3
 
 from . import _fmi3 as _impl
 from ._fmus import fmu_dir
@@ -87,7 +87,7 @@ def configured(path, n_modes, fmi_type="CoSimulation"):
     md.numberOfContinuousStates = sum(int(np.prod(u.variable.shape or (1,))) for u in md.derivatives)
     unzipdir = fmpy.extract(path)
     me = fmi_type == "ModelExchange"
-    cls = _fmi3.FMU3Model if me else _fmi3.FMU3Slave
+    cls = _fmpy3.FMU3Model if me else _fmpy3.FMU3Slave
     interface = md.modelExchange if me else md.coSimulation
     fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=interface.modelIdentifier,
               instanceName=interface.modelIdentifier)

@@ -337,8 +337,9 @@ def pyfmi():
     return module
 
 
-def test_pyfmi_runs_fmi3_model_exchange_with_scalars_and_counts_an_array_as_one_state(reference, tmp_path):
+def test_pyfmi_runs_fmi3_model_exchange_with_scalars_and_counts_an_array_as_one_state(reference, tmp_path, monkeypatch):
     module = pyfmi()
+    monkeypatch.chdir(tmp_path)  # PyFMI writes <model>_log.txt into the working folder
     from pyfmi.exceptions import FMUException
     model = module.load_fmu(str(reference["VanDerPol"]), kind="ME", log_level=1)
     opts = model.simulate_options()
@@ -449,3 +450,24 @@ def test_fmpys_container_cannot_set_n_modes_so_the_fmi3_loop_runs_in_python(tmp_
     log = "".join(capfd.readouterr())
     assert "fmi3EnterConfigurationMode" not in log
     assert "fmi3SetInt32: n_modes (value reference 900) is a UInt64 variable, not Int32" in log
+
+
+@pytest.mark.parametrize("n", (1, 5))
+def test_the_native_fmi3_loop_makes_the_python_loops_calls(n):
+    """_loop3.c and the Python loop it stands in for give the same samples and messages."""
+    from flexarm import _fmi3
+    # The 10 ms composite loop without hub inertia runs away and logs breaches.
+    lp = _fmi3.loop(fmi3_path("FlexibleArm"), fmi3_path("ArmController"), 1e-2, n)
+    assert _fmi3._native_loop() is not None, "a C compiler is on PATH here, so the native loop must load"
+    given = {"law": "composite", "J_h": 0.0, "m_payload": 0.3}
+    runs = {}
+    try:
+        for way in ("native", "python"):
+            lp.sampling = way
+            runs[way] = lp.run(given, stop=0.5, output_interval=2e-2, echo=False)
+    finally:
+        lp.sampling = "native"
+    np.testing.assert_array_equal(runs["native"].to_numpy(), runs["python"].to_numpy())
+    assert runs["native"].attrs["messages"] == runs["python"].attrs["messages"]
+    assert runs["native"].attrs["breaches"], "the runaway logged its breaches"
+    assert runs["native"].shape == (26, len(lp.outputs) + 1)
