@@ -337,10 +337,33 @@ def pyfmi():
     return module
 
 
-def test_pyfmi_runs_fmi3_model_exchange_with_scalars_and_counts_an_array_as_one_state(reference, tmp_path, monkeypatch):
+def test_pyfmi_loads_the_fmi3_plant_but_has_no_configuration_mode_and_counts_an_array_as_one_state(tmp_path,
+                                                                                                   monkeypatch):
     module = pyfmi()
-    monkeypatch.chdir(tmp_path)  # PyFMI writes <model>_log.txt into the working folder
     from pyfmi.exceptions import FMUException
+    monkeypatch.chdir(tmp_path)  # PyFMI writes <model>_log.txt into the working folder
+    model = module.load_fmu(fmi3_path("FlexibleArm"), kind="ME", log_level=4)
+    assert list(model.get("n_modes")) == [2] and list(model.get("J_h")) == [2.0]
+    # No Configuration Mode: n_modes is refused where PyFMI sets it, with the rule named.
+    with pytest.raises(FMUException, match="UInt64"):
+        model.set("n_modes", 5)
+    assert any("n_modes is a structural parameter: settable only in Configuration Mode" in line for line in model.get_log())
+    # Each array state counts as one: 4 states where the FMU has 2 + 2 x 2.
+    model = module.load_fmu(fmi3_path("FlexibleArm"), kind="ME", log_level=4)
+    assert model.get_ode_sizes()[0] == 4
+    with pytest.raises(FMUException):
+        model.initialize()
+        model.continuous_states
+    assert any("nContinuousStates = 4, the FMU has 6 for n_modes = 2" in line for line in model.get_log())
+    with pytest.raises(Exception, match="FMI3 Co-Simulation FMUs is not yet supported"):
+        module.load_fmu(fmi3_path("FlexibleArm"), kind="CS")
+
+
+def test_pyfmi_runs_fmi3_model_exchange_with_scalars_and_fails_state_space_as_it_fails_ours(reference, tmp_path,
+                                                                                          monkeypatch):
+    module = pyfmi()
+    from pyfmi.exceptions import FMUException
+    monkeypatch.chdir(tmp_path)
     model = module.load_fmu(str(reference["VanDerPol"]), kind="ME", log_level=1)
     opts = model.simulate_options()
     opts.update(solver="CVode", ncp=2000, result_handling="binary", result_file_name=str(tmp_path / "vdp.mat"))
@@ -349,23 +372,12 @@ def test_pyfmi_runs_fmi3_model_exchange_with_scalars_and_counts_an_array_as_one_
     truth = fmpy.simulate_fmu(str(reference["VanDerPol"]), fmi_type="ModelExchange", solver="CVode", stop_time=20.0,
                               relative_tolerance=1e-10, output_interval=0.01)
     assert res["time"][-1] == 20.0 and abs(res["x0"][-1] - truth["x0"][-1]) < 1e-6  # 4.9e-9 measured
-    # StateSpace and FlexibleArm: PyFMI counts each array state as one continuous state.
-    for path, states, message in ((reference["StateSpace"], 1, "Invalid argument nContinuousStates = 1. Expected 3."),
-                                  (fmi3_path("FlexibleArm"), 4, "nContinuousStates = 4, the FMU has 6 for n_modes = 2")):
-        model = module.load_fmu(str(path), kind="ME", log_level=4)
-        assert model.get_ode_sizes()[0] == states
-        with pytest.raises(FMUException):
-            model.initialize()
-            model.continuous_states
-        assert any(message in line for line in model.get_log()), model.get_log()[-5:]
-    # No Configuration Mode: n_modes is refused where PyFMI sets it, with the rule named.
-    model = module.load_fmu(fmi3_path("FlexibleArm"), kind="ME", log_level=4)
-    assert list(model.get("n_modes")) == [2]
-    with pytest.raises(FMUException, match="UInt64"):
-        model.set("n_modes", 5)
-    assert any("n_modes is a structural parameter: settable only in Configuration Mode" in line for line in model.get_log())
-    with pytest.raises(Exception, match="FMI3 Co-Simulation FMUs is not yet supported"):
-        module.load_fmu(fmi3_path("FlexibleArm"), kind="CS")
+    model = module.load_fmu(str(reference["StateSpace"]), kind="ME", log_level=4)
+    assert model.get_ode_sizes()[0] == 1
+    with pytest.raises(FMUException):
+        model.initialize()
+        model.continuous_states
+    assert any("Invalid argument nContinuousStates = 1. Expected 3." in line for line in model.get_log())
 
 
 # --- OMSimulator's FMI 3.0 import: Co-Simulation reads an array as one value; no Model Exchange.
@@ -381,7 +393,15 @@ def omsimulator(path, mode, work):
     return run.stdout + run.stderr, result
 
 
-def test_omsimulator_runs_fmi3_co_simulation_with_scalars_and_reads_an_array_as_one_value(reference, tmp_path):
+def test_omsimulator_reads_an_fmi3_array_as_one_value_and_has_no_fmi3_model_exchange(tmp_path):
+    log, _ = omsimulator(fmi3_path("FlexibleArm"), "cs", tmp_path)
+    assert "Loading FMI version 3" in log
+    assert "fmi3GetFloat64: nValues = 1, the 1 value references hold 2 values" in log
+    log, _ = omsimulator(fmi3_path("FlexibleArm"), "me", tmp_path)
+    assert "Unsupported FMI version: 3" in log
+
+
+def test_omsimulator_runs_fmi3_co_simulation_with_scalars_and_fails_state_space_as_it_fails_ours(reference, tmp_path):
     log, result = omsimulator(reference["VanDerPol"], "cs", tmp_path)
     assert "error" not in log.lower(), log
     header, *rows = result.read_text().splitlines()
@@ -393,11 +413,8 @@ def test_omsimulator_runs_fmi3_co_simulation_with_scalars_and_reads_an_array_as_
     assert abs(float(rows[-1].split(",")[column]) - float(out.read_text().strip().splitlines()[-1].split(",")[1])) < 1e-9
     log, _ = omsimulator(reference["StateSpace"], "cs", tmp_path)
     assert "Expected nValues >= 9 but was 1." in log
-    log, _ = omsimulator(fmi3_path("FlexibleArm"), "cs", tmp_path)
-    assert "fmi3GetFloat64: nValues = 1, the 1 value references hold 2 values" in log
-    for path in (reference["VanDerPol"], fmi3_path("FlexibleArm")):
-        log, _ = omsimulator(path, "me", tmp_path)
-        assert "Unsupported FMI version: 3" in log
+    log, _ = omsimulator(reference["VanDerPol"], "me", tmp_path)
+    assert "Unsupported FMI version: 3" in log
 
 
 def test_fmpys_container_cannot_set_n_modes_so_the_fmi3_loop_runs_in_python(tmp_path, monkeypatch, capfd):
