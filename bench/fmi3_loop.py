@@ -1,20 +1,15 @@
 """The FMI 3.0 closed loop beside the FMI 2.0 one: CPU time of one 5 s run at 1 ms (computed
 torque, J_h = 1.5, two modes) through flexarm's native FMI 3.0 loop (_loop3.c), its Python
 fallback and fmpy's container FMU with the FMI 2.0 FMUs, alternated over 5 rounds; prints the
-medians and checks that the three give the same samples bit for bit. Alone: python
-bench/fmi3_loop.py (after scripts/build-fmus.sh)."""
-import pathlib
+medians and checks that the three give the same samples bit for bit. Alone: python -m
+bench.fmi3_loop (after scripts/build-fmus.sh)."""
 import resource
 import statistics
-import sys
 
 import numpy as np
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "python"))
-
-import flexarm  # noqa: E402
-from flexarm import _fmi3, fmi3  # noqa: E402
+import flexarm
+from flexarm import _fmi3, fmi3
 
 ROUNDS = 5
 GIVEN = {"law": "computed_torque", "J_h": 1.5}
