@@ -179,9 +179,8 @@ class Configured:
         lib.exitConfigurationMode()
 
     def set(self, values):
-        """Sets parameters or inputs {element name: value}: an array's elements go in one call
-        with the array's other elements at their current values (`defaults` before
-        initialization)."""
+        """Sets parameters or inputs {element name: value} before initialization: an array's
+        elements go in one call, its other elements at their start values for n_modes."""
         lib = self.library
         arrays = {}
         for name, value in values.items():
@@ -193,13 +192,10 @@ class Configured:
                 arrays.setdefault(e.variable.name, {})[e.index] = value
         for array, given in arrays.items():
             v = self.by_name[array]
-            current = list(self.current(array))
+            current = list(defaults(self.path, self.n_modes)[array])
             for j, value in given.items():
                 current[j] = value
             {"Float64": lib.setFloat64, "Int32": lib.setInt32, "Boolean": lib.setBoolean}[v.type]([v.valueReference], current)
-
-    def current(self, array):
-        return defaults(self.path, self.n_modes)[array]
 
     def free(self):
         if self.live:
