@@ -9,147 +9,27 @@
 //!
 //! It cannot package the cdylib (that is built after it runs): `cargo run --bin package` does.
 
-use quick_xml::events::{BytesStart, Event};
-use quick_xml::Reader;
-use std::collections::{BTreeSet, HashMap};
+use description::Description;
+use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::Path;
 
-#[path = "modelDescription/modes.rs"]
-mod modes;
+#[path = "modelDescription/description.rs"]
+mod description;
+
+#[path = "modelDescription/n_modes.rs"]
+mod n_modes;
 
 #[path = "modelDescription/fmi3.rs"]
 mod fmi3;
 
 const GUID_PLACEHOLDER: &str = "@GUID@";
 
-#[derive(Debug, Default)]
-struct Var {
-    name: String,
-    vr: u32,
-    causality: String,
-    variability: String,
-    initial: String,
-    ty: String,
-    start: Option<String>,
-    /// Index (1-based) of the state this variable is the derivative of.
-    derivative: Option<usize>,
-    nominal: Option<String>,
-}
-
-#[derive(Debug, Default)]
-struct Description {
-    model_identifier: String,
-    me_identifier: String,
-    tolerance: Option<String>,
-    log_categories: Vec<String>,
-    vars: Vec<Var>,
-    outputs: Vec<(usize, Option<String>)>,
-    derivatives: Vec<(usize, Option<String>)>,
-    initial_unknowns: Vec<(usize, Option<String>)>,
-}
-
-fn attrs(e: &BytesStart) -> HashMap<String, String> {
-    e.attributes()
-        .map(|a| {
-            let a = a.expect("well-formed attribute");
-            (
-                String::from_utf8_lossy(a.key.as_ref()).into_owned(),
-                a.unescape_value().expect("attribute value").into_owned(),
-            )
-        })
-        .collect()
-}
-
-fn parse(text: &str) -> Description {
-    let mut reader = Reader::from_str(text);
-    let mut d = Description::default();
-    let mut section = String::new();
-    loop {
-        match reader.read_event().expect("well-formed XML") {
-            Event::Eof => break,
-            Event::Start(e) | Event::Empty(e) => {
-                let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                let a = attrs(&e);
-                match tag.as_str() {
-                    "CoSimulation" => d.model_identifier = a["modelIdentifier"].clone(),
-                    "ModelExchange" => d.me_identifier = a["modelIdentifier"].clone(),
-                    "DefaultExperiment" => d.tolerance = a.get("tolerance").cloned(),
-                    "Category" => d.log_categories.push(a["name"].clone()),
-                    "Outputs" | "InitialUnknowns" | "Derivatives" => section = tag.clone(),
-                    "ScalarVariable" => {
-                        let causality = a.get("causality").cloned().unwrap_or("local".into());
-                        let variability =
-                            a.get("variability").cloned().unwrap_or("continuous".into());
-                        let initial = a
-                            .get("initial")
-                            .cloned()
-                            .unwrap_or_else(|| default_initial(&causality, &variability));
-                        d.vars.push(Var {
-                            name: a["name"].clone(),
-                            vr: a["valueReference"]
-                                .parse()
-                                .expect("valueReference is an integer"),
-                            causality,
-                            variability,
-                            initial,
-                            ..Var::default()
-                        });
-                    }
-                    "Real" | "Integer" | "Enumeration" | "Boolean" | "String"
-                        if !d.vars.is_empty() && section.is_empty() =>
-                    {
-                        let v = d.vars.last_mut().unwrap();
-                        if v.ty.is_empty() {
-                            v.ty = tag.clone();
-                            v.start = a.get("start").cloned();
-                            v.nominal = a.get("nominal").cloned();
-                            v.derivative = a
-                                .get("derivative")
-                                .map(|i| i.parse().expect("derivative is an index"));
-                        }
-                    }
-                    "Unknown" => {
-                        let index: usize = a["index"].parse().expect("index is an integer");
-                        match section.as_str() {
-                            "Outputs" => d.outputs.push((index, a.get("dependencies").cloned())),
-                            "Derivatives" => {
-                                d.derivatives.push((index, a.get("dependencies").cloned()))
-                            }
-                            "InitialUnknowns" => d
-                                .initial_unknowns
-                                .push((index, a.get("dependencies").cloned())),
-                            _ => panic!("Unknown in unsupported section {section}"),
-                        }
-                    }
-                    _ => {}
-                }
-            }
-            _ => {}
-        }
-    }
-    d
-}
-
-/// FMI 2.0 section 2.2.7: the initial attribute implied when it is not given.
-fn default_initial(causality: &str, variability: &str) -> String {
-    match (causality, variability) {
-        (_, "constant") => "exact",
-        ("parameter", _) => "exact",
-        ("calculatedParameter", _) | ("output", _) | ("local", _) => "calculated",
-        _ => "none",
-    }
-    .into()
-}
-
 fn check(model: &str, d: &Description) {
     let fail = |msg: String| -> ! { panic!("modelDescription/{model}.xml: {msg}") };
     let mut names = BTreeSet::new();
     let mut refs = BTreeSet::new();
     for v in &d.vars {
-        if v.ty.is_empty() {
-            fail(format!("variable {} has no type element", v.name));
-        }
         if !names.insert(v.name.clone()) {
             fail(format!("variable name {} is used twice", v.name));
         }
@@ -349,7 +229,20 @@ fn variant(kind: &str, value: &str) -> String {
 
 /// Checks one description, writes it (GUID filled in) to OUT_DIR and its Rust module to `rust`.
 fn emit(model: &str, text: &str, out_dir: &str, rust: &mut String) {
-    let d = parse(text);
+    let d = description::parse(text);
+    check_identifiers(model, &d);
+    check(model, &d);
+    let guid = guid_of(text);
+    std::fs::write(
+        Path::new(&out_dir).join(format!("{model}.xml")),
+        text.replace(GUID_PLACEHOLDER, &guid),
+    )
+    .unwrap();
+    rust.push_str(&rust_module(model, &d, &guid));
+}
+
+/// One binary serves both interfaces: the file, CoSimulation and ModelExchange name it alike.
+fn check_identifiers(model: &str, d: &Description) {
     assert_eq!(
         d.model_identifier, model,
         "{model}.xml: modelIdentifier must match the file name"
@@ -358,29 +251,45 @@ fn emit(model: &str, text: &str, out_dir: &str, rust: &mut String) {
         d.me_identifier, model,
         "{model}.xml: the ModelExchange modelIdentifier must be the CoSimulation one (one binary)"
     );
-    check(model, &d);
-    let guid = guid_of(text);
-    std::fs::write(
-        Path::new(&out_dir).join(format!("{model}.xml")),
-        text.replace(GUID_PLACEHOLDER, &guid),
-    )
-    .unwrap();
+}
 
+fn list<T: ToString>(xs: &[T]) -> String {
+    xs.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `pub static NAME: [ty; n] = [items];`
+fn static_array<T: ToString>(name: &str, ty: &str, items: &[T]) -> String {
+    format!(
+        "    pub static {name}: [{ty}; {}] = [{}];\n",
+        items.len(),
+        list(items)
+    )
+}
+
+/// The module `crate::interface::<model>`: value references, the variable table, the structure.
+fn rust_module(model: &str, d: &Description, guid: &str) -> String {
     let m = snake(model);
-    writeln!(
-        rust,
-        "\n/// The interface of {model}, from modelDescription/{model}.xml.\npub mod {m} {{"
-    )
-    .unwrap();
-    writeln!(rust, "    use crate::interface::*;").unwrap();
-    writeln!(
-        rust,
-        "    /// Value references, named after the variables.\n    pub mod vr {{"
-    )
-    .unwrap();
+    let mut r = format!(
+        "\n/// The interface of {model}, from modelDescription/{model}.xml.\npub mod {m} {{\n    use crate::interface::*;\n"
+    );
+    r.push_str(&value_references(d));
+    r.push_str(&variable_table(d));
+    r.push_str(&structure_tables(d));
+    r.push_str(&interface_static(model, d, guid));
+    r.push_str("}\n");
+    r
+}
+
+/// `vr::NAME` for every variable.
+fn value_references(d: &Description) -> String {
+    let mut r =
+        String::from("    /// Value references, named after the variables.\n    pub mod vr {\n");
     for v in &d.vars {
         writeln!(
-            rust,
+            r,
             "        /// `{}` ({}).\n        pub const {}: u32 = {};",
             v.name,
             v.ty,
@@ -389,77 +298,64 @@ fn emit(model: &str, text: &str, out_dir: &str, rust: &mut String) {
         )
         .unwrap();
     }
-    writeln!(rust, "    }}").unwrap();
-    writeln!(
-        rust,
-        "    #[allow(clippy::approx_constant)] // start values keep the XML digits (pi/2)\n    pub static VARIABLES: [Variable; {}] = [",
+    r.push_str("    }\n");
+    r
+}
+
+/// A start value as the table's `Start`.
+fn start_literal(v: &description::Var) -> String {
+    match (&v.start, v.ty.as_str()) {
+        (None, _) => "None".to_string(),
+        (Some(s), "String") => format!("Some(Start::String({s:?}))"),
+        (Some(s), "Boolean") => format!(
+            "Some(Start::Number({}.0))",
+            if s == "true" || s == "1" { 1 } else { 0 }
+        ),
+        (Some(s), _) => format!(
+            "Some(Start::Number({:?}))",
+            s.parse::<f64>().expect("numeric start")
+        ),
+    }
+}
+
+/// `VARIABLES`: every variable with its type, causality, variability, initial and start.
+fn variable_table(d: &Description) -> String {
+    let mut r = format!(
+        "    #[allow(clippy::approx_constant)] // start values keep the XML digits (pi/2)\n    pub static VARIABLES: [Variable; {}] = [\n",
         d.vars.len()
-    )
-    .unwrap();
+    );
     for v in &d.vars {
-        let start = match (&v.start, v.ty.as_str()) {
-            (None, _) => "None".to_string(),
-            (Some(s), "String") => format!("Some(Start::String({s:?}))"),
-            (Some(s), "Boolean") => format!(
-                "Some(Start::Number({}.0))",
-                if s == "true" || s == "1" { 1 } else { 0 }
-            ),
-            (Some(s), _) => format!(
-                "Some(Start::Number({:?}))",
-                s.parse::<f64>().expect("numeric start")
-            ),
-        };
         writeln!(
-            rust,
-            "        Variable {{ name: {:?}, vr: {}, ty: VarType::{}, causality: {}, variability: {}, initial: {}, start: {start} }},",
+            r,
+            "        Variable {{ name: {:?}, vr: {}, ty: VarType::{}, causality: {}, variability: {}, initial: {}, start: {} }},",
             v.name,
             v.vr,
             v.ty,
             variant("Causality", &v.causality),
             variant("Variability", &v.variability),
             variant("Initial", &v.initial),
+            start_literal(v),
         )
         .unwrap();
     }
-    writeln!(rust, "    ];").unwrap();
-    let unknowns: Vec<String> = d
-        .initial_unknowns
-        .iter()
-        .map(|(i, _)| d.vars[i - 1].vr.to_string())
-        .collect();
-    writeln!(
-        rust,
-        "    pub static INITIAL_UNKNOWNS: [u32; {}] = [{}];",
-        unknowns.len(),
-        unknowns.join(", ")
-    )
-    .unwrap();
+    r.push_str("    ];\n");
+    r
+}
+
+/// ModelStructure as value references: initial unknowns, states, derivatives, nominals, inputs,
+/// the dependencies of outputs and derivatives; the mode count and the log categories.
+fn structure_tables(d: &Description) -> String {
     let vr_of = |i: &usize| d.vars[i - 1].vr;
-    let list = |xs: &[u32]| {
-        xs.iter()
-            .map(|x| x.to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let state_of = |i: &usize| &d.vars[d.vars[i - 1].derivative.unwrap() - 1];
+    let unknowns: Vec<u32> = d.initial_unknowns.iter().map(|(i, _)| vr_of(i)).collect();
     let derivatives: Vec<u32> = d.derivatives.iter().map(|(i, _)| vr_of(i)).collect();
-    let states: Vec<u32> = d
-        .derivatives
-        .iter()
-        .map(|(i, _)| d.vars[d.vars[i - 1].derivative.unwrap() - 1].vr)
-        .collect();
+    let states: Vec<u32> = d.derivatives.iter().map(|(i, _)| state_of(i).vr).collect();
     let nominals: Vec<String> = d
         .derivatives
         .iter()
         .map(|(i, _)| {
-            let s = &d.vars[d.vars[i - 1].derivative.unwrap() - 1];
-            format!(
-                "{:?}",
-                s.nominal
-                    .as_deref()
-                    .unwrap_or("1")
-                    .parse::<f64>()
-                    .expect("nominal")
-            )
+            let nominal = state_of(i).nominal.as_deref().unwrap_or("1");
+            format!("{:?}", nominal.parse::<f64>().expect("nominal"))
         })
         .collect();
     let inputs: Vec<u32> = d
@@ -469,35 +365,12 @@ fn emit(model: &str, text: &str, out_dir: &str, rust: &mut String) {
         .map(|v| v.vr)
         .collect();
     let modes = d.vars.iter().filter(|v| v.name.starts_with("a[")).count();
-    writeln!(rust, "    /// Number of assumed modes (the `a[j]` parameters).\n    pub const MODES: usize = {modes};").unwrap();
-    writeln!(
-        rust,
-        "    pub static STATES: [u32; {}] = [{}];",
-        states.len(),
-        list(&states)
-    )
-    .unwrap();
-    writeln!(
-        rust,
-        "    pub static DERIVATIVES: [u32; {}] = [{}];",
-        derivatives.len(),
-        list(&derivatives)
-    )
-    .unwrap();
-    writeln!(
-        rust,
-        "    pub static NOMINALS: [f64; {}] = [{}];",
-        nominals.len(),
-        nominals.join(", ")
-    )
-    .unwrap();
-    writeln!(
-        rust,
-        "    pub static INPUTS: [u32; {}] = [{}];",
-        inputs.len(),
-        list(&inputs)
-    )
-    .unwrap();
+    let mut r = static_array("INITIAL_UNKNOWNS", "u32", &unknowns);
+    writeln!(r, "    /// Number of assumed modes (the `a[j]` parameters).\n    pub const MODES: usize = {modes};").unwrap();
+    r.push_str(&static_array("STATES", "u32", &states));
+    r.push_str(&static_array("DERIVATIVES", "u32", &derivatives));
+    r.push_str(&static_array("NOMINALS", "f64", &nominals));
+    r.push_str(&static_array("INPUTS", "u32", &inputs));
     for (name, unknowns) in [
         ("OUTPUT_DEPENDENCIES", &d.outputs),
         ("DERIVATIVE_DEPENDENCIES", &d.derivatives),
@@ -515,7 +388,7 @@ fn emit(model: &str, text: &str, out_dir: &str, rust: &mut String) {
             })
             .collect();
         writeln!(
-            rust,
+            r,
             "    pub static {name}: [(u32, &[u32]); {}] = [{}];",
             rows.len(),
             rows.join(", ")
@@ -523,25 +396,71 @@ fn emit(model: &str, text: &str, out_dir: &str, rust: &mut String) {
         .unwrap();
     }
     let cats: Vec<String> = d.log_categories.iter().map(|c| format!("{c:?}")).collect();
+    r.push_str(&static_array("LOG_CATEGORIES", "&str", &cats));
+    r
+}
+
+/// `INTERFACE`, the tables together with the identity of the FMU.
+fn interface_static(model: &str, d: &Description, guid: &str) -> String {
+    let tol = d.tolerance().unwrap_or("1e-6").parse::<f64>().unwrap();
+    format!(
+        "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n        states: &STATES,\n        derivatives: &DERIVATIVES,\n        nominals: &NOMINALS,\n        inputs: &INPUTS,\n        output_dependencies: &OUTPUT_DEPENDENCIES,\n        derivative_dependencies: &DERIVATIVE_DEPENDENCIES,\n        modes: MODES,\n    }};\n"
+    )
+}
+
+/// The template as build.rs reads it: the GUID placeholder once, and parsed without loss (what
+/// is derived from the parsed form is derived from all of the file).
+fn read_template(model: &str, path: &Path) -> (String, Description) {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert_eq!(
+        text.matches(GUID_PLACEHOLDER).count(),
+        1,
+        "{model}.xml needs guid=\"{GUID_PLACEHOLDER}\" once"
+    );
+    let d = description::parse(&text);
+    let written = description::write(&d);
+    if written != text {
+        let line = text
+            .lines()
+            .zip(written.lines())
+            .position(|(a, b)| a != b)
+            .map_or(text.lines().count().min(written.lines().count()), |i| i);
+        panic!(
+            "{model}.xml, line {}: not in the layout build.rs writes back (one attribute a line in the head, each variable on two lines after its index comment, one Unknown a line): {:?}",
+            line + 1,
+            text.lines().nth(line)
+        );
+    }
+    (text, d)
+}
+
+/// `$OUT_DIR/fmi3/<Model>.xml` and the FMI 3.0 table of `model`.
+fn emit_fmi3(model: &str, d: &Description, out_dir: &str, rust3: &mut String) {
+    let rust_name = format!("{}_FMI3", snake(model).to_uppercase());
+    let (xml3, _, table) = fmi3::emit(model, d, &rust_name);
+    let path = Path::new(out_dir).join("fmi3").join(format!("{model}.xml"));
+    std::fs::write(path, xml3).unwrap();
+    rust3.push_str(&table);
+}
+
+/// Each N-mode variant of `model` (`<Model>_<N>modes`), and the table of all of them.
+fn emit_variants(model: &str, d: &Description, out_dir: &str, rust: &mut String) {
+    let variants: Vec<String> = n_modes::COUNTS
+        .map(|n| {
+            let variant = format!("{model}_{n}modes");
+            let text = description::write(&n_modes::expand(model, d, n));
+            emit(&variant, &text, out_dir, rust);
+            format!("&{}::INTERFACE", snake(&variant))
+        })
+        .collect();
     writeln!(
         rust,
-        "    pub static LOG_CATEGORIES: [&str; {}] = [{}];",
-        cats.len(),
-        cats.join(", ")
+        "\n/// {model} with 1 to 8 modes (`{model}_<N>modes`), generated from modelDescription/{model}.xml.\npub static {}_MODES: [&Interface; {}] = [{}];",
+        snake(model).to_uppercase(),
+        variants.len(),
+        variants.join(", ")
     )
     .unwrap();
-    let tol = d
-        .tolerance
-        .as_deref()
-        .unwrap_or("1e-6")
-        .parse::<f64>()
-        .unwrap();
-    writeln!(
-        rust,
-        "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n        states: &STATES,\n        derivatives: &DERIVATIVES,\n        nominals: &NOMINALS,\n        inputs: &INPUTS,\n        output_dependencies: &OUTPUT_DEPENDENCIES,\n        derivative_dependencies: &DERIVATIVE_DEPENDENCIES,\n        modes: MODES,\n    }};"
-    )
-    .unwrap();
-    writeln!(rust, "}}").unwrap();
 }
 
 fn main() {
@@ -561,46 +480,10 @@ fn main() {
     for path in models {
         println!("cargo:rerun-if-changed={}", path.display());
         let model = path.file_stem().unwrap().to_string_lossy().into_owned();
-        let text = std::fs::read_to_string(&path).unwrap();
-        assert_eq!(
-            text.matches(GUID_PLACEHOLDER).count(),
-            1,
-            "{model}.xml needs guid=\"{GUID_PLACEHOLDER}\" once"
-        );
+        let (text, d) = read_template(&model, &path);
         emit(&model, &text, &out_dir, &mut rust);
-        let (xml3, _, table) = fmi3::emit(
-            &model,
-            &text,
-            &format!("{}_FMI3", snake(&model).to_uppercase()),
-        );
-        std::fs::write(
-            Path::new(&out_dir)
-                .join("fmi3")
-                .join(format!("{model}.xml")),
-            xml3,
-        )
-        .unwrap();
-        rust3.push_str(&table);
-        let variants: Vec<String> = modes::COUNTS
-            .map(|n| {
-                let variant = format!("{model}_{n}modes");
-                emit(
-                    &variant,
-                    &modes::expand(&model, &text, n),
-                    &out_dir,
-                    &mut rust,
-                );
-                format!("&{}::INTERFACE", snake(&variant))
-            })
-            .collect();
-        writeln!(
-            rust,
-            "\n/// {model} with 1 to 8 modes (`{model}_<N>modes`), generated from modelDescription/{model}.xml.\npub static {}_MODES: [&Interface; {}] = [{}];",
-            snake(&model).to_uppercase(),
-            variants.len(),
-            variants.join(", ")
-        )
-        .unwrap();
+        emit_fmi3(&model, &d, &out_dir, &mut rust3);
+        emit_variants(&model, &d, &out_dir, &mut rust);
     }
     std::fs::write(Path::new(&out_dir).join("interfaces.rs"), rust).unwrap();
     std::fs::write(Path::new(&out_dir).join("fmi3_interfaces.rs"), rust3).unwrap();

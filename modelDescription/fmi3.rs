@@ -2,7 +2,7 @@
 //!
 //! `modelDescription/<Model>.xml` describes the two-mode FMI 2.0 FMU. FMI 3.0 sizes arrays by a
 //! structural parameter, so one FMI 3.0 FMU covers every number of modes: each family of the
-//! template (`delta[1]`, `delta[2]`; `der(delta_dot[1])`, ...; see `modes.rs`) becomes one Float64
+//! template (`delta[1]`, `delta[2]`; `der(delta_dot[1])`, ...; see `n_modes.rs`) becomes one Float64
 //! array (`delta`, `der(delta_dot)`) whose `<Dimension>` is the structural parameter `n_modes`.
 //! Value references do not drift: a scalar keeps its FMI 2.0 one, an array takes the one of its
 //! first member. Real is Float64, Integer Int32, Boolean Boolean. ModelStructure is the
@@ -10,8 +10,8 @@
 //!
 //! `emit` writes `$OUT_DIR/fmi3/<Model>.xml` and the Rust table the FMI 3.0 layer reads.
 
-use quick_xml::events::Event;
-use quick_xml::Reader;
+use super::description::{Description, Unknowns};
+use super::n_modes::family;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 
@@ -24,90 +24,6 @@ pub const N_MODES_RANGE: (usize, usize) = (1, 8);
 pub const N_MODES_START: usize = 2;
 
 const TOKEN_PLACEHOLDER: &str = "@TOKEN@";
-
-#[derive(Debug, Clone)]
-struct Scalar {
-    attrs: Vec<(String, String)>,
-    ty: String,
-    ty_attrs: Vec<(String, String)>,
-}
-
-impl Scalar {
-    fn get(&self, key: &str) -> Option<&str> {
-        self.attrs
-            .iter()
-            .chain(&self.ty_attrs)
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.as_str())
-    }
-}
-
-#[derive(Debug, Default)]
-struct Template {
-    head: Vec<(String, String)>,
-    units: String,
-    categories: String,
-    experiment: Vec<(String, String)>,
-    vars: Vec<Scalar>,
-}
-
-fn attr_list(e: &quick_xml::events::BytesStart) -> Vec<(String, String)> {
-    super::attrs(e).into_iter().collect()
-}
-
-fn section(text: &str, tag: &str) -> String {
-    let open = format!("<{tag}>");
-    let close = format!("</{tag}>");
-    match (text.find(&open), text.find(&close)) {
-        (Some(a), Some(b)) => text[a..b + close.len()].to_string(),
-        _ => String::new(),
-    }
-}
-
-fn read(text: &str) -> Template {
-    let mut t = Template {
-        units: section(text, "UnitDefinitions"),
-        categories: section(text, "LogCategories"),
-        ..Template::default()
-    };
-    let mut reader = Reader::from_str(text);
-    let mut in_vars = false;
-    loop {
-        match reader.read_event().expect("well-formed XML") {
-            Event::Eof => break,
-            Event::Start(e) | Event::Empty(e) => {
-                let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                match tag.as_str() {
-                    "fmiModelDescription" => t.head = attr_list(&e),
-                    "DefaultExperiment" => t.experiment = attr_list(&e),
-                    "ModelVariables" => in_vars = true,
-                    "ScalarVariable" => t.vars.push(Scalar {
-                        attrs: attr_list(&e),
-                        ty: String::new(),
-                        ty_attrs: Vec::new(),
-                    }),
-                    "Real" | "Integer" | "Boolean" | "Enumeration" | "String" if in_vars => {
-                        let v = t.vars.last_mut().expect("a ScalarVariable");
-                        v.ty = tag;
-                        v.ty_attrs = attr_list(&e);
-                    }
-                    _ => {}
-                }
-            }
-            Event::End(e) if e.name().as_ref() == b"ModelVariables" => in_vars = false,
-            _ => {}
-        }
-    }
-    t
-}
-
-/// `("delta[#]", 2)` for `delta[2]`; the same rule as `modes.rs`.
-fn family(name: &str) -> Option<(String, usize)> {
-    let open = name.find('[')?;
-    let close = open + name[open..].find(']')?;
-    let j = name[open + 1..close].parse().ok()?;
-    Some((format!("{}[#]{}", &name[..open], &name[close + 1..]), j))
-}
 
 /// One FMI 3.0 variable: a template scalar, or a family as an array.
 struct Var3 {
@@ -154,9 +70,8 @@ fn fmi3_type(ty: &str) -> &'static str {
 }
 
 /// (the modelDescription.xml text with the token filled in, the token, the Rust module).
-pub fn emit(model: &str, template: &str, rust_name: &str) -> (String, String, String) {
-    let t = read(template);
-    let d = super::parse(template);
+pub fn emit(model: &str, d: &Description, rust_name: &str) -> (String, String, String) {
+    let t = d;
     // The FMI 3.0 variables, in the template's order, each family where its first member is.
     let mut vars: Vec<Var3> = Vec::new();
     let mut of_template: Vec<usize> = vec![usize::MAX; t.vars.len()];
@@ -209,13 +124,7 @@ pub fn emit(model: &str, template: &str, rust_name: &str) -> (String, String, St
             );
         }
     }
-    let head = |key: &str| -> String {
-        t.head
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.clone())
-            .unwrap_or_default()
-    };
+    let head = |key: &str| -> String { t.root_attr(key).unwrap_or_default().to_string() };
 
     let mut x = String::new();
     x.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
@@ -315,7 +224,7 @@ pub fn emit(model: &str, template: &str, rust_name: &str) -> (String, String, St
     }
     x.push_str("  </ModelVariables>\n\n  <ModelStructure>\n");
     // One row per FMI 3.0 unknown: the union of its members' dependencies, in variable order.
-    let rows = |list: &[(usize, Option<String>)]| -> Vec<(usize, Option<Vec<usize>>)> {
+    let rows = |list: &Unknowns| -> Vec<(usize, Option<Vec<usize>>)> {
         let mut merged: BTreeMap<usize, Option<Vec<usize>>> = BTreeMap::new();
         for (index, deps) in list {
             let k = of_template[index - 1];
@@ -346,8 +255,7 @@ pub fn emit(model: &str, template: &str, rust_name: &str) -> (String, String, St
     };
     // FMI 3.0 reads an InitialUnknown without dependencies as depending on every known: kept so
     // here, since the structural parameter n_modes is a known the FMI 2.0 lists do not name.
-    let initial: Vec<(usize, Option<String>)> =
-        d.initial_unknowns.iter().map(|(i, _)| (*i, None)).collect();
+    let initial: Unknowns = d.initial_unknowns.iter().map(|(i, _)| (*i, None)).collect();
     let outputs = rows(&d.outputs);
     let derivatives = rows(&d.derivatives);
     let unknowns = rows(&initial);

@@ -2,15 +2,16 @@
 //!
 //! `modelDescription/<Model>.xml` describes the two-mode FMU. Every variable whose name carries a
 //! mode index (`delta[1]`, `der(delta_dot[2])`, `k_pf[1]`...) belongs to a family with one member
-//! per mode; `expand` writes the description of the same FMU with N modes: each family N members
+//! per mode; `expand` derives from the parsed template (`description.rs`) the same FMU with N
+//! modes, which build.rs writes and checks as it checks the template: each family N members
 //! in place of the two, the scalars unchanged (same names, value references, attributes, so the
 //! models' scalar value references hold for every N), ModelStructure derived from the template's:
 //! an unknown that depends on one member of a family depends on the same member (`der(delta[j])`
-//! on `delta_dot[j]`), one that depends on both on all N. build.rs then checks the result as it
-//! checks the template, and the Rust tests compare each variant's dependencies with its Jacobian.
+//! on `delta_dot[j]`), one that depends on both on all N. The Rust tests compare each variant's
+//! dependencies with its Jacobian.
 
+use super::description::{Description, Unknowns};
 use std::collections::{BTreeMap, BTreeSet};
-use std::fmt::Write as _;
 
 /// The mode counts `cargo run --bin package -- --modes N` accepts.
 pub const COUNTS: std::ops::RangeInclusive<usize> = 1..=8;
@@ -22,25 +23,11 @@ const BASE: u32 = 1000;
 const STRIDE: u32 = 16;
 
 /// `("delta[#]", 2)` for `delta[2]`, `("der(delta_dot[#])", 1)` for `der(delta_dot[1])`.
-fn family(name: &str) -> Option<(String, usize)> {
+pub fn family(name: &str) -> Option<(String, usize)> {
     let open = name.find('[')?;
     let close = open + name[open..].find(']')?;
     let j = name[open + 1..close].parse().ok()?;
     Some((format!("{}[#]{}", &name[..open], &name[close + 1..]), j))
-}
-
-fn attr<'a>(block: &'a str, key: &str) -> Option<&'a str> {
-    let start = block.find(&format!(" {key}=\""))? + key.len() + 3;
-    Some(&block[start..start + block[start..].find('"')?])
-}
-
-fn set_attr(block: &str, key: &str, value: &str) -> String {
-    let old = attr(block, key).unwrap_or_else(|| panic!("no {key} in {block}"));
-    block.replacen(
-        &format!(" {key}=\"{old}\""),
-        &format!(" {key}=\"{value}\""),
-        1,
-    )
 }
 
 /// Dependencies the one-mode arm loses, physics the template's structure cannot show: with one
@@ -83,28 +70,11 @@ fn describe(text: &str, j: usize) -> String {
         .replace("[1]", &format!("[{j}]"))
 }
 
-/// The description of `model` with `n` modes, from its two-mode `template`.
-pub fn expand(model: &str, template: &str, n: usize) -> String {
+/// The description of `model` with `n` modes, derived from its parsed two-mode `template`.
+pub fn expand(model: &str, template: &Description, n: usize) -> Description {
     let variant = format!("{model}_{n}modes");
-    let (head, rest) = template
-        .split_once("<ModelVariables>")
-        .expect("ModelVariables");
-    let (variables, _) = rest.split_once("</ModelVariables>").expect("its end");
-    let mut blocks: Vec<&str> = Vec::new();
-    let mut rest = variables;
-    while let Some(start) = rest.find("<ScalarVariable") {
-        let end = start
-            + rest[start..]
-                .find("</ScalarVariable>")
-                .expect("closed ScalarVariable")
-            + "</ScalarVariable>".len();
-        blocks.push(&rest[start..end]);
-        rest = &rest[end..];
-    }
-    let keys: Vec<Option<(String, usize)>> = blocks
-        .iter()
-        .map(|b| family(attr(b, "name").expect("name")))
-        .collect();
+    let vars = &template.vars;
+    let keys: Vec<Option<(String, usize)>> = vars.iter().map(|v| family(&v.name)).collect();
     let mut families: Vec<String> = Vec::new();
     for (f, j) in keys.iter().flatten() {
         assert!(
@@ -122,8 +92,8 @@ pub fn expand(model: &str, template: &str, n: usize) -> String {
             "{model}.xml: family {f} needs one member per mode"
         );
     }
-    // New (1-based) index of each template variable, per mode for family members.
-    let mut index: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+    // The variant's variables: (template variable, mode), mode 0 for a scalar; each family in
+    // its first member's place.
     let mut order: Vec<(usize, usize)> = Vec::new();
     for (i, key) in keys.iter().enumerate() {
         match key {
@@ -132,18 +102,18 @@ pub fn expand(model: &str, template: &str, n: usize) -> String {
             Some(_) => {}
         }
     }
-    for (k, slot) in order.iter().enumerate() {
-        index.insert(*slot, k + 1);
-    }
-    // The template variable that is member j of the family of template variable i.
-    let member = |i: usize, j: usize| -> usize {
-        let (f, _) = keys[i].as_ref().unwrap();
-        keys.iter()
-            .position(|k| k.as_ref() == Some(&(f.clone(), j)))
-            .unwrap()
-    };
+    // New (1-based) index of each (template variable, mode).
+    let index: BTreeMap<(usize, usize), usize> = order
+        .iter()
+        .enumerate()
+        .map(|(k, slot)| (*slot, k + 1))
+        .collect();
+    // The template variable that is the first member of the family of template variable i.
     let first = |i: usize| match &keys[i] {
-        Some((_, _)) => member(i, 1),
+        Some((f, _)) => keys
+            .iter()
+            .position(|k| k.as_ref() == Some(&(f.clone(), 1)))
+            .expect("first member"),
         None => i,
     };
     let new_index = |old: usize, j: usize| -> usize {
@@ -154,52 +124,56 @@ pub fn expand(model: &str, template: &str, n: usize) -> String {
         }
     };
 
-    let mut out = String::new();
-    let head = head
-        .replacen(
-            &format!("modelName=\"{model}\""),
-            &format!("modelName=\"{variant}\""),
-            1,
-        )
-        .replace(
-            &format!("modelIdentifier=\"{model}\""),
-            &format!("modelIdentifier=\"{variant}\""),
-        )
-        .replace("two modes", &format!("{n} modes"));
-    let head = match head.split_once("<!--") {
+    let mut d = template.clone();
+    d.prolog = match template.prolog.split_once("<!--") {
         Some((before, after)) if before.trim() == r#"<?xml version="1.0" encoding="UTF-8"?>"# => {
             let (_, after) = after.split_once("-->").expect("comment end");
             format!("{before}<!-- Generated by build.rs from modelDescription/{model}.xml for {n} modes. -->{after}")
         }
-        _ => head,
+        _ => template.prolog.clone(),
     };
-    out.push_str(&head);
-    out.push_str("<ModelVariables>\n");
-    for (k, &(i, j)) in order.iter().enumerate() {
-        let mut block = blocks[i].to_string();
-        if let Some((f, _)) = &keys[i] {
-            let fam = families.iter().position(|g| g == f).unwrap() as u32;
-            block = set_attr(&block, "name", &f.replace('#', &j.to_string()));
-            let vr = BASE + STRIDE * fam + (j as u32 - 1);
-            block = set_attr(&block, "valueReference", &vr.to_string());
-            if f == "a[#]" {
-                block = set_attr(&block, "start", A_START[j - 1]);
-            }
-            if let Some(d) = attr(&block, "description") {
-                block = set_attr(&block, "description", &describe(d, j));
-            }
+    for (key, value) in d.root.iter_mut() {
+        match key.as_str() {
+            "modelName" if value == model => *value = variant.clone(),
+            "description" => *value = value.replace("two modes", &format!("{n} modes")),
+            _ => {}
         }
-        if let Some(state) = attr(&block, "derivative") {
-            let state: usize = state.parse().expect("derivative index");
-            block = set_attr(&block, "derivative", &new_index(state, j).to_string());
-        }
-        writeln!(out, "    <!-- {} -->{block}", k + 1).unwrap();
     }
-    out.push_str("  </ModelVariables>\n\n  <ModelStructure>\n");
+    for e in d.capabilities.iter_mut() {
+        for (key, value) in e.attrs.iter_mut() {
+            if key == "modelIdentifier" && value == model {
+                *value = variant.clone();
+            }
+        }
+    }
+    d.model_identifier = variant.clone();
+    d.me_identifier = variant.clone();
+    d.vars = order
+        .iter()
+        .map(|&(i, j)| {
+            let mut v = vars[i].clone();
+            if let Some((f, _)) = &keys[i] {
+                let fam = families.iter().position(|g| g == f).unwrap() as u32;
+                v = v.with("name", &f.replace('#', &j.to_string()));
+                let vr = BASE + STRIDE * fam + (j as u32 - 1);
+                v = v.with("valueReference", &vr.to_string());
+                if f == "a[#]" {
+                    v = v.with("start", A_START[j - 1]);
+                }
+                if let Some(text) = v.get("description") {
+                    let text = describe(text, j);
+                    v = v.with("description", &text);
+                }
+            }
+            if let Some(state) = v.derivative {
+                v = v.with("derivative", &new_index(state, j).to_string());
+            }
+            v
+        })
+        .collect();
 
-    let d = super::parse(template);
     // The unknowns of one ModelStructure list with their dependencies, for n modes.
-    let section = |list: &[(usize, Option<String>)]| -> Vec<(usize, Option<Vec<usize>>)> {
+    let section = |list: &Unknowns| -> Unknowns {
         let mut rows = Vec::new();
         for (u, deps) in list {
             let ui = u - 1;
@@ -245,16 +219,17 @@ pub fn expand(model: &str, template: &str, n: usize) -> String {
                     }
                     if n == 1 {
                         for (m, f, known) in ONE_MODE_INDEPENDENT {
-                            let k = blocks.iter().position(|b| attr(b, "name") == Some(known));
+                            let k = vars.iter().position(|v| v.name == known);
                             let unknown = keys[ui]
                                 .as_ref()
-                                .map_or(attr(blocks[ui], "name"), |(g, _)| Some(g));
-                            if m == model && unknown == Some(f) {
+                                .map_or(vars[ui].name.as_str(), |(g, _)| g.as_str());
+                            if m == model && unknown == f {
                                 new.remove(&new_index(k.expect("a known of the table") + 1, 1));
                             }
                         }
                     }
-                    new.into_iter().collect()
+                    let deps: Vec<String> = new.iter().map(|x| x.to_string()).collect();
+                    deps.join(" ")
                 });
                 rows.push((new_index(*u, j.max(1)), deps));
             }
@@ -262,32 +237,8 @@ pub fn expand(model: &str, template: &str, n: usize) -> String {
         rows.sort();
         rows
     };
-    for (name, list) in [
-        ("Outputs", &d.outputs),
-        ("Derivatives", &d.derivatives),
-        ("InitialUnknowns", &d.initial_unknowns),
-    ] {
-        let rows = section(list);
-        if rows.is_empty() {
-            continue;
-        }
-        writeln!(out, "    <{name}>").unwrap();
-        for (u, deps) in rows {
-            match deps {
-                Some(deps) => {
-                    let deps: Vec<String> = deps.iter().map(|x| x.to_string()).collect();
-                    writeln!(
-                        out,
-                        "      <Unknown index=\"{u}\" dependencies=\"{}\"/>",
-                        deps.join(" ")
-                    )
-                }
-                None => writeln!(out, "      <Unknown index=\"{u}\"/>"),
-            }
-            .unwrap();
-        }
-        writeln!(out, "    </{name}>").unwrap();
-    }
-    out.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
-    out
+    d.outputs = section(&template.outputs);
+    d.derivatives = section(&template.derivatives);
+    d.initial_unknowns = section(&template.initial_unknowns);
+    d
 }
