@@ -168,25 +168,3 @@ pub fn with_start_values(mut model: Box<dyn Block>) -> Box<dyn Block> {
     }
     model
 }
-
-/// The option of a model's Integer option parameter (reference `own`) that `value` names, or the
-/// error that lists the values (`items`, e.g. "1 = paper, 2 = full").
-pub fn option_item<T>(
-    vr: u32,
-    own: u32,
-    value: i32,
-    parse: fn(i32) -> Option<T>,
-    name: &str,
-    items: &str,
-) -> Result<T, Rejection> {
-    if vr != own {
-        return Err(Rejection::Error(format!(
-            "value reference {vr} is not settable"
-        )));
-    }
-    parse(value).ok_or_else(|| {
-        Rejection::Error(format!(
-            "parameter {name} = {value} is not one of its values ({items})"
-        ))
-    })
-}

@@ -4,13 +4,13 @@
 //! same communication point; its gradient (`control::law_gradient`) is the exact directional
 //! derivative. The plant options it follows (the equations `model`, gravity, damping,
 //! stiffening, the mode shapes) carry the plant's names and defaults; the arm's matrices and
-//! frequencies come from the code the plant uses (`PlantOptions::arm`), and leaving
+//! frequencies come from the code the plant uses (`Options::arm`), and leaving
 //! initialization requires the design's linearized loop on the plant's own equations to be
 //! stable about the target (`control::closed_loop`).
 
-use super::plant_options::PlantOptions;
+use super::options::Options;
 use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
-use crate::block::{option_item, Block, Rejection};
+use crate::block::{Block, Rejection};
 use crate::byte_codec::{ReadError, Reader, Writer};
 use crate::control::closed_loop;
 use crate::control::composite::{split_inputs, CompositeDesign, ControlParams};
@@ -24,7 +24,7 @@ pub enum Law {
 }
 
 impl Law {
-    fn from_fmi(v: i32) -> Option<Law> {
+    pub(crate) fn from_fmi(v: i32) -> Option<Law> {
         match v {
             1 => Some(Law::ComputedTorque),
             2 => Some(Law::Composite),
@@ -32,7 +32,7 @@ impl Law {
         }
     }
 
-    fn to_fmi(self) -> i32 {
+    pub(crate) fn to_fmi(self) -> i32 {
         match self {
             Law::ComputedTorque => 1,
             Law::Composite => 2,
@@ -57,13 +57,11 @@ struct Designed {
 pub struct ArmController {
     /// This FMU's description: which of the variants (1 to 8 modes, or the two-mode default).
     interface: &'static Interface,
-    law: Law,
-    /// The equations designed on: the plant's `model` (1 = paper, 2 = full).
-    variant: ModelVariant,
     gains: ControlParams,
     plant: ArmParams,
-    /// The plant options the design and the laws follow (see `CompositeDesign::with_options`).
-    options: PlantOptions,
+    /// `law`, and the plant options the design and the laws follow (see
+    /// `CompositeDesign::with_options`): `model`, the equations designed on, and the physics.
+    options: Options,
     /// theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot, delta[1..], delta_dot[1..]:
     /// `Interface::inputs` in order.
     inputs: Vec<f64>,
@@ -76,16 +74,6 @@ pub struct ArmController {
 
 /// The longest input vector of any variant: 5 + 2 x the most modes.
 const MAX_INPUTS: usize = 5 + 2 * crate::arm::dynamics::MAX_MODES;
-
-fn law_item(vr: u32, value: i32) -> Result<Law, Rejection> {
-    let items = "1 = computed_torque, 2 = composite";
-    option_item(vr, vr::LAW, value, Law::from_fmi, "law", items)
-}
-
-fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
-    let items = "1 = paper, 2 = full";
-    option_item(vr, vr::MODEL, value, ModelVariant::from_fmi, "model", items)
-}
 
 /// The slot of an input in `inputs` (the order of `Interface::inputs`). The two-mode FMU numbers
 /// its inputs consecutively, which makes this one comparison; the variants' are found by search.
@@ -102,14 +90,15 @@ impl ArmController {
     pub fn blank(interface: &'static Interface) -> Self {
         ArmController {
             interface,
-            law: Law::Composite,
-            variant: ModelVariant::Full,
             gains: ControlParams::paper(),
             plant: ArmParams {
                 a: vec![0.0; interface.modes],
                 ..ArmParams::paper()
             },
-            options: PlantOptions::new(interface.modes),
+            options: Options {
+                model: ModelVariant::Full,
+                ..Options::new(interface.modes)
+            },
             inputs: vec![0.0; interface.inputs.len()],
             designed: None,
             design_target: 0.0,
@@ -138,12 +127,17 @@ impl ArmController {
             self.designed = None;
         }
         if self.designed.is_none() {
-            let arm = self.options.arm(&self.plant, self.variant)?;
-            let design =
-                CompositeDesign::for_plant(&arm.mats, &self.gains, physics, self.variant, target)
-                    .map_err(|e| e.to_string())?;
-            let plant =
-                ArmDynamics::with_options(&arm.params, self.variant, physics).map_err(|e| e.0)?;
+            let arm = self.options.arm(&self.plant)?;
+            let design = CompositeDesign::for_plant(
+                &arm.mats,
+                &self.gains,
+                physics,
+                self.options.model,
+                target,
+            )
+            .map_err(|e| e.to_string())?;
+            let plant = ArmDynamics::with_options(&arm.params, self.options.model, physics)
+                .map_err(|e| e.0)?;
             let fast_pole_max = design
                 .fast_eigenvalues
                 .iter()
@@ -165,8 +159,8 @@ impl ArmController {
     /// target theta_ref (`control::closed_loop`); why not, with the numbers.
     fn checked_design(&mut self) -> Result<(), String> {
         let theta_ref = self.target();
-        let composite = self.law == Law::Composite;
-        let model = self.variant.to_fmi();
+        let composite = self.options.law == Law::Composite;
+        let model = self.options.model.to_fmi();
         let d = self.design()?;
         closed_loop::check(&d.design, composite, &d.plant, theta_ref)
             .map(|_| ())
@@ -182,7 +176,7 @@ impl ArmController {
 
     /// (torque, slow part, fast part) for the current inputs, or why the law has none there.
     fn torques(&mut self) -> Result<(f64, f64, f64), String> {
-        let law = self.law;
+        let law = self.options.law;
         self.design()?;
         let design = &self.designed.as_ref().expect("designed above").design;
         let (reference, measured) = split_inputs(&self.inputs, self.interface.modes);
@@ -205,8 +199,8 @@ impl ArmController {
             vr::R => Some(&mut g.r),
             _ => {
                 let name = self.interface.find(BaseType::Real, vr)?.name;
-                match PlantOptions::declares(name) {
-                    true => self.options.real_mut(name),
+                match Options::declares_real(self.interface, vr) {
+                    true => self.options.real_mut(self.interface, vr),
                     false => self.plant.named_mut(name),
                 }
             }
@@ -273,7 +267,7 @@ impl Block for ArmController {
                 "parameter {name} = {value} must be finite"
             ))),
             // The plant's parameters and options: the same ranges as the plant FMU's.
-            _ => PlantOptions::check_real(name, value).unwrap_or_else(|| {
+            _ => Options::check_real(self.interface, vr, value).unwrap_or_else(|| {
                 ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0))
             }),
         }
@@ -303,47 +297,28 @@ impl Block for ArmController {
     }
 
     fn get_integer(&mut self, vr: u32) -> Option<i32> {
-        match vr {
-            vr::LAW => Some(self.law.to_fmi()),
-            vr::MODE_SHAPES => Some(self.options.mode_shapes()),
-            vr::MODEL => Some(self.variant.to_fmi()),
-            _ => None,
-        }
+        self.options.get_integer(self.interface, vr)
     }
 
     fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
-        match vr {
-            vr::MODE_SHAPES => {
-                PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value).map(|_| ())
-            }
-            vr::MODEL => variant_item(vr, value).map(|_| ()),
-            _ => law_item(vr, value).map(|_| ()),
-        }
+        Options::check_integer(self.interface, vr, value)
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
-        match vr {
-            vr::MODE_SHAPES => {
-                self.options.payload_modes =
-                    PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value)?;
-                self.designed = None;
-            }
-            vr::MODEL => {
-                self.variant = variant_item(vr, value)?;
-                self.designed = None;
-            }
-            _ => self.law = law_item(vr, value)?,
+        self.options.set_integer(self.interface, vr, value)?;
+        // The law chooses between two torques of one design; every other option shapes it.
+        if vr != vr::LAW {
+            self.designed = None;
         }
         Ok(())
     }
 
     fn get_boolean(&mut self, vr: u32) -> Option<bool> {
-        self.options.boolean(vr, vr::GEOMETRIC_STIFFENING)
+        self.options.get_boolean(self.interface, vr)
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), Rejection> {
-        self.options
-            .set_boolean(vr, vr::GEOMETRIC_STIFFENING, value)?;
+        self.options.set_boolean(self.interface, vr, value)?;
         self.designed = None;
         Ok(())
     }
@@ -383,7 +358,7 @@ impl Block for ArmController {
         // composite law's does not (the slow gradient is written either way).
         let fast_found = design.torque_gradients(&self.inputs, &mut slow, &mut fast);
         let along = |g: &[f64]| g.iter().zip(du).map(|(g, d)| g * d).sum::<f64>();
-        let fast_part = match self.law {
+        let fast_part = match self.options.law {
             Law::ComputedTorque => 0.0,
             Law::Composite => {
                 fast_found.ok()?;
@@ -403,7 +378,7 @@ impl Block for ArmController {
     }
 
     fn save(&self, w: &mut Writer) {
-        w.i32(self.law.to_fmi());
+        w.i32(self.options.law.to_fmi());
         let g = &self.gains;
         for v in [g.k_p, g.k_v, g.q, g.r] {
             w.f64(v);
@@ -411,14 +386,14 @@ impl Block for ArmController {
         self.plant.save(w);
         w.f64s(&self.inputs);
         self.options.save(w);
-        w.i32(self.variant.to_fmi());
+        w.i32(self.options.model.to_fmi());
         w.f64(self.design_target);
         w.u8(self.initialized as u8);
     }
 
     fn load(&mut self, r: &mut Reader) -> Result<(), ReadError> {
         let mut fresh = ArmController::blank(self.interface);
-        fresh.law =
+        fresh.options.law =
             Law::from_fmi(r.i32()?).ok_or_else(|| ReadError("unknown control law".into()))?;
         let g = &mut fresh.gains;
         for slot in [&mut g.k_p, &mut g.k_v, &mut g.q, &mut g.r] {
@@ -430,8 +405,8 @@ impl Block for ArmController {
         if !fresh.inputs.iter().all(|v| v.is_finite()) {
             return Err(ReadError("the state holds non-finite inputs".into()));
         }
-        fresh.options = PlantOptions::load(r, self.interface.modes)?;
-        fresh.variant = ModelVariant::from_fmi(r.i32()?)
+        fresh.options.load(r, self.interface.modes)?;
+        fresh.options.model = ModelVariant::from_fmi(r.i32()?)
             .ok_or_else(|| ReadError("unknown model variant".into()))?;
         fresh.design_target = r.f64()?;
         if !fresh.design_target.is_finite() {

@@ -3,10 +3,10 @@
 //! (`arm::jacobian`) to the FMI layer, which owns the state and integrates it.
 
 use super::clamped_hub::ClampedHub;
-use super::plant_options::PlantOptions;
+use super::options::Options;
 use crate::arm::jacobian::ArmOutput;
 use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
-use crate::block::{option_item, Block, Breaches, Rejection, Severity, ValidityRule};
+use crate::block::{Block, Breaches, Rejection, Severity, ValidityRule};
 use crate::byte_codec::{ReadError, Reader, Writer};
 use crate::interface::flexible_arm::vr;
 use crate::interface::{indexed, BaseType, Interface};
@@ -16,16 +16,14 @@ pub struct FlexibleArm {
     /// This FMU's description: which of the variants (1 to 8 modes, or the two-mode default).
     interface: &'static Interface,
     params: ArmParams,
-    variant: ModelVariant,
-    /// Geometric stiffening, modal damping, gravity and `mode_shapes`, shared with the controller.
-    options: PlantOptions,
+    /// `model`, geometric stiffening, modal damping, gravity, `mode_shapes` (shared with the
+    /// controller), `hub_clamped` and `tip_deflection_limit`.
+    options: Options,
     theta_start: f64,
     theta_dot_start: f64,
     delta_start: Vec<f64>,
     delta_dot_start: Vec<f64>,
     torque: f64,
-    /// The hard validity limit on |w(L)|, as a fraction of L.
-    tip_deflection_limit: f64,
     /// The equations for the present parameters, built by `prepare` (dropped when one changes).
     dynamics: Option<ArmDynamics>,
     /// With `hub_clamped`: the equations of the beam on its clamped root, built beside them.
@@ -51,14 +49,12 @@ impl FlexibleArm {
                 a: vec![0.0; n],
                 ..ArmParams::paper()
             },
-            variant: ModelVariant::Paper,
-            options: PlantOptions::new(n),
+            options: Options::new(n),
             theta_start: 0.0,
             theta_dot_start: 0.0,
             delta_start: vec![0.0; n],
             delta_dot_start: vec![0.0; n],
             torque: 0.0,
-            tip_deflection_limit: 0.0,
             dynamics: None,
             clamp: None,
             frequencies: None,
@@ -86,11 +82,12 @@ impl FlexibleArm {
 
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
         let name = self.interface.find(BaseType::Real, vr)?.name;
+        if Options::declares_real(self.interface, vr) {
+            return self.options.real_mut(self.interface, vr);
+        }
         match vr {
             vr::THETA_START => Some(&mut self.theta_start),
             vr::THETA_DOT_START => Some(&mut self.theta_dot_start),
-            vr::TIP_DEFLECTION_LIMIT => Some(&mut self.tip_deflection_limit),
-            _ if PlantOptions::declares(name) => self.options.real_mut(name),
             _ => match indexed(name) {
                 Some(("delta_start", j)) => self.delta_start.get_mut(j),
                 Some(("delta_dot_start", j)) => self.delta_dot_start.get_mut(j),
@@ -163,11 +160,6 @@ static RULES: [ValidityRule; 5] = [
 /// The longest state vector (8 modes), for evaluations on the stack.
 const STATES_MAX: usize = 2 * (8 + 1);
 
-fn variant_item(vr: u32, value: i32) -> Result<ModelVariant, Rejection> {
-    let items = "1 = paper, 2 = full";
-    option_item(vr, vr::MODEL, value, ModelVariant::from_fmi, "model", items)
-}
-
 impl Block for FlexibleArm {
     fn interface(&self) -> &'static Interface {
         self.interface
@@ -237,16 +229,10 @@ impl Block for FlexibleArm {
             .find(BaseType::Real, vr)
             .map_or("?", |v| v.name);
         let free = name.starts_with("delta_start[") || name.starts_with("delta_dot_start[");
-        if let Some(rule) = PlantOptions::check_real(name, value) {
+        if let Some(rule) = Options::check_real(self.interface, vr, value) {
             return rule;
         }
-        if vr == vr::TIP_DEFLECTION_LIMIT && !(value.is_finite() && value > 0.0) {
-            return Err(Rejection::Error(format!(
-                "parameter {name} = {value} must be finite and > 0 (a fraction of L)"
-            )));
-        }
         match vr {
-            vr::TIP_DEFLECTION_LIMIT => Ok(()),
             _ if (free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START))
                 && value.is_finite() =>
             {
@@ -277,48 +263,25 @@ impl Block for FlexibleArm {
     }
 
     fn get_integer(&mut self, vr: u32) -> Option<i32> {
-        match vr {
-            vr::MODEL => Some(self.variant.to_fmi()),
-            vr::MODE_SHAPES => Some(self.options.mode_shapes()),
-            _ => None,
-        }
+        self.options.get_integer(self.interface, vr)
     }
 
-    fn get_boolean(&mut self, vr: u32) -> Option<bool> {
-        match vr {
-            vr::HUB_CLAMPED => Some(self.options.hub_clamped),
-            _ => self.options.boolean(vr, vr::GEOMETRIC_STIFFENING),
-        }
+    fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
+        Options::check_integer(self.interface, vr, value)
     }
 
-    fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), Rejection> {
-        match vr {
-            vr::HUB_CLAMPED => self.options.hub_clamped = value,
-            _ => self
-                .options
-                .set_boolean(vr, vr::GEOMETRIC_STIFFENING, value)?,
-        }
+    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
+        self.options.set_integer(self.interface, vr, value)?;
         self.dynamics = None;
         Ok(())
     }
 
-    fn check_integer(&self, vr: u32, value: i32) -> Result<(), Rejection> {
-        match vr {
-            vr::MODE_SHAPES => {
-                PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value).map(|_| ())
-            }
-            _ => variant_item(vr, value).map(|_| ()),
-        }
+    fn get_boolean(&mut self, vr: u32) -> Option<bool> {
+        self.options.get_boolean(self.interface, vr)
     }
 
-    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection> {
-        match vr {
-            vr::MODE_SHAPES => {
-                self.options.payload_modes =
-                    PlantOptions::parse_mode_shapes(vr, vr::MODE_SHAPES, value)?
-            }
-            _ => self.variant = variant_item(vr, value)?,
-        }
+    fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), Rejection> {
+        self.options.set_boolean(self.interface, vr, value)?;
         self.dynamics = None;
         Ok(())
     }
@@ -348,13 +311,14 @@ impl Block for FlexibleArm {
 
     fn prepare(&mut self) -> Result<(), String> {
         if self.dynamics.is_none() {
-            let arm = self.options.arm(&self.params, self.variant)?;
-            let mut d = ArmDynamics::with_options(&arm.params, self.variant, &self.options.physics)
-                .map_err(|e| e.0)?;
+            let arm = self.options.arm(&self.params)?;
+            let mut d =
+                ArmDynamics::with_options(&arm.params, self.options.model, &self.options.physics)
+                    .map_err(|e| e.0)?;
             self.clamp = match self.options.hub_clamped {
                 true => Some(ClampedHub::new(
                     &arm.params,
-                    self.variant,
+                    self.options.model,
                     &self.options.physics,
                     self.theta_start,
                 )?),
@@ -382,7 +346,7 @@ impl Block for FlexibleArm {
         // averages out with a heavy hub and runs away without one. Against the most the arm
         // has held: a controller that brings it to rest takes its energy, not the created
         // energy, away. The full model creates none: nothing to record.
-        let paper = self.variant == ModelVariant::Paper;
+        let paper = self.options.model == ModelVariant::Paper;
         if paper && hard.is_empty() {
             let power = d.spurious_power(x);
             if let Some((t0, p0)) = self.spurious_sample {
@@ -408,7 +372,7 @@ impl Block for FlexibleArm {
 
     fn hard_breaches(&self, x: &[f64]) -> Breaches {
         let finite = x.iter().all(|v| v.is_finite());
-        let limit = self.tip_deflection_limit * self.params.l;
+        let limit = self.options.tip_deflection_limit * self.params.l;
         let beyond = self
             .dynamics
             .as_ref()
@@ -448,7 +412,7 @@ impl Block for FlexibleArm {
             TIP_DEFLECTION_LIMIT => format!(
                 "the tip deflection |w(L)| = {:.4e} m exceeds tip_deflection_limit x L = {:.4} m: the assumed-modes beam has no meaning there",
                 w.abs(),
-                self.tip_deflection_limit * l
+                self.options.tip_deflection_limit * l
             ),
             _ => {
                 let names = self.interface.states.iter().zip(x).find(|(_, v)| !v.is_finite());
@@ -524,11 +488,11 @@ impl Block for FlexibleArm {
             self.theta_start,
             self.theta_dot_start,
             self.torque,
-            self.tip_deflection_limit,
+            self.options.tip_deflection_limit,
         ] {
             w.f64(v);
         }
-        w.i32(self.variant.to_fmi());
+        w.i32(self.options.model.to_fmi());
         self.options.save(w);
         w.f64s(&self.delta_start);
         w.f64s(&self.delta_dot_start);
@@ -545,15 +509,16 @@ impl Block for FlexibleArm {
         fresh.theta_start = r.f64()?;
         fresh.theta_dot_start = r.f64()?;
         fresh.torque = r.f64()?;
-        fresh.tip_deflection_limit = r.f64()?;
-        if !(fresh.tip_deflection_limit.is_finite() && fresh.tip_deflection_limit > 0.0) {
+        fresh.options.tip_deflection_limit = r.f64()?;
+        let limit = fresh.options.tip_deflection_limit;
+        if !(limit.is_finite() && limit > 0.0) {
             return Err(ReadError(
                 "the state's tip_deflection_limit is not > 0".into(),
             ));
         }
-        fresh.variant = ModelVariant::from_fmi(r.i32()?)
+        fresh.options.model = ModelVariant::from_fmi(r.i32()?)
             .ok_or_else(|| ReadError("unknown model variant".into()))?;
-        fresh.options = PlantOptions::load(r, self.n())?;
+        fresh.options.load(r, self.n())?;
         fresh.delta_start.copy_from_slice(&r.f64s_exact(self.n())?);
         fresh
             .delta_dot_start

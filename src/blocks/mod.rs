@@ -3,7 +3,7 @@
 pub mod arm_controller;
 mod clamped_hub;
 pub mod flexible_arm;
-mod plant_options;
+mod options;
 
 use crate::block::Block;
 use crate::interface::Interface;

@@ -15,7 +15,7 @@
 
 use super::composite::{split_inputs, CompositeDesign};
 use super::eig::eigenvalues;
-use super::plant_model::QuasiSteadyError;
+use super::plant_terms::QuasiSteadyError;
 use crate::arm::ArmDynamics;
 use crate::integrator::OdeSystem;
 use nalgebra::{Complex, DMatrix, DVector};

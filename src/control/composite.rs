@@ -5,7 +5,7 @@
 //! H = M^-1 (3) do not depend on theta: every gain is a constant computed once, and the laws are
 //! allocation-free functions of the measured state, fit for an FMU's doStep.
 //!
-//! `CompositeDesign::with_options` follows the plant's `PhysicsOptions` (see `plant_model`):
+//! `CompositeDesign::with_options` follows the plant's `PhysicsOptions` (see `plant_terms`):
 //! gravity is compensated by the slow law and loads the quasi-steady deflection, modal damping
 //! enters the boundary-layer system (19) the LQR is designed on, and geometric stiffening makes
 //! the quasi-steady deflection that of the rotating beam at the measured hub rate. The LQR is
@@ -17,7 +17,7 @@
 //! diagonal K or the full model's coupled K (`ModelVariant`).
 
 use super::care::{lqr, CareError};
-use super::plant_model::{cholesky_solve, PlantTerms, QuasiSteadyError};
+use super::plant_terms::{cholesky_solve, PlantTerms, QuasiSteadyError};
 use crate::arm::dynamics::MAX_MODES;
 use crate::arm::{ArmMatrices, ModelVariant, PhysicsOptions};
 use nalgebra::{Complex, DMatrix};
@@ -590,7 +590,7 @@ impl CompositeDesign {
     /// The quasi-steady deflection delta_bar (9) that the slow torque `t_bar` holds the beam at,
     /// at the measured hub state; written into `out` (n entries) so the caller can report it.
     /// Without options diag(k_i)^-1 H22^-1 H21 T_bar; otherwise the solution of
-    /// K_eff delta_bar = H22^-1 H21 (T_bar - grav0) - g cos theta G (`plant_model`), K_eff = K_d
+    /// K_eff delta_bar = H22^-1 H21 (T_bar - grav0) - g cos theta G (`plant_terms`), K_eff = K_d
     /// without geometric stiffening (the paper's law: theta_dot^2 terms neglected).
     pub fn quasi_steady_deflection(
         &self,

@@ -9,7 +9,7 @@
 //!
 //! (g = H22^-1 H21, `zeta_bar_gain`; T_fast is `fast_torque(computed_torque(..), ..)`, so it
 //! depends on the reference and the hub state through T_bar = T_slow), and their gradients are
-//! constants of the design. With the plant options (`plant_model`) T_slow = M11 v + grav0(theta,
+//! constants of the design. With the plant options (`plant_terms`) T_slow = M11 v + grav0(theta,
 //! delta) and T_fast = -k_pf . K (delta - delta_bar) - k_vf . epsilon K delta_dot, where
 //! K_eff delta_bar = h M11 v - g cos theta G (grav0 cancels in T_bar - grav0, so delta_bar does
 //! not depend on delta). K is the design's stiffness (diagonal K_d for the paper's equations,
@@ -25,7 +25,7 @@
 //! composite law, T_slow for the computed-torque law.
 
 use super::composite::{split_inputs, CompositeDesign};
-use super::plant_model::{cholesky_solve, QuasiSteadyError};
+use super::plant_terms::{cholesky_solve, QuasiSteadyError};
 use crate::arm::dynamics::MAX_MODES;
 
 impl CompositeDesign {

@@ -6,10 +6,10 @@ pub mod closed_loop;
 pub mod composite;
 pub mod eig;
 pub mod law_gradient;
-pub mod plant_model;
+pub mod plant_terms;
 
 pub use care::{care, lqr, CareError, Lqr};
 pub use composite::{
     ArmMeasurement, CompositeDesign, ControlParams, DesignError, Reference, SingularPerturbation,
 };
-pub use plant_model::{PlantTerms, QuasiSteadyError};
+pub use plant_terms::{PlantTerms, QuasiSteadyError};

@@ -1,5 +1,6 @@
-//! The plant options as the controller models them (`PhysicsOptions` of the arm), with the
-//! design's K (diagonal for the paper's equations, coupled for the full model's):
+//! The terms the physics options (`arm::PhysicsOptions`) add to the controller's model of the
+//! plant (`PlantTerms`), with the design's K (diagonal for the paper's equations, coupled for the
+//! full model's):
 //!
 //!   the weight's load on the hub, r_0 = T - grav0(theta, delta), with
 //!     grav0 = g (mg0 cos theta - sin theta G^T delta) [- 1/2 g cos theta delta^T Gg delta],
