@@ -25,13 +25,27 @@ mod fmi3;
 
 const GUID_PLACEHOLDER: &str = "@GUID@";
 
+/// Checks a description against FMI 2.0's rules on ModelVariables and ModelStructure.
 fn check(model: &str, d: &Description) {
-    let fail = |msg: String| -> ! { panic!("modelDescription/{model}.xml: {msg}") };
+    check_variables(model, d);
+    check_outputs(model, d);
+    let states = check_states(model, d);
+    check_dependencies(model, d, &states);
+    check_initial_unknowns(model, d, &states);
+    check_list_order(model, d);
+}
+
+fn fail(model: &str, msg: String) -> ! {
+    panic!("modelDescription/{model}.xml: {msg}")
+}
+
+/// Names and value references unique, a start value exactly where one is required.
+fn check_variables(model: &str, d: &Description) {
     let mut names = BTreeSet::new();
     let mut refs = BTreeSet::new();
     for v in &d.vars {
         if !names.insert(v.name.clone()) {
-            fail(format!("variable name {} is used twice", v.name));
+            fail(model, format!("variable name {} is used twice", v.name));
         }
         let base = if v.ty == "Enumeration" {
             "Integer"
@@ -39,16 +53,20 @@ fn check(model: &str, d: &Description) {
             v.ty.as_str()
         };
         if !refs.insert((base.to_string(), v.vr)) {
-            fail(format!(
-                "value reference {} of type {base} is used twice",
-                v.vr
-            ));
+            fail(
+                model,
+                format!("value reference {} of type {base} is used twice", v.vr),
+            );
         }
         let needs_start = v.causality == "input" || v.initial == "exact" || v.initial == "approx";
         if needs_start != v.start.is_some() {
-            fail(format!("variable {}: start must be given exactly when it is an input or initial is exact/approx", v.name));
+            fail(model, format!("variable {}: start must be given exactly when it is an input or initial is exact/approx", v.name));
         }
     }
+}
+
+/// ModelStructure/Outputs lists every output, once.
+fn check_outputs(model: &str, d: &Description) {
     let outputs: BTreeSet<usize> = d
         .vars
         .iter()
@@ -58,41 +76,54 @@ fn check(model: &str, d: &Description) {
         .collect();
     let listed: BTreeSet<usize> = d.outputs.iter().map(|(i, _)| *i).collect();
     if outputs != listed || listed.len() != d.outputs.len() {
-        fail(format!(
-            "ModelStructure/Outputs lists {listed:?}, the outputs are {outputs:?}"
-        ));
+        fail(
+            model,
+            format!("ModelStructure/Outputs lists {listed:?}, the outputs are {outputs:?}"),
+        );
     }
-    // The continuous states: the variables the Derivatives' `derivative` attributes name.
+}
+
+/// The continuous states (indices): the variables the Derivatives' `derivative` attributes name,
+/// each a continuous Real with one derivative, and every such derivative listed.
+fn check_states(model: &str, d: &Description) -> BTreeSet<usize> {
     let mut states = BTreeSet::new();
     for (index, _) in &d.derivatives {
-        let v = d
-            .vars
-            .get(index - 1)
-            .unwrap_or_else(|| fail(format!("Derivatives lists {index}, no such variable")));
+        let v = d.vars.get(index - 1).unwrap_or_else(|| {
+            fail(
+                model,
+                format!("Derivatives lists {index}, no such variable"),
+            )
+        });
         let Some(state) = v.derivative else {
-            fail(format!(
-                "Derivatives lists {} ({index}), which has no derivative attribute",
-                v.name
-            ));
+            fail(
+                model,
+                format!(
+                    "Derivatives lists {} ({index}), which has no derivative attribute",
+                    v.name
+                ),
+            );
         };
         let s = d.vars.get(state - 1).unwrap_or_else(|| {
-            fail(format!(
-                "{} is the derivative of {state}, no such variable",
-                v.name
-            ))
+            fail(
+                model,
+                format!("{} is the derivative of {state}, no such variable", v.name),
+            )
         });
         if v.ty != "Real"
             || s.ty != "Real"
             || s.variability != "continuous"
             || v.variability != "continuous"
         {
-            fail(format!(
-                "{} and its state {} must be continuous Reals",
-                v.name, s.name
-            ));
+            fail(
+                model,
+                format!(
+                    "{} and its state {} must be continuous Reals",
+                    v.name, s.name
+                ),
+            );
         }
         if !states.insert(state) {
-            fail(format!("state {} has two derivatives", s.name));
+            fail(model, format!("state {} has two derivatives", s.name));
         }
     }
     let declared: BTreeSet<usize> = d
@@ -104,31 +135,46 @@ fn check(model: &str, d: &Description) {
         .collect();
     let listed: BTreeSet<usize> = d.derivatives.iter().map(|(i, _)| *i).collect();
     if declared != listed {
-        fail(format!("ModelStructure/Derivatives lists {listed:?}, the variables with a derivative attribute are {declared:?}"));
+        fail(model, format!("ModelStructure/Derivatives lists {listed:?}, the variables with a derivative attribute are {declared:?}"));
     }
-    // Knowns of Outputs and Derivatives (2.2.8): inputs and continuous states.
+    states
+}
+
+/// Outputs and Derivatives with exact dependencies on their knowns (2.2.8): inputs and states.
+fn check_dependencies(model: &str, d: &Description, states: &BTreeSet<usize>) {
     for (index, deps) in d.outputs.iter().chain(&d.derivatives) {
         let Some(deps) = deps else {
-            fail(format!("unknown {index} needs its exact dependencies"));
+            fail(
+                model,
+                format!("unknown {index} needs its exact dependencies"),
+            );
         };
         for dep in deps.split_whitespace() {
             let i: usize = dep.parse().expect("dependency index");
             let input = d.vars.get(i - 1).map(|v| v.causality.as_str()) == Some("input");
             if !(input || states.contains(&i)) {
-                fail(format!(
-                    "unknown {index} depends on {i}, which is neither an input nor a state"
-                ));
+                fail(
+                    model,
+                    format!(
+                        "unknown {index} depends on {i}, which is neither an input nor a state"
+                    ),
+                );
             }
         }
     }
+}
+
+/// InitialUnknowns: the unknowns FMI 2.0 requires, each with exact dependencies on its knowns.
+fn check_initial_unknowns(model: &str, d: &Description, states: &BTreeSet<usize>) {
     // Knowns of InitialUnknowns (2.2.8): the inputs, the variables with initial = "exact" (the
     // parameters) and the independent variable. Without the attribute an importer must assume
     // every known, which OMSimulator and PyFMI read as an algebraic loop through the inputs.
     for (index, deps) in &d.initial_unknowns {
         let Some(deps) = deps else {
-            fail(format!(
-                "initial unknown {index} needs its exact dependencies"
-            ));
+            fail(
+                model,
+                format!("initial unknown {index} needs its exact dependencies"),
+            );
         };
         for dep in deps.split_whitespace() {
             let i: usize = dep.parse().expect("dependency index");
@@ -136,7 +182,7 @@ fn check(model: &str, d: &Description) {
                 v.causality == "input" || v.causality == "independent" || v.initial == "exact"
             });
             if !known {
-                fail(format!(
+                fail(model, format!(
                     "initial unknown {index} depends on {i}, which is not an input, an exact variable or the independent variable"
                 ));
             }
@@ -153,7 +199,19 @@ fn check(model: &str, d: &Description) {
         })
         .map(|(i, _)| i + 1)
         .collect();
-    // 2.2.8: each ModelStructure list in ascending index order, without duplicates.
+    let initial: BTreeSet<usize> = d.initial_unknowns.iter().map(|(i, _)| *i).collect();
+    if expected != initial {
+        fail(
+            model,
+            format!(
+                "ModelStructure/InitialUnknowns lists {initial:?}, FMI 2.0 requires {expected:?}"
+            ),
+        );
+    }
+}
+
+/// 2.2.8: each ModelStructure list in ascending index order, without duplicates.
+fn check_list_order(model: &str, d: &Description) {
     let lists = [
         (
             "Outputs",
@@ -170,16 +228,11 @@ fn check(model: &str, d: &Description) {
     ];
     for (name, list) in lists {
         if list.windows(2).any(|w| w[0] >= w[1]) {
-            fail(format!(
-                "ModelStructure/{name} must list indices ascending, once each: {list:?}"
-            ));
+            fail(
+                model,
+                format!("ModelStructure/{name} must list indices ascending, once each: {list:?}"),
+            );
         }
-    }
-    let initial: BTreeSet<usize> = d.initial_unknowns.iter().map(|(i, _)| *i).collect();
-    if expected != initial {
-        fail(format!(
-            "ModelStructure/InitialUnknowns lists {initial:?}, FMI 2.0 requires {expected:?}"
-        ));
     }
 }
 
