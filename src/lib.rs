@@ -7,8 +7,9 @@
 
 // Index loops read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
-// The physics and the safe FMI layer are safe Rust; only `fmi2::exports`, the C boundary, may
-// use `unsafe` (it says so with its own allow).
+// The physics and the safe FMI layers are safe Rust; only the C boundaries (`fmi2::exports`,
+// `fmi3::exports` and their shared pointer helpers `fmi_common::exports`) may use `unsafe` (each
+// says so with its own allow).
 #![deny(unsafe_code)]
 
 pub mod arm;
@@ -16,9 +17,9 @@ pub mod block;
 pub mod blocks;
 pub mod byte_codec;
 pub mod control;
-pub mod cosim;
 pub mod fmi2;
 pub mod fmi3;
+pub mod fmi_common;
 pub mod integrator;
 pub mod interface;
 pub mod quadrature;

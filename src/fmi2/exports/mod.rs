@@ -18,9 +18,11 @@ pub use model_exchange::*;
 
 use super::instance::{Instance, Status};
 use super::state::{Func, Kind, State};
+use crate::fmi_common::exports::panic_text;
+use crate::fmi_common::exports::{slice, slice_mut, text};
 use crate::interface::BaseType;
 use libc::{c_char, c_int, c_void, size_t};
-use std::ffi::{CStr, CString};
+use std::ffi::CString;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 pub type Fmi2Component = *mut c_void;
@@ -75,50 +77,11 @@ impl CLogger {
 }
 
 /// # Safety
-/// `p` is NULL or a NUL-terminated string that outlives `'a`.
-pub(crate) unsafe fn text<'a>(p: Fmi2String) -> Option<&'a str> {
-    if p.is_null() {
-        None
-    } else {
-        // SAFETY: a non-NULL fmi2String is a NUL-terminated string (2.1.2).
-        unsafe { CStr::from_ptr(p) }.to_str().ok()
-    }
-}
-
-/// # Safety
 /// `c` is NULL or a live component of this library.
 unsafe fn instance<'a>(c: Fmi2Component) -> Option<&'a mut Instance> {
     // SAFETY: a non-NULL component is one fmi2Instantiate returned and fmi2FreeInstance has
     // not yet released (the importer's obligation, 2.1.5).
     unsafe { (c as *mut Instance).as_mut() }
-}
-
-/// A slice from (pointer, length): NULL is allowed only with length zero.
-///
-/// # Safety
-/// A non-NULL `p` points to `n` valid elements that outlive `'a`.
-pub(crate) unsafe fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if p.is_null() {
-        None
-    } else {
-        // SAFETY: the importer passes arrays of at least n elements (2.1.7).
-        Some(unsafe { std::slice::from_raw_parts(p, n) })
-    }
-}
-
-/// # Safety
-/// As for `slice`, and nothing else refers to the elements while `'a` lasts.
-pub(crate) unsafe fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if p.is_null() {
-        None
-    } else {
-        // SAFETY: as for `slice`, and the array is the importer's to be written.
-        Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
-    }
 }
 
 /// Runs one FMI call on an instance: NULL check, the call-order check, panic capture.
@@ -148,11 +111,7 @@ pub(super) unsafe fn call(
     match result {
         Ok(s) => s as Fmi2Status,
         Err(panic) => {
-            let what = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
+            let what = panic_text(panic.as_ref());
             let _ = catch_unwind(AssertUnwindSafe(|| {
                 inst.fatal(f, &format!("internal error (panic): {what}"))
             }));

@@ -1,13 +1,9 @@
-//! The Co-Simulation stepper: fmi2DoStep integrates the model's continuous equations from the
-//! communication point tc to tc + h with the inputs held, by Dormand-Prince 5(4) with error
-//! control (`integrator`; a cheaper 3(2) pair where the span is far below the step the error
-//! allows), landing on tc + h exactly. The argument checks and the equations' adapter are shared
-//! with the FMI 3.0 layer (`crate::cosim`).
+//! fmi2DoStep (4.2.2): the stepper shared with the FMI 3.0 layer (`fmi_common::cosim`), the
+//! FMI 2.0 state machine and messages around it.
 
 use super::{Instance, Status};
-use crate::cosim::{step_end, Equations};
 use crate::fmi2::state::{Func, State};
-use crate::integrator::Tolerance;
+use crate::fmi_common::cosim::{step, step_end, Outcome};
 
 impl Instance {
     pub fn do_step(&mut self, tc: f64, h: f64) -> Status {
@@ -23,40 +19,36 @@ impl Instance {
             self.clock.last_successful_time = end;
             return Status::Ok;
         }
-        let tolerance = Tolerance::from_rtol(self.clock.tolerance);
-        self.scratch.x_start.copy_from_slice(&self.x);
-        let h_start = self.solver.h_next;
-        let equations = Equations(self.block.as_ref());
-        match self
-            .solver
-            .advance(&equations, &mut self.x, tc, end, tolerance)
-        {
-            Ok(()) => {
-                if let Some(breach) = self.hard_breach_message(&self.x) {
-                    // Refused: the FMU goes back to tc, a state it can go on from (after
-                    // fmi2SetFMUstate or fmi2Reset), and says where it stands.
-                    self.x.copy_from_slice(&self.scratch.x_start);
-                    self.solver.h_next = h_start;
-                    self.clock.time = time;
-                    self.clock.last_successful_time = time;
-                    return self.step_failed(format!(
-                        "the step from t = {tc} by h = {h} is refused: at t = {end} the state breaks {breach}; the FMU stays at t = {time}"
-                    ));
-                }
+        let outcome = step(
+            self.block.as_ref(),
+            &mut self.solver,
+            &mut self.x,
+            &mut self.scratch.x_start,
+            (tc, end),
+            self.clock.tolerance,
+        );
+        match outcome {
+            Outcome::Accepted => {
                 // Assigned, not accumulated: the master's tc is the time.
                 self.clock.time = end;
                 self.clock.last_successful_time = end;
                 self.record_validity(f);
                 Status::Ok
             }
-            Err(stopped) => {
-                let reached = stopped.reached();
+            // Refused: the FMU is back at tc, a state it can go on from (after
+            // fmi2SetFMUstate or fmi2Reset), and says where it stands.
+            Outcome::Refused(breach) => self.step_failed(format!(
+                "the step from t = {tc} by h = {h} is refused: at t = {end} the state breaks {breach}; the FMU stays at t = {time}"
+            )),
+            Outcome::Stopped {
+                reached,
+                why,
+                breach,
+            } => {
                 self.clock.time = reached;
                 self.clock.last_successful_time = reached;
-                let mut why = format!("the last fmi2DoStep, from t = {tc} by h = {h}, stopped at t = {reached}: {stopped}");
-                // An exploding state fails the integrator before it passes a limit: say which
-                // breaches it was in.
-                if let Some(breach) = self.hard_breach_message(&self.x) {
+                let mut why = format!("the last fmi2DoStep, from t = {tc} by h = {h}, stopped at t = {reached}: {why}");
+                if let Some(breach) = breach {
                     why.push_str(&format!("; the state reached breaks {breach}"));
                 } else if !self.breached.is_empty() {
                     let rules = self.block.validity_rules();

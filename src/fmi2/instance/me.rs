@@ -4,6 +4,7 @@
 
 use super::{Instance, Status, TIME_MATCH_TOLERANCE};
 use crate::fmi2::state::{Func, State};
+use crate::fmi_common::validity::hard_breach_message;
 use crate::interface::BaseType;
 
 /// fmi2EventInfo (3.2.2), as the boundary fills it in.
@@ -55,7 +56,7 @@ impl Instance {
     pub fn completed_integrator_step(&mut self) -> (Status, bool, bool) {
         let f = Func::CompletedIntegratorStep;
         self.clock.last_successful_time = self.clock.time;
-        if let Some(breach) = self.hard_breach_message(&self.x) {
+        if let Some(breach) = hard_breach_message(self.block.as_ref(), &self.x) {
             let t = self.clock.time;
             self.report(
                 Status::Discard,
@@ -159,7 +160,7 @@ impl Instance {
         if !hard.is_empty() {
             if !hard.minus(self.discarded).is_empty() {
                 let t = self.clock.time;
-                let breach = self.hard_breach_message(&self.x).unwrap_or_default();
+                let breach = hard_breach_message(self.block.as_ref(), &self.x).unwrap_or_default();
                 self.report(
                     Status::Discard,
                     &format!("{}: at t = {t} the state breaks {breach}; the derivatives are not usable (a solver may retry with a smaller step)", f.name()),

@@ -16,7 +16,6 @@ use super::state::{Func, Kind, State};
 use crate::block::{Block, Breaches, Severity};
 use crate::integrator::Dopri5;
 use crate::interface::{BaseType, Causality, Interface, Variable};
-use std::collections::HashMap;
 
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -32,32 +31,9 @@ pub enum Status {
 /// The importer's logger, wrapped by the boundary: (status, category, message).
 pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
 
-pub use crate::cosim::TIME_MATCH_TOLERANCE;
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Clock {
-    pub time: f64,
-    pub start_time: f64,
-    pub stop_time: Option<f64>,
-    pub tolerance: f64,
-    pub experiment_set: bool,
-    /// Co-Simulation: where the last step ended, or stopped. Model Exchange: the time of the
-    /// last completed integrator step or event, before which fmi2SetTime may not go (3.2.3).
-    pub last_successful_time: f64,
-}
-
-impl Clock {
-    pub fn new(interface: &Interface) -> Self {
-        Clock {
-            time: 0.0,
-            start_time: 0.0,
-            stop_time: None,
-            tolerance: interface.default_tolerance,
-            experiment_set: false,
-            last_successful_time: 0.0,
-        }
-    }
-}
+pub use crate::fmi_common::cosim::TIME_MATCH_TOLERANCE;
+use crate::fmi_common::fmu_state::Handles;
+use crate::fmi_common::Clock;
 
 /// What a variable is to the layer: the independent variable and the continuous states and
 /// their derivatives are the layer's own; everything else is the model's.
@@ -129,6 +105,8 @@ pub struct Instance {
     create: fn(&'static Interface) -> Box<dyn Block>,
     block: Box<dyn Block>,
     clock: Clock,
+    /// Whether fmi2SetupExperiment was called (its tolerance and stop time are the clock's).
+    experiment_set: bool,
     /// The continuous states, in the order of `Interface::states`.
     x: Vec<f64>,
     /// The Co-Simulation stepper (unused in Model Exchange).
@@ -151,7 +129,7 @@ pub struct Instance {
     by_vr: Vec<[Option<Slot>; 4]>,
     /// FMU states by handle; a handle is the address of its boxed snapshot, so no two live
     /// states of any instances in the process share one.
-    snapshots: HashMap<usize, Box<fmu_state::Snapshot>>,
+    snapshots: Handles<fmu_state::Snapshot>,
     /// Test builds only: make the next call panic (see `exports::flexarm_test_panic_on_next_call`).
     #[cfg(feature = "test-hooks")]
     pub panic_on_next_call: bool,
@@ -175,7 +153,8 @@ impl Instance {
             interface,
             create,
             block,
-            clock: Clock::new(interface),
+            clock: Clock::new(interface.default_tolerance),
+            experiment_set: false,
             x,
             solver: Dopri5::new(interface.states.len()),
             scratch: Scratch::new(interface),
@@ -187,7 +166,7 @@ impl Instance {
             categories: vec![logging_on; interface.log_categories.len()],
             calls_on: logging_on && interface.log_categories.contains(&"logCalls"),
             by_vr: index_by_reference(interface),
-            snapshots: HashMap::new(),
+            snapshots: Handles::default(),
             #[cfg(feature = "test-hooks")]
             panic_on_next_call: false,
         }
@@ -269,20 +248,6 @@ impl Instance {
             }
         }
         self.breached = now;
-    }
-
-    /// The hard rules the state `x` breaks, each named and explained, or None inside them.
-    fn hard_breach_message(&self, x: &[f64]) -> Option<String> {
-        let hard = self.block.hard_breaches(x);
-        if hard.is_empty() {
-            return None;
-        }
-        let rules = self.block.validity_rules();
-        let each: Vec<String> = hard
-            .iter()
-            .map(|r| format!("{} ({})", rules[r].name, self.block.explain_breach(r, x)))
-            .collect();
-        Some(format!("the hard validity limit {}", each.join("; ")))
     }
 
     /// The logCalls category: every call that reached the instance, with its status.
@@ -393,12 +358,12 @@ impl Instance {
         self.clock.stop_time = stop;
         self.clock.time = start;
         self.clock.last_successful_time = start;
-        self.clock.experiment_set = true;
+        self.experiment_set = true;
         Status::Ok
     }
 
     pub fn enter_initialization_mode(&mut self) -> Status {
-        if !self.clock.experiment_set {
+        if !self.experiment_set {
             // 2.1.5: "fmi2SetupExperiment must be called at least once before".
             return self.fail(
                 Func::EnterInitializationMode,
@@ -432,7 +397,8 @@ impl Instance {
 
     pub fn reset(&mut self) -> Status {
         self.block = (self.create)(self.interface);
-        self.clock = Clock::new(self.interface);
+        self.clock = Clock::new(self.interface.default_tolerance);
+        self.experiment_set = false;
         self.block.start_states(&mut self.x);
         self.solver.h_next = 0.0;
         self.stopped = None;

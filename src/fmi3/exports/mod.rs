@@ -14,7 +14,7 @@
 use super::instance::{Instance, Status};
 use super::interface::ALL;
 use super::state::{Func, Kind, State, VType};
-use crate::fmi2::exports::{slice, slice_mut, text};
+use crate::fmi_common::exports::{panic_text, slice, slice_mut, text};
 use libc::{c_char, c_int, c_void, size_t};
 use std::ffi::CString;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -75,14 +75,6 @@ unsafe fn instance<'a>(c: Fmi3Instance) -> Option<&'a mut Instance> {
     // SAFETY: a non-NULL instance is one fmi3Instantiate... returned and fmi3FreeInstance has
     // not released (the importer's obligation).
     unsafe { (c as *mut Instance).as_mut() }
-}
-
-fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
-    panic
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| panic.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into())
 }
 
 /// Runs one FMI call on an instance: NULL check, the call-order check, panic capture.

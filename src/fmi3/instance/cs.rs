@@ -4,8 +4,8 @@
 //! return: eventHandlingNeeded, terminateSimulation and earlyReturn are always false.
 
 use super::{Instance, Status};
-use crate::cosim::{step_end, Equations};
 use crate::fmi3::state::Func;
+use crate::fmi_common::cosim::{step_end, Equations};
 use crate::integrator::Tolerance;
 
 /// fmi3DoStep's results besides the status.

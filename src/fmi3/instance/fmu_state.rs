@@ -1,11 +1,15 @@
 //! FMU states (FMI 3.0 2.2.7): snapshots of an instance by handle, n_modes included, and their
 //! serialized form: versioned, little-endian, checksummed, and checked for consistency when
-//! read back (`snapshot`, the same byte format as the FMI 2.0 layer's).
+//! read back (the framing, the clock's part and the layer's checks are the FMI 2.0 layer's:
+//! `fmi_common::fmu_state`).
 
 use super::{Clock, Core, Instance, Status};
 use crate::block::Block;
-use crate::byte_codec::{checksum, ReadError, Reader, Writer};
+use crate::byte_codec::ReadError;
 use crate::fmi3::state::{Func, State};
+use crate::fmi_common::fmu_state::{
+    check_consumed, check_layer_part, frame, read_clock, unframe, unknown_handle, write_clock,
+};
 
 const STATE_MAGIC: &[u8; 4] = b"FX3S";
 const STATE_FORMAT: u32 = 1;
@@ -34,30 +38,15 @@ impl Instance {
     }
 
     fn unknown_handle(&mut self, f: Func, h: usize) -> Status {
-        self.fail(
-            f,
-            &format!("FMUState {h:#x} was not made by this instance or was freed"),
-        )
+        self.fail(f, &unknown_handle("FMUState", h))
     }
 
     /// Stores a snapshot in the slot of `existing` (a non-NULL FMUState is overwritten, 2.2.7),
-    /// else under a new handle: the address of the boxed snapshot, unique in the process.
+    /// else under a new handle.
     fn store(&mut self, f: Func, existing: Option<usize>, snap: Snapshot) -> Result<usize, Status> {
-        match existing {
-            Some(h) => match self.snapshots.get_mut(&h) {
-                Some(slot) => {
-                    **slot = snap;
-                    Ok(h)
-                }
-                None => Err(self.unknown_handle(f, h)),
-            },
-            None => {
-                let boxed = Box::new(snap);
-                let h = &*boxed as *const Snapshot as usize;
-                self.snapshots.insert(h, boxed);
-                Ok(h)
-            }
-        }
+        self.snapshots
+            .store(existing, snap)
+            .map_err(|h| self.unknown_handle(f, h))
     }
 
     pub fn get_fmu_state(&mut self, existing: Option<usize>) -> Result<usize, Status> {
@@ -66,7 +55,7 @@ impl Instance {
     }
 
     pub fn set_fmu_state(&mut self, handle: usize) -> Status {
-        let Some(s) = self.snapshots.get(&handle) else {
+        let Some(s) = self.snapshots.get(handle) else {
             return self.unknown_handle(Func::SetFMUState, handle);
         };
         let model = s.block.clone_box();
@@ -75,7 +64,9 @@ impl Instance {
         } else {
             self.core = Core::rebuild_with(self.iface, s.n, model);
         }
-        let s = &self.snapshots[&handle];
+        let Some(s) = self.snapshots.get(handle) else {
+            return self.unknown_handle(Func::SetFMUState, handle);
+        };
         self.core.x.copy_from_slice(&s.x);
         self.core.solver.h_next = s.h_next;
         self.n_pending = s.n_pending;
@@ -86,65 +77,40 @@ impl Instance {
     }
 
     pub fn free_fmu_state(&mut self, handle: usize) -> Status {
-        match self.snapshots.remove(&handle) {
-            Some(_) => Status::Ok,
-            None => self.unknown_handle(Func::FreeFMUState, handle),
+        if self.snapshots.free(handle) {
+            Status::Ok
+        } else {
+            self.unknown_handle(Func::FreeFMUState, handle)
         }
     }
 
     fn serialize(&self, s: &Snapshot) -> Vec<u8> {
-        let mut w = Writer::default();
-        w.bytes.extend_from_slice(STATE_MAGIC);
-        w.u32(STATE_FORMAT);
-        w.str(self.iface.instantiation_token);
-        w.u32(s.n as u32);
-        w.u32(s.n_pending as u32);
-        w.u8(s.state.to_tag());
-        let c = &s.clock;
-        for v in [
-            c.time,
-            c.start_time,
-            c.stop_time.unwrap_or(f64::NAN),
-            c.tolerance,
-            c.last_successful_time,
-        ] {
-            w.f64(v);
-        }
-        w.u8(c.stop_time.is_some() as u8);
-        w.f64s(&s.x);
-        w.f64(s.h_next);
-        s.block.save(&mut w);
-        let sum = checksum(&w.bytes);
-        w.u64(sum);
-        w.bytes
+        frame(STATE_MAGIC, STATE_FORMAT, |w| {
+            w.str(self.iface.instantiation_token);
+            w.u32(s.n as u32);
+            w.u32(s.n_pending as u32);
+            w.u8(s.state.to_tag());
+            write_clock(w, &s.clock);
+            w.f64s(&s.x);
+            w.f64(s.h_next);
+            s.block.save(w);
+        })
     }
 
     pub fn serialized_bytes(&mut self, f: Func, handle: usize) -> Result<Vec<u8>, Status> {
-        match self.snapshots.get(&handle) {
+        match self.snapshots.get(handle) {
             Some(s) => Ok(self.serialize(s)),
             None => Err(self.unknown_handle(f, handle)),
         }
     }
 
     fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot, ReadError> {
-        if bytes.len() < STATE_MAGIC.len() + 8 || &bytes[..4] != STATE_MAGIC {
-            return Err(ReadError(
-                "not a flexarm-fmu FMI 3.0 state (bad magic)".into(),
-            ));
-        }
-        let (body, sum) = bytes.split_at(bytes.len() - 8);
-        if checksum(body) != u64::from_le_bytes(sum.try_into().unwrap()) {
-            return Err(ReadError(
-                "checksum mismatch: the bytes are corrupted or truncated".into(),
-            ));
-        }
-        let mut r = Reader::new(&body[4..]);
-        let format = r.u32()?;
-        if format != STATE_FORMAT {
-            return Err(ReadError(format!(
-                "state format {format}, this FMU reads {STATE_FORMAT}"
-            )));
-        }
+        let mut r = unframe(
+            bytes,
+            STATE_MAGIC,
+            STATE_FORMAT,
+            "flexarm-fmu FMI 3.0 state",
+        )?;
         let token = r.str()?;
         if token != self.iface.instantiation_token {
             return Err(ReadError(format!(
@@ -162,31 +128,12 @@ impl Instance {
         let state =
             State::from_tag(r.u8()?).ok_or_else(|| ReadError("unknown machine state".into()))?;
         let core = Core::new(self.iface, n);
-        let mut clock = Clock::new(core.variant);
-        clock.time = r.f64()?;
-        clock.start_time = r.f64()?;
-        let stop = r.f64()?;
-        clock.tolerance = r.f64()?;
-        clock.last_successful_time = r.f64()?;
-        clock.stop_time = (r.u8()? == 1).then_some(stop);
-        if clock
-            .stop_time
-            .is_some_and(|stop| !(stop.is_finite() && stop >= clock.start_time))
-        {
-            return Err(ReadError(
-                "the state's stop time is not a finite time after its start".into(),
-            ));
-        }
+        let clock = read_clock(&mut r, core.variant.default_tolerance)?;
         let x = r.f64s_exact(core.x.len())?;
         let h_next = r.f64()?;
         let mut model = (core.create)(core.variant);
         model.load(&mut r)?;
-        if r.remaining() != 0 {
-            return Err(ReadError(format!(
-                "{} bytes left over after the state",
-                r.remaining()
-            )));
-        }
+        check_consumed(&r)?;
         let stepping = matches!(
             state,
             State::EventMode | State::ContinuousTimeMode | State::StepMode
@@ -204,18 +151,7 @@ impl Instance {
                 state.name()
             )));
         }
-        let times = [clock.time, clock.start_time, clock.last_successful_time];
-        if !(times.iter().all(|t| t.is_finite()) && clock.tolerance > 0.0 && clock.tolerance < 1.0)
-        {
-            return Err(ReadError(
-                "the state's time or tolerance is not valid".into(),
-            ));
-        }
-        if !(x.iter().all(|v| v.is_finite()) && h_next >= 0.0) {
-            return Err(ReadError(
-                "the state's continuous states or step size are not valid".into(),
-            ));
-        }
+        check_layer_part(&clock, &x, h_next)?;
         Ok(Snapshot {
             n,
             n_pending,

@@ -3,8 +3,8 @@
 //! events: event iterations end at once. The number of states follows n_modes (2 + 2 N).
 
 use super::{Instance, Status};
-use crate::cosim::TIME_MATCH_TOLERANCE;
 use crate::fmi3::state::Func;
+use crate::fmi_common::cosim::TIME_MATCH_TOLERANCE;
 
 /// fmi3UpdateDiscreteStates' results.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -18,6 +18,8 @@ pub use me::DiscreteUpdate;
 use super::interface::{Fmi3Causality, Fmi3Interface, Fmi3Type, Fmi3Variable};
 use super::state::{Func, Kind, State, VType};
 use crate::block::{Block, Rejection};
+use crate::fmi_common::fmu_state::Handles;
+use crate::fmi_common::Clock;
 use crate::integrator::Dopri5;
 use crate::interface::{Initial, Interface, Variability};
 use std::collections::HashMap;
@@ -34,29 +36,6 @@ pub enum Status {
 
 /// The importer's logger, wrapped by the boundary: (status, category, message).
 pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Clock {
-    pub time: f64,
-    pub start_time: f64,
-    pub stop_time: Option<f64>,
-    pub tolerance: f64,
-    /// Co-Simulation: where the last step ended or stopped. Model Exchange: the last completed
-    /// integrator step or event, before which fmi3SetTime may not go.
-    pub last_successful_time: f64,
-}
-
-impl Clock {
-    pub fn new(variant: &Interface) -> Self {
-        Clock {
-            time: 0.0,
-            start_time: 0.0,
-            stop_time: None,
-            tolerance: variant.default_tolerance,
-            last_successful_time: 0.0,
-        }
-    }
-}
 
 /// What one element is to the layer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -204,7 +183,7 @@ pub struct Instance {
     calls_on: bool,
     /// FMI 3.0 value reference -> index of its variable.
     by_vr: HashMap<u32, usize>,
-    snapshots: HashMap<usize, Box<fmu_state::Snapshot>>,
+    snapshots: Handles<fmu_state::Snapshot>,
     #[cfg(feature = "test-hooks")]
     pub panic_on_next_call: bool,
 }
@@ -236,7 +215,7 @@ impl Instance {
             iface,
             event_mode,
             n_pending: core.n,
-            clock: Clock::new(core.variant),
+            clock: Clock::new(core.variant.default_tolerance),
             outside: false,
             state: State::Instantiated,
             logger,
@@ -248,7 +227,7 @@ impl Instance {
                 .enumerate()
                 .map(|(k, v)| (v.vr, k))
                 .collect(),
-            snapshots: HashMap::new(),
+            snapshots: Handles::default(),
             core,
             #[cfg(feature = "test-hooks")]
             panic_on_next_call: false,
@@ -481,7 +460,7 @@ impl Instance {
     pub fn reset(&mut self) -> Status {
         self.core = Core::new(self.iface, self.iface.n_modes_start);
         self.n_pending = self.core.n;
-        self.clock = Clock::new(self.core.variant);
+        self.clock = Clock::new(self.core.variant.default_tolerance);
         self.outside = false;
         self.state = State::Instantiated;
         Status::Ok

@@ -1,10 +1,13 @@
-//! What the Co-Simulation step of both FMI layers shares: the model's f(x, u) as the integrator
-//! sees it, and the checks of a step's arguments against the FMU's time (FMI 2.0 4.2.2,
-//! FMI 3.0 4.2.1: the communication point is the FMU's time; the step ends later and finitely,
-//! and not past a defined stop time).
+//! The Co-Simulation stepper of both FMI layers: the checks of a step's arguments against the
+//! FMU's time (FMI 2.0 4.2.2, FMI 3.0 4.2.1: the communication point is the FMU's time; the step
+//! ends later and finitely, and not past a defined stop time), and the step itself: the model's
+//! f(x, u) integrated from tc to tc + h with the inputs held, by Dormand-Prince 5(4) with error
+//! control (`integrator`; a cheaper 3(2) pair where the span is far below the step the error
+//! allows), landing on tc + h exactly, and a state past a hard validity limit refused.
 
+use super::validity::hard_breach_message;
 use crate::block::Block;
-use crate::integrator::OdeSystem;
+use crate::integrator::{Dopri5, OdeSystem, Tolerance};
 
 /// How far `currentCommunicationPoint` may differ from the FMU's time, relative to
 /// max(1, |time|): room for a master that sums its steps while the FMU assigns tc + h.
@@ -50,6 +53,54 @@ pub fn step_end(tc: f64, h: f64, time: f64, stop: Option<f64>) -> Result<f64, St
         }
     }
     Ok(end)
+}
+
+/// How one step ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// x is the state at the end.
+    Accepted,
+    /// The state at the end breaks a hard validity limit (named in the message): x and the
+    /// stepper are back where the step began.
+    Refused(String),
+    /// The integrator could not reach the end: x is the state at `reached`; `why` says what
+    /// stopped it, `breach` which hard limit the state reached breaks, if any (an exploding
+    /// state fails the integrator before it passes a limit).
+    Stopped {
+        reached: f64,
+        why: String,
+        breach: Option<String>,
+    },
+}
+
+/// One Co-Simulation step of `block` from `tc` to `end` (from `step_end`); `x_start` (as long as
+/// x) keeps the state at tc, so that a refused step goes back to it without allocating.
+pub fn step(
+    block: &dyn Block,
+    solver: &mut Dopri5,
+    x: &mut [f64],
+    x_start: &mut [f64],
+    (tc, end): (f64, f64),
+    rtol: f64,
+) -> Outcome {
+    let tolerance = Tolerance::from_rtol(rtol);
+    x_start.copy_from_slice(x);
+    let h_start = solver.h_next;
+    match solver.advance(&Equations(block), x, tc, end, tolerance) {
+        Ok(()) => match hard_breach_message(block, x) {
+            Some(breach) => {
+                x.copy_from_slice(x_start);
+                solver.h_next = h_start;
+                Outcome::Refused(breach)
+            }
+            None => Outcome::Accepted,
+        },
+        Err(stopped) => Outcome::Stopped {
+            reached: stopped.reached(),
+            why: stopped.to_string(),
+            breach: hard_breach_message(block, x),
+        },
+    }
 }
 
 #[cfg(test)]
