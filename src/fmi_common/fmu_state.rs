@@ -4,6 +4,7 @@
 //! consistency checks of the layer's part when read back. Each layer writes its own body.
 
 use super::Clock;
+use crate::block::{Block, Breaches};
 use crate::byte_codec::{checksum, ReadError, Reader, Writer};
 use std::collections::HashMap;
 
@@ -149,6 +150,17 @@ pub fn check_layer_part(clock: &Clock, x: &[f64], h_next: f64) -> Result<(), Rea
         return Err(ReadError(
             "the state's continuous states or step size are not valid".into(),
         ));
+    }
+    Ok(())
+}
+
+/// The breaches a state says it is in must be rules of its model.
+pub fn check_breaches(block: &dyn Block, breached: Breaches) -> Result<(), ReadError> {
+    let rules = block.validity_rules().len();
+    if breached.iter().any(|r| r >= rules) {
+        return Err(ReadError(format!(
+            "the state's validity breaches name a rule beyond the model's {rules}"
+        )));
     }
     Ok(())
 }

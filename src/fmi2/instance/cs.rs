@@ -4,6 +4,7 @@
 use super::{Instance, Status};
 use crate::fmi2::state::{Func, State};
 use crate::fmi_common::cosim::{step, step_end, Outcome};
+use crate::fmi_common::validity::soft_names;
 
 impl Instance {
     pub fn do_step(&mut self, tc: f64, h: f64) -> Status {
@@ -50,12 +51,9 @@ impl Instance {
                 let mut why = format!("the last fmi2DoStep, from t = {tc} by h = {h}, stopped at t = {reached}: {why}");
                 if let Some(breach) = breach {
                     why.push_str(&format!("; the state reached breaks {breach}"));
-                } else if !self.breached.is_empty() {
-                    let rules = self.block.validity_rules();
-                    let names: Vec<&str> = self.breached.iter().map(|r| rules[r].name).collect();
+                } else if let Some(names) = soft_names(self.block.as_ref(), self.breached) {
                     why.push_str(&format!(
-                        "; the state was in the soft validity breaches {} since they were reported",
-                        names.join(", ")
+                        "; the state was in the soft validity breaches {names} since they were reported"
                     ));
                 }
                 self.step_failed(why)

@@ -7,7 +7,8 @@ use crate::block::{Block, Breaches};
 use crate::byte_codec::ReadError;
 use crate::fmi2::state::{Func, State};
 use crate::fmi_common::fmu_state::{
-    check_consumed, check_layer_part, frame, read_clock, unframe, unknown_handle, write_clock,
+    check_breaches, check_consumed, check_layer_part, frame, read_clock, unframe, unknown_handle,
+    write_clock,
 };
 
 const STATE_MAGIC: &[u8; 4] = b"FXAS";
@@ -145,12 +146,7 @@ impl Instance {
             )));
         }
         check_layer_part(&clock, &x, h_next)?;
-        let rules = model.validity_rules().len();
-        if breached.iter().any(|r| r >= rules) {
-            return Err(ReadError(format!(
-                "the state's validity breaches name a rule beyond the model's {rules}"
-            )));
-        }
+        check_breaches(model.as_ref(), breached)?;
         Ok(Snapshot {
             block: model,
             clock,

@@ -4,7 +4,7 @@
 
 use super::{Instance, Status, TIME_MATCH_TOLERANCE};
 use crate::fmi2::state::{Func, State};
-use crate::fmi_common::validity::hard_breach_message;
+use crate::fmi_common::validity::{hard_breach_message, refuse_derivatives};
 use crate::interface::BaseType;
 
 /// fmi2EventInfo (3.2.2), as the boundary fills it in.
@@ -156,20 +156,17 @@ impl Instance {
         }
         out.copy_from_slice(&self.scratch.dx);
         // 3.2.2 allows fmi2Discard here: a solver retries with a smaller step, or stops.
-        let hard = self.block.hard_breaches(&self.x);
-        if !hard.is_empty() {
-            if !hard.minus(self.discarded).is_empty() {
+        let refusal = refuse_derivatives(self.block.as_ref(), &self.x, &mut self.discarded);
+        if let Some(first) = refusal {
+            if let Some(breach) = first {
                 let t = self.clock.time;
-                let breach = hard_breach_message(self.block.as_ref(), &self.x).unwrap_or_default();
                 self.report(
                     Status::Discard,
                     &format!("{}: at t = {t} the state breaks {breach}; the derivatives are not usable (a solver may retry with a smaller step)", f.name()),
                 );
             }
-            self.discarded = hard;
             return Status::Discard;
         }
-        self.discarded = hard;
         if let Some(i) = out.iter().position(|v| !v.is_finite()) {
             let name = self.state_name(i);
             let t = self.clock.time;

@@ -13,7 +13,7 @@ mod variables;
 pub use me::EventInfo;
 
 use super::state::{Func, Kind, State};
-use crate::block::{Block, Breaches, Severity};
+use crate::block::{Block, Breaches};
 use crate::integrator::Dopri5;
 use crate::interface::{BaseType, Causality, Interface, Variable};
 
@@ -33,7 +33,7 @@ pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
 
 pub use crate::fmi_common::cosim::TIME_MATCH_TOLERANCE;
 use crate::fmi_common::fmu_state::Handles;
-use crate::fmi_common::Clock;
+use crate::fmi_common::{validity, Clock};
 
 /// What a variable is to the layer: the independent variable and the continuous states and
 /// their derivatives are the layer's own; everything else is the model's.
@@ -218,36 +218,19 @@ impl Instance {
     /// is noted under logStatusWarning (status fmi2OK) when that category is on, and is reported
     /// again when it is entered again. The hard rules are the caller's: it refuses the state.
     fn record_validity(&mut self, f: Func) {
-        let now = self.block.breaches(self.clock.time, &self.x);
-        if now == self.breached {
+        let (t, block) = (self.clock.time, self.block.as_mut());
+        let Some(change) = validity::change(block, t, &self.x, self.breached, f.name()) else {
             return;
-        }
-        let t = self.clock.time;
-        let rules = self.block.validity_rules();
-        for rule in now.minus(self.breached).iter() {
-            if rules[rule].severity == Severity::Soft {
-                let why = self.block.explain_breach(rule, &self.x);
-                let name = rules[rule].name;
-                self.report(
-                    Status::Warning,
-                    &format!("{}: at t = {t}, the state entered the soft validity breach {name} (the run goes on): {why}", f.name()),
-                );
-            }
+        };
+        for message in &change.entered {
+            self.report(Status::Warning, message);
         }
         if self.category_on("logStatusWarning") {
-            for rule in self.breached.minus(now).iter() {
-                let name = rules[rule].name;
-                (self.logger)(
-                    Status::Ok,
-                    "logStatusWarning",
-                    &format!(
-                        "{}: at t = {t}, the state left the validity breach {name}",
-                        f.name()
-                    ),
-                );
+            for message in &change.left {
+                (self.logger)(Status::Ok, "logStatusWarning", message);
             }
         }
-        self.breached = now;
+        self.breached = change.now;
     }
 
     /// The logCalls category: every call that reached the instance, with its status.

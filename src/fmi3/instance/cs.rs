@@ -1,12 +1,13 @@
 //! The Co-Simulation step (FMI 3.0 4.2): fmi3DoStep integrates the model from the
 //! communication point tc to tc + h with the inputs held, by the stepper the FMI 2.0 layer uses
-//! (Dormand-Prince 5(4) with error control, landing on tc + h exactly). No events, no early
-//! return: eventHandlingNeeded, terminateSimulation and earlyReturn are always false.
+//! (`fmi_common::cosim`: Dormand-Prince 5(4) with error control, landing on tc + h exactly).
+//! No events, no early return: eventHandlingNeeded and earlyReturn are always false;
+//! terminateSimulation is true only for a step refused at a hard validity limit.
 
 use super::{Instance, Status};
 use crate::fmi3::state::Func;
-use crate::fmi_common::cosim::{step_end, Equations};
-use crate::integrator::Tolerance;
+use crate::fmi_common::cosim::{step, step_end, Outcome};
+use crate::fmi_common::validity::soft_names;
 
 /// fmi3DoStep's results besides the status.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -35,46 +36,53 @@ impl Instance {
             result.last_successful_time = end;
             return (Status::Ok, result);
         }
-        let tolerance = Tolerance::from_rtol(self.clock.tolerance);
         let core = &mut self.core;
-        let equations = Equations(core.block.as_ref());
-        match core
-            .solver
-            .advance(&equations, &mut core.x, tc, end, tolerance)
-        {
-            Ok(()) => {
+        let outcome = step(
+            core.block.as_ref(),
+            &mut core.solver,
+            &mut core.x,
+            &mut core.x_start,
+            (tc, end),
+            self.clock.tolerance,
+        );
+        match outcome {
+            Outcome::Accepted => {
                 self.clock.time = end;
                 self.clock.last_successful_time = end;
                 result.last_successful_time = end;
-                (self.check_validity(f), result)
+                self.record_validity(f);
+                (Status::Ok, result)
             }
-            Err(stopped) => {
-                // 4.2.1: fmi3Discard with lastSuccessfulTime where the step stopped; the FMU
-                // stays in Step Mode at that time.
-                let reached = stopped.reached();
+            // 4.2.1 (fmi3DoStep): fmi3Discard leaves the FMU in the state it was in before the
+            // call, so the FMU stays at tc (lastSuccessfulTime = tc) and the computation may
+            // continue from there (a smaller step, an FMU state set back); earlyReturn must not
+            // signal a step that failed, and terminateSimulation asks the importer to stop, as
+            // fmi2Terminated does in the FMI 2.0 layer.
+            Outcome::Refused(breach) => {
+                result.terminate_simulation = true;
+                self.log(
+                    Status::Discard,
+                    &format!("{}: the step from t = {tc} by h = {h} is refused: at t = {end} the state breaks {breach}; the FMU stays at t = {tc}", f.name()),
+                );
+                (Status::Discard, result)
+            }
+            Outcome::Stopped {
+                reached,
+                why,
+                breach,
+            } => {
+                // fmi3Discard with lastSuccessfulTime where the step stopped; the FMU stays in
+                // Step Mode at that time.
                 self.clock.time = reached;
                 self.clock.last_successful_time = reached;
                 result.last_successful_time = reached;
-                let mut why = format!(
-                    "fmi3DoStep from t = {tc} by h = {h} stopped at t = {reached}: {stopped}"
-                );
-                let model = &self.core.block;
-                let hard = model.hard_breaches(&self.core.x);
-                if !hard.is_empty() {
-                    let rules = model.validity_rules();
-                    let each: Vec<String> = hard
-                        .iter()
-                        .map(|r| {
-                            format!(
-                                "{} ({})",
-                                rules[r].name,
-                                model.explain_breach(r, &self.core.x)
-                            )
-                        })
-                        .collect();
+                let mut why =
+                    format!("fmi3DoStep from t = {tc} by h = {h} stopped at t = {reached}: {why}");
+                if let Some(breach) = breach {
+                    why.push_str(&format!("; the state reached breaks {breach}"));
+                } else if let Some(names) = soft_names(self.core.block.as_ref(), self.breached) {
                     why.push_str(&format!(
-                        "; the state reached breaks the hard validity limit {}",
-                        each.join("; ")
+                        "; the state was in the soft validity breaches {names} since they were reported"
                     ));
                 }
                 self.log(Status::Discard, &why);

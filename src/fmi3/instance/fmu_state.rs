@@ -4,15 +4,17 @@
 //! `fmi_common::fmu_state`).
 
 use super::{Clock, Core, Instance, Status};
-use crate::block::Block;
+use crate::block::{Block, Breaches};
 use crate::byte_codec::ReadError;
 use crate::fmi3::state::{Func, State};
 use crate::fmi_common::fmu_state::{
-    check_consumed, check_layer_part, frame, read_clock, unframe, unknown_handle, write_clock,
+    check_breaches, check_consumed, check_layer_part, frame, read_clock, unframe, unknown_handle,
+    write_clock,
 };
 
 const STATE_MAGIC: &[u8; 4] = b"FX3S";
-const STATE_FORMAT: u32 = 1;
+/// 2: the layer's part carries the validity breaches the state is in.
+const STATE_FORMAT: u32 = 2;
 
 pub(super) struct Snapshot {
     n: usize,
@@ -22,6 +24,7 @@ pub(super) struct Snapshot {
     state: State,
     x: Vec<f64>,
     h_next: f64,
+    breached: Breaches,
 }
 
 impl Instance {
@@ -34,6 +37,7 @@ impl Instance {
             state: self.state,
             x: self.core.x.clone(),
             h_next: self.core.solver.h_next,
+            breached: self.breached,
         }
     }
 
@@ -72,7 +76,8 @@ impl Instance {
         self.n_pending = s.n_pending;
         self.clock = s.clock;
         self.state = s.state;
-        self.outside = false;
+        self.breached = s.breached;
+        self.discarded = Breaches::NONE;
         Status::Ok
     }
 
@@ -93,6 +98,7 @@ impl Instance {
             write_clock(w, &s.clock);
             w.f64s(&s.x);
             w.f64(s.h_next);
+            w.u32(s.breached.0);
             s.block.save(w);
         })
     }
@@ -131,6 +137,7 @@ impl Instance {
         let clock = read_clock(&mut r, core.variant.default_tolerance)?;
         let x = r.f64s_exact(core.x.len())?;
         let h_next = r.f64()?;
+        let breached = Breaches(r.u32()?);
         let mut model = (core.create)(core.variant);
         model.load(&mut r)?;
         check_consumed(&r)?;
@@ -152,6 +159,7 @@ impl Instance {
             )));
         }
         check_layer_part(&clock, &x, h_next)?;
+        check_breaches(model.as_ref(), breached)?;
         Ok(Snapshot {
             n,
             n_pending,
@@ -160,6 +168,7 @@ impl Instance {
             state,
             x,
             h_next,
+            breached,
         })
     }
 

@@ -5,6 +5,7 @@
 use super::{Instance, Status};
 use crate::fmi3::state::Func;
 use crate::fmi_common::cosim::TIME_MATCH_TOLERANCE;
+use crate::fmi_common::validity::{hard_breach_message, refuse_derivatives};
 
 /// fmi3UpdateDiscreteStates' results.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -43,14 +44,25 @@ impl Instance {
         Status::Ok
     }
 
-    /// (status, enterEventMode, terminateSimulation): never either.
+    /// (status, enterEventMode, terminateSimulation). Marks the time before which fmi3SetTime
+    /// may no longer go. A state past a hard validity limit asks the importer to stop
+    /// (terminateSimulation, 3.2.1), logged with status fmi3Discard naming the rule; the call is
+    /// fmi3OK, because fmi3Discard would mean the step was not accepted, and
+    /// fmi3GetContinuousStateDerivatives refuses such a state with fmi3Discard already. Soft
+    /// breaches are logged and the call is fmi3OK.
     pub fn completed_integrator_step(&mut self) -> (Status, bool, bool) {
+        let f = Func::CompletedIntegratorStep;
         self.clock.last_successful_time = self.clock.time;
-        (
-            self.check_validity(Func::CompletedIntegratorStep),
-            false,
-            false,
-        )
+        if let Some(breach) = hard_breach_message(self.core.block.as_ref(), &self.core.x) {
+            let t = self.clock.time;
+            self.log(
+                Status::Discard,
+                &format!("{}: at t = {t} the state breaks {breach}; terminateSimulation is set: the simulation cannot go on from this state", f.name()),
+            );
+            return (Status::Ok, false, true);
+        }
+        self.record_validity(f);
+        (Status::Ok, false, false)
     }
 
     pub fn set_time(&mut self, t: f64) -> Status {
@@ -125,6 +137,20 @@ impl Instance {
             return s;
         }
         out.copy_from_slice(&self.core.dx);
+        // 3.2.1: fmi3Discard when the derivatives cannot be computed; a solver retries with a
+        // smaller step, or stops.
+        let core = &self.core;
+        let refusal = refuse_derivatives(core.block.as_ref(), &core.x, &mut self.discarded);
+        if let Some(first) = refusal {
+            if let Some(breach) = first {
+                let t = self.clock.time;
+                self.log(
+                    Status::Discard,
+                    &format!("{}: at t = {t} the state breaks {breach}; the derivatives are not usable (a solver may retry with a smaller step)", f.name()),
+                );
+            }
+            return Status::Discard;
+        }
         if let Some(i) = out.iter().position(|v| !v.is_finite()) {
             let t = self.clock.time;
             self.log(Status::Discard, &format!("{}: the derivative of state {i} is {} at t = {t}: the state is outside the range the equations can be evaluated in", f.name(), out[i]));

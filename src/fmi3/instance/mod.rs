@@ -17,9 +17,9 @@ pub use me::DiscreteUpdate;
 
 use super::interface::{Fmi3Causality, Fmi3Interface, Fmi3Type, Fmi3Variable};
 use super::state::{Func, Kind, State, VType};
-use crate::block::{Block, Rejection};
+use crate::block::{Block, Breaches, Rejection};
 use crate::fmi_common::fmu_state::Handles;
-use crate::fmi_common::Clock;
+use crate::fmi_common::{validity, Clock};
 use crate::integrator::Dopri5;
 use crate::interface::{Initial, Interface, Variability};
 use std::collections::HashMap;
@@ -69,6 +69,8 @@ struct Core {
     pub seed_x: Vec<f64>,
     pub seed_u: Vec<f64>,
     pub d_der: Vec<f64>,
+    /// The state at the start of an fmi3DoStep, to go back to if the step is refused.
+    pub x_start: Vec<f64>,
 }
 
 impl Core {
@@ -151,6 +153,7 @@ impl Core {
             seed_x: vec![0.0; nx],
             seed_u: vec![0.0; variant.inputs.len()],
             d_der: vec![0.0; nx],
+            x_start: vec![0.0; nx],
         }
     }
 
@@ -175,8 +178,12 @@ pub struct Instance {
     /// n_modes as set in Configuration Mode, applied by fmi3ExitConfigurationMode.
     n_pending: usize,
     clock: Clock,
-    /// Whether the state was outside the model's validity at the last check (warned once).
-    outside: bool,
+    /// The validity rules the state broke at the last accepted point: a rule is reported when
+    /// it enters this set, and again only after it has left it.
+    breached: Breaches,
+    /// Model Exchange: the hard rules fmi3GetContinuousStateDerivatives last refused a state
+    /// for (reported once while they last, however often a solver retries).
+    discarded: Breaches,
     pub state: State,
     logger: Logger,
     categories: Vec<bool>,
@@ -216,7 +223,8 @@ impl Instance {
             event_mode,
             n_pending: core.n,
             clock: Clock::new(core.variant.default_tolerance),
-            outside: false,
+            breached: Breaches::NONE,
+            discarded: Breaches::NONE,
             state: State::Instantiated,
             logger,
             categories: vec![logging_on; categories.len()],
@@ -461,45 +469,32 @@ impl Instance {
         self.core = Core::new(self.iface, self.iface.n_modes_start);
         self.n_pending = self.core.n;
         self.clock = Clock::new(self.core.variant.default_tolerance);
-        self.outside = false;
+        self.breached = Breaches::NONE;
+        self.discarded = Breaches::NONE;
         self.state = State::Instantiated;
         Status::Ok
     }
 
-    /// After an accepted step: a state that has just left the model's validity is fmi3Warning
-    /// with the reason; not repeated until it comes back.
-    fn check_validity(&mut self, f: Func) -> Status {
-        let core = &mut self.core;
-        let now = core.block.breaches(self.clock.time, &core.x);
-        if now.is_empty() {
-            self.outside = false;
-            return Status::Ok;
+    /// At an accepted point (a communication point, a completed integrator step): each soft
+    /// rule the state has just entered is logged as a warning naming the rule (logStatusWarning)
+    /// and the call goes on with fmi3OK, as in the FMI 2.0 layer; a rule that has been left is
+    /// noted under logStatusWarning with status fmi3OK, and is reported again when it is entered
+    /// again. Unlike the FMI 2.0 layer, nothing is logged with logging off: FMI 3.0 forbids
+    /// logMessage then (2.3, fmi3Instantiate). The hard rules are the caller's.
+    fn record_validity(&mut self, f: Func) {
+        let (t, block) = (self.clock.time, self.core.block.as_mut());
+        let Some(change) = validity::change(block, t, &self.core.x, self.breached, f.name()) else {
+            return;
+        };
+        for message in &change.entered {
+            self.log(Status::Warning, message);
         }
-        if self.outside {
-            return Status::Ok;
+        if self.category_on("logStatusWarning") {
+            for message in &change.left {
+                (self.logger)(Status::Ok, "logStatusWarning", message);
+            }
         }
-        self.outside = true;
-        let rules = core.block.validity_rules();
-        let why: Vec<String> = now
-            .iter()
-            .map(|r| {
-                format!(
-                    "{} ({})",
-                    rules[r].name,
-                    core.block.explain_breach(r, &core.x)
-                )
-            })
-            .collect();
-        let t = self.clock.time;
-        self.log(
-            Status::Warning,
-            &format!(
-                "{}: at t = {t}, validity breach {}",
-                f.name(),
-                why.join("; ")
-            ),
-        );
-        Status::Warning
+        self.breached = change.now;
     }
 
     fn variable(&mut self, f: Func, vr: u32) -> Result<(usize, &'static Fmi3Variable), Status> {
