@@ -40,6 +40,14 @@ if [ -d "$engines/pyfmi" ]; then
   lib 'liblapack\.so\.3' liblapack3
   lib 'libopenblas\.so\.0' libopenblas0-pthread
 fi
+# The FMU checkers' fmusim (shared/checkers beside the repository's folder, as the tests look
+# for it) loads SUNDIALS' CVode, libxml2 and minizip.
+checkers="${FLEXARM_CHECKERS:-$root/../shared/checkers/bin}"
+if [ -x "$checkers/fmusim" ]; then
+  lib 'libsundials_cvode\.so\.6' libsundials-cvode6
+  lib 'libxml2\.so\.2' libxml2
+  lib 'libminizip\.so\.1' libminizip1
+fi
 if [ ${#missing[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq

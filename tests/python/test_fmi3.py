@@ -23,7 +23,7 @@ from flexarm import fmi3 as flexfmi3
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMI3 = ROOT / "fmus" / "fmi3"
-CHECKERS = ROOT.parent / "shared" / "checkers" / "bin"
+CHECKERS = pathlib.Path(os.environ.get("FLEXARM_CHECKERS") or ROOT.parent / "shared" / "checkers" / "bin")
 MODES = (1, 2, 5, 8)
 PROFILE = np.array([(0.0, 1.0), (0.5, 1.0), (0.5, -1.0), (1.0, -1.0), (1.0, 0.0), (2.0, 0.0)],
                    dtype=[("time", float), ("torque", float)])
