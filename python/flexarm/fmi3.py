@@ -23,7 +23,6 @@ import pathlib
 import shutil
 
 import fmpy
-import numpy as np
 from fmpy import fmi3 as _fmpy3
 
 from . import _fmi3 as _impl
@@ -36,11 +35,6 @@ def fmu_path(model):
     if not path.is_file():
         raise FileNotFoundError(f"{path} is missing: run scripts/build-fmus.sh in the repository")
     return str(path)
-
-
-def _range(path):
-    """n_modes' min and max, from the XML (fmpy 0.3 does not read them for UInt64)."""
-    return _impl.modes_range(path)[:2]
 
 
 def _paths(plant, controller):
@@ -75,16 +69,8 @@ def linearize(fmu=None, n_modes=2, **kwargs):
 
 def configured(path, n_modes, fmi_type="CoSimulation"):
     """(model description sized for n_modes, an fmpy instance with n_modes set, its unzip folder)."""
-    md = fmpy.read_model_description(path)
-    structural = next(v for v in md.modelVariables if v.name == "n_modes")
-    lo, hi = _range(path)
-    if not lo <= n_modes <= hi:
-        raise ValueError(f"n_modes = {n_modes} is outside {lo}..{hi}")
-    structural.start = str(n_modes)
-    for v in md.modelVariables:
-        if v.dimensions:
-            v.shape = (n_modes,)
-    md.numberOfContinuousStates = sum(int(np.prod(u.variable.shape or (1,))) for u in md.derivatives)
+    n_modes = _impl.resolve_modes(path, n_modes)
+    md = _impl.sized_description(path, n_modes)
     unzipdir = fmpy.extract(path)
     me = fmi_type == "ModelExchange"
     cls = _fmpy3.FMU3Model if me else _fmpy3.FMU3Slave
@@ -93,7 +79,7 @@ def configured(path, n_modes, fmi_type="CoSimulation"):
               instanceName=interface.modelIdentifier)
     fmu.instantiate()
     fmu.enterConfigurationMode()
-    fmu.setUInt64([structural.valueReference], [n_modes])
+    fmu.setUInt64([next(v for v in md.modelVariables if v.name == _impl.STRUCTURAL).valueReference], [n_modes])
     fmu.exitConfigurationMode()
     return md, fmu, unzipdir
 
