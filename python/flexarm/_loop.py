@@ -56,7 +56,8 @@ class _Failed(Exception):
 class SimulationError(RuntimeError):
     """An FMI call of the loop failed. `status` is the FMI status (2: fmi2Discard, the plant
     stopped because its state ran away or left the model's validity; 3: fmi2Error), `time` the
-    last communication point reached, `result` the samples up to it (a DataFrame), `call` the
+    last output sample reached (the failed step may lie later in the output interval after it:
+    the FMU's reason names the step), `result` the samples up to it (a DataFrame), `call` the
     call that failed, `messages` what the FMUs logged (dicts: time, status, category, message),
     `reason` the FMU's logged reason (its last message of status Warning or worse)."""
 
@@ -493,7 +494,7 @@ def raise_failure(failed, status, messages, names, times, interval, strict, stan
     frame = pd.DataFrame(failed.data[:failed.k + 1], columns=names)
     frame.insert(0, "time", times[:failed.k + 1])
     when = failed.k * interval
-    text = f"{failed.call} failed" + (f" at t = {when:g} s" if failed.call.startswith(f"{standard}DoStep") else "")
+    text = f"{failed.call} failed" + (f" after the sample at t = {when:g} s" if failed.call.startswith(f"{standard}DoStep") else "")
     text += f" ({f'{standard}Discard' if status == 2 else STATUS_NAMES[min(status, 5)]})"
     text += f": {reason}" if reason else ": the FMUs logged no reason"
     breaches = [m for m in messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]

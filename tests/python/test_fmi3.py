@@ -258,18 +258,24 @@ def test_the_fmi3_loop_refuses_what_it_cannot_take_and_says_why(variants, plant,
     assert list(flexarm.fmi3.closed_loop(n_modes=3, outputs=["delta[3]"], stop=0.01).columns) == ["time", "delta[3]"]
 
 
-def test_the_fmi3_loop_reports_the_fmus_reasons_as_the_fmi2_loop_does():
+def test_the_fmi3_loop_reports_the_fmus_reasons_as_the_fmi2_loop_does(plant, controller):
     import flexarm
     with pytest.raises(flexarm.SimulationError, match="fmi3SetFloat64: parameter L = -1 must be finite and > 0") as e:
         flexarm.fmi3.closed_loop(n_modes=3, parameters={"L": -1.0}, stop=0.1)
     assert e.value.status == 3
-    # The 50 ms composite loop without hub inertia runs away: the breach is logged at the time the
-    # FMU names, and the verdict says unstable (the sampled loop's spectral radius is far above 1).
-    run = flexarm.fmi3.closed_loop(n_modes=3, parameters={"law": "composite", "J_h": 0.0}, step=0.05, stop=2.0)
-    first = run.attrs["breaches"][0]
-    assert first["time"] == 0.05 and "small_deflection" in first["message"]
-    m = flexarm.metrics(run)
-    assert m["spectral_radius"] > 1 and not m["stable"] and "unstable" in flexarm.verdict(run, m)
+    # The 50 ms composite loop without hub inertia runs away: the soft breach is logged at 0.05 s
+    # and the plant refuses the next step at its hard deflection limit, in both standards alike.
+    given = dict(parameters={"law": "composite", "J_h": 0.0}, step=0.05, stop=2.0)
+    with pytest.raises(flexarm.SimulationError) as e3:
+        flexarm.fmi3.closed_loop(n_modes=2, **given)
+    with pytest.raises(flexarm.SimulationError) as e2:
+        flexarm.closed_loop(plant, controller, **given)
+    assert e3.value.status == e2.value.status == 2 and e3.value.time == e2.value.time == 0.05
+    assert "hard validity limit tip_deflection_limit" in e3.value.reason
+    assert e3.value.reason == e2.value.reason.replace("fmi2DoStep", "fmi3DoStep")
+    first = e3.value.messages[0]
+    assert first["time"] == 0.05 and "soft validity breach small_deflection" in first["message"]
+    np.testing.assert_array_equal(e3.value.result.to_numpy(), e2.value.result.to_numpy())
 
 
 # --- Calibration: the FMI 3.0 Reference FMUs through the same checkers and importers. A checker
@@ -471,20 +477,34 @@ def test_fmpys_container_cannot_set_n_modes_so_the_fmi3_loop_runs_in_python(tmp_
 
 @pytest.mark.parametrize("n", (1, 5))
 def test_the_native_fmi3_loop_makes_the_python_loops_calls(n):
-    """_loop3.c and the Python loop it stands in for give the same samples and messages."""
+    """_loop3.c and the Python loop it stands in for give the same samples, and the same failure
+    with the same partial run and messages when the plant refuses a step."""
+    import flexarm
     from flexarm import _fmi3
-    # The 10 ms composite loop without hub inertia runs away and logs breaches.
     lp = _fmi3.loop(fmi3_path("FlexibleArm"), fmi3_path("ArmController"), 1e-2, n)
     assert _fmi3._native_loop() is not None, "a C compiler is on PATH here, so the native loop must load"
-    given = {"law": "composite", "J_h": 0.0, "m_payload": 0.3}
-    runs = {}
+    runs, failures = {}, {}
     try:
         for way in ("native", "python"):
             lp.sampling = way
-            runs[way] = lp.run(given, stop=0.5, output_interval=2e-2, echo=False)
+            runs[way] = lp.run({"law": "computed_torque"}, stop=0.5, output_interval=2e-2, echo=False)
+            # Without hub inertia the 10 ms composite loop runs away until the plant refuses a step.
+            with pytest.raises(flexarm.SimulationError) as e:
+                lp.run({"law": "composite", "J_h": 0.0, "m_payload": 0.3}, stop=0.5, output_interval=2e-2, echo=False)
+            failures[way] = e.value
     finally:
         lp.sampling = "native"
     np.testing.assert_array_equal(runs["native"].to_numpy(), runs["python"].to_numpy())
     assert runs["native"].attrs["messages"] == runs["python"].attrs["messages"]
-    assert runs["native"].attrs["breaches"], "the runaway logged its breaches"
     assert runs["native"].shape == (26, len(lp.outputs) + 1)
+    native, python = failures["native"], failures["python"]
+    assert native.status == python.status == 2 and native.time == python.time
+    assert "hard validity limit" in native.reason and native.reason == python.reason
+    # The refused step lies inside the output interval after the last sample.
+    refused = float(native.reason.split("the step from t = ")[1].split()[0])
+    assert native.time <= refused < native.time + 2e-2
+    assert f"failed after the sample at t = {native.time:g} s" in str(native)
+    assert native.messages == python.messages
+    np.testing.assert_array_equal(native.result.to_numpy(), python.result.to_numpy())
+
+
