@@ -396,7 +396,7 @@ fn variable_table(d: &Description) -> String {
 }
 
 /// ModelStructure as value references: initial unknowns, states, derivatives, nominals, inputs,
-/// the dependencies of outputs and derivatives; the mode count and the log categories.
+/// the dependencies of outputs, derivatives and initial unknowns; the mode count and the log categories.
 fn structure_tables(d: &Description) -> String {
     let vr_of = |i: &usize| d.vars[i - 1].vr;
     let state_of = |i: &usize| &d.vars[d.vars[i - 1].derivative.unwrap() - 1];
@@ -427,6 +427,7 @@ fn structure_tables(d: &Description) -> String {
     for (name, unknowns) in [
         ("OUTPUT_DEPENDENCIES", &d.outputs),
         ("DERIVATIVE_DEPENDENCIES", &d.derivatives),
+        ("INITIAL_DEPENDENCIES", &d.initial_unknowns),
     ] {
         let rows: Vec<String> = unknowns
             .iter()
@@ -457,7 +458,7 @@ fn structure_tables(d: &Description) -> String {
 fn interface_static(model: &str, d: &Description, guid: &str) -> String {
     let tol = d.tolerance().unwrap_or("1e-6").parse::<f64>().unwrap();
     format!(
-        "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n        states: &STATES,\n        derivatives: &DERIVATIVES,\n        nominals: &NOMINALS,\n        inputs: &INPUTS,\n        output_dependencies: &OUTPUT_DEPENDENCIES,\n        derivative_dependencies: &DERIVATIVE_DEPENDENCIES,\n        modes: MODES,\n    }};\n"
+        "    pub static INTERFACE: Interface = Interface {{\n        model_identifier: {model:?},\n        guid: {guid:?},\n        model_description: include_str!(concat!(env!(\"OUT_DIR\"), \"/{model}.xml\")),\n        variables: &VARIABLES,\n        initial_unknowns: &INITIAL_UNKNOWNS,\n        log_categories: &LOG_CATEGORIES,\n        default_tolerance: {tol:?},\n        states: &STATES,\n        derivatives: &DERIVATIVES,\n        nominals: &NOMINALS,\n        inputs: &INPUTS,\n        output_dependencies: &OUTPUT_DEPENDENCIES,\n        derivative_dependencies: &DERIVATIVE_DEPENDENCIES,\n        initial_dependencies: &INITIAL_DEPENDENCIES,\n        modes: MODES,\n    }};\n"
     )
 }
 

@@ -253,12 +253,10 @@ pub fn emit(model: &str, d: &Description, rust_name: &str) -> (String, String, S
             })
             .collect()
     };
-    // FMI 3.0 reads an InitialUnknown without dependencies as depending on every known: kept so
-    // here, since the structural parameter n_modes is a known the FMI 2.0 lists do not name.
-    let initial: Unknowns = d.initial_unknowns.iter().map(|(i, _)| (*i, None)).collect();
     let outputs = rows(&d.outputs);
     let derivatives = rows(&d.derivatives);
-    let unknowns = rows(&initial);
+    let unknowns = rows(&d.initial_unknowns);
+    let on_n_modes = n_modes_dependents(model, t, &of_template);
     for (element, list) in [
         ("Output", &outputs),
         ("ContinuousStateDerivative", &derivatives),
@@ -266,8 +264,12 @@ pub fn emit(model: &str, d: &Description, rust_name: &str) -> (String, String, S
     ] {
         for (k, deps) in list {
             match deps {
-                Some(deps) if element != "InitialUnknown" => {
-                    let vrs: Vec<String> = deps.iter().map(|&i| vars[i].vr.to_string()).collect();
+                Some(deps) => {
+                    let mut vrs: Vec<String> =
+                        deps.iter().map(|&i| vars[i].vr.to_string()).collect();
+                    if element == "InitialUnknown" && on_n_modes.contains(k) {
+                        vrs.push(N_MODES_VR.to_string());
+                    }
                     writeln!(
                         x,
                         "    <{element} valueReference=\"{}\" dependencies=\"{}\"/>",
@@ -333,6 +335,50 @@ pub fn emit(model: &str, d: &Description, rust_name: &str) -> (String, String, S
     )
     .unwrap();
     writeln!(r, "    initial_unknowns: &[{}],", list(&unknowns)).unwrap();
+    let dependents: Vec<String> = on_n_modes.iter().map(|&k| vars[k].vr.to_string()).collect();
+    writeln!(r, "    n_modes_dependents: &[{}],", dependents.join(", ")).unwrap();
     r.push_str("};\n");
     (text, token, r)
+}
+
+/// The initial unknowns (FMI 3.0 variable indices) whose value depends on `n_modes`.
+///
+/// In Initialization Mode every variable with initial = "exact" is a known (FMI 3.0 2.4.8,
+/// ModelStructure), so the structural parameter is one, and all dependencies must be listed.
+/// A value depends on the number of modes where it couples modes: a scalar computed from the
+/// knowns of a mode beyond the first (the tip position sums over the modes), or an element of
+/// mode j that depends on a known of another mode (the coupled frequencies, the accelerations
+/// through the mass matrix). An element that depends on its own mode's knowns only (`delta`
+/// from `delta_start`, the j-th eigenvalue of the beam) is the same for every `n_modes` that has
+/// it. Decided on the two-mode template, where coupling shows; every member of a family must
+/// agree. `tests/fmi3_initial_unknowns.rs` checks the verdict against the values.
+fn n_modes_dependents(
+    model: &str,
+    t: &Description,
+    of_template: &[usize],
+) -> std::collections::BTreeSet<usize> {
+    let mode_of = |i: usize| family(t.vars[i - 1].get("name").unwrap()).map(|(_, j)| j);
+    let mut verdict: BTreeMap<usize, bool> = BTreeMap::new();
+    for (index, deps) in &t.initial_unknowns {
+        let own = mode_of(*index);
+        let deps = deps
+            .as_deref()
+            .unwrap_or_else(|| panic!("{model}.xml: initial unknown {index} without dependencies"));
+        let coupled = deps.split_whitespace().any(|k| {
+            let m = mode_of(k.parse().unwrap());
+            m.is_some() && m != Some(own.unwrap_or(1))
+        });
+        let k = of_template[index - 1];
+        if let Some(other) = verdict.insert(k, coupled) {
+            assert_eq!(
+                other, coupled,
+                "{model}.xml: initial unknown {index}: its family's members couple modes differently"
+            );
+        }
+    }
+    verdict
+        .into_iter()
+        .filter(|&(_, coupled)| coupled)
+        .map(|(k, _)| k)
+        .collect()
 }

@@ -108,6 +108,9 @@ pub struct Interface {
     /// ModelStructure's exact dependencies: (unknown, the inputs and states it depends on).
     pub output_dependencies: &'static [(u32, &'static [u32])],
     pub derivative_dependencies: &'static [(u32, &'static [u32])],
+    /// InitialUnknowns' exact dependencies: (unknown, the knowns of Initialization Mode it
+    /// depends on: inputs, exact variables, time).
+    pub initial_dependencies: &'static [(u32, &'static [u32])],
     /// Number of assumed modes of the arm this interface carries.
     pub modes: usize,
 }

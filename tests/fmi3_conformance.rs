@@ -115,6 +115,8 @@ struct Setup {
     fmu: Fmu3,
     handle: *mut c_void,
     bytes: Vec<u8>,
+    /// Before fmi3ExitInitializationMode: the dependencies given are the initial ones.
+    initial: bool,
 }
 
 fn in_state(iface: &'static Fmi3Interface, k: Iface, s: S) -> Setup {
@@ -156,7 +158,13 @@ fn in_state(iface: &'static Fmi3Interface, k: Iface, s: S) -> Setup {
             }
         }
     }
-    Setup { fmu, handle, bytes }
+    let initial = matches!(s, S::Instantiated | S::Configuration | S::Initialization);
+    Setup {
+        fmu,
+        handle,
+        bytes,
+        initial,
+    }
 }
 
 type Call = fn(&Setup) -> c_int;
@@ -275,11 +283,13 @@ fn calls() -> Vec<(&'static str, Call)> {
             unsafe { x::fmi3GetNumberOfVariableDependencies(s.fmu.c, dependent, &mut n) }
         }),
         ("fmi3GetVariableDependencies", |s| {
-            // theta depends on itself; the controller's torque on every input element (5 + 2 N).
-            let (dependent, n) = if plant(s) {
-                (s.fmu.vr("theta"), 1)
-            } else {
-                (s.fmu.vr("torque"), 9)
+            // theta depends on itself after initialization and on theta_start before; the
+            // controller's torque on every input element (5 + 2 N) after, and on 29 knowns
+            // before (tests/fmi3_initial_unknowns.rs checks the rows).
+            let (dependent, n) = match (plant(s), s.initial) {
+                (true, _) => (s.fmu.vr("theta"), 1),
+                (false, false) => (s.fmu.vr("torque"), 9),
+                (false, true) => (s.fmu.vr("torque"), 29),
             };
             let (mut a, mut b, mut c, mut d) = (vec![0; n], vec![0; n], vec![0; n], vec![0; n]);
             unsafe {

@@ -66,6 +66,9 @@ pub struct Fmi3Interface {
     pub outputs: &'static [u32],
     pub continuous_state_derivatives: &'static [u32],
     pub initial_unknowns: &'static [u32],
+    /// The InitialUnknowns whose value depends on the structural parameter `n_modes` (a known
+    /// of Initialization Mode): it is among their dependencies.
+    pub n_modes_dependents: &'static [u32],
 }
 
 impl Fmi3Interface {

@@ -189,36 +189,54 @@ impl Instance {
         }
     }
 
-    /// The element-wise dependencies of an output or a state derivative, from the N-mode
-    /// variant's ModelStructure (the same sparsity the FMI 3.0 XML states per array).
+    /// The element-wise dependencies of a variable, from the N-mode variant's ModelStructure
+    /// (the same sparsity the FMI 3.0 XML states per array). Before fmi3ExitInitializationMode
+    /// they are the initial dependencies of an InitialUnknown on the knowns of Initialization
+    /// Mode, `n_modes` among them; after it, those of an Output or a ContinuousStateDerivative
+    /// (FMI 3.0 2.2.10).
     pub fn dependencies(&mut self, f: Func, dependent: u32) -> Result<Vec<Dependency>, Status> {
         let (k, v) = self.variable(f, dependent)?;
         let iface = self.iface;
+        let initial = matches!(self.state, State::Instantiated | State::InitializationMode);
+        if initial && !iface.initial_unknowns.contains(&dependent) {
+            return Err(self.fail(f, &format!("{} is not an InitialUnknown of ModelStructure: before fmi3ExitInitializationMode the dependencies given are the initial ones (2.2.10)", v.name)));
+        }
         let listed = iface.outputs.contains(&dependent)
             || iface.continuous_state_derivatives.contains(&dependent);
-        if !listed {
+        if !initial && !listed {
             return Err(self.fail(f, &format!("{} is neither an Output nor a ContinuousStateDerivative of ModelStructure: it has no dependencies on knowns to give", v.name)));
         }
         let core = &self.core;
         let array = |k: usize| iface.variables[k].pattern.is_some();
+        let on_n_modes = initial && iface.n_modes_dependents.contains(&dependent);
         let mut rows = Vec::new();
         for (e, &evr) in core.elements[k].iter().enumerate() {
-            let deps = core
-                .variant
-                .output_dependencies
+            let element = if array(k) { e + 1 } else { 0 };
+            let table = match initial {
+                true => core.variant.initial_dependencies,
+                false => core.variant.output_dependencies,
+            };
+            let deps = table
                 .iter()
-                .chain(core.variant.derivative_dependencies)
+                .chain(if initial {
+                    &[][..]
+                } else {
+                    core.variant.derivative_dependencies
+                })
                 .find(|(u, _)| *u == evr)
                 .map(|(_, d)| *d)
                 .unwrap_or(&[]);
             for dvr in deps {
                 let (k2, e2) = core.owner[dvr];
                 rows.push((
-                    if array(k) { e + 1 } else { 0 },
+                    element,
                     iface.variables[k2].vr,
                     if array(k2) { e2 + 1 } else { 0 },
                     DEPENDENT,
                 ));
+            }
+            if on_n_modes {
+                rows.push((element, iface.n_modes_vr, 0, DEPENDENT));
             }
         }
         Ok(rows)
