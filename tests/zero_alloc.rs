@@ -1,8 +1,9 @@
 //! No heap allocation inside fmi2DoStep, fmi2SetReal and fmi2GetReal after initialization (and
-//! fmi3DoStep, fmi3SetFloat64, fmi3GetFloat64 and the FMI 3.0 Model Exchange calls): a
-//! counting global allocator (this test binary's own) counts what the calling thread allocates
-//! while a closed loop of both FMUs runs through the exported functions, and while the safe
-//! controller core evaluates its laws and gradient with every plant option, for up to 8 modes.
+//! fmi3DoStep, fmi3SetFloat64, fmi3GetFloat64, the FMI 3.0 Model Exchange calls and the forward
+//! and adjoint derivatives): a counting global allocator (this test binary's own) counts what
+//! the calling thread allocates while a closed loop of both FMUs runs through the exported
+//! functions, and while the safe controller core evaluates its laws and gradient with every
+//! plant option, for up to 8 modes.
 
 mod common;
 #[path = "common/fmi3.rs"]
@@ -309,8 +310,10 @@ fn laws_and_gradients_with_all_options_do_not_allocate() {
     }
 }
 
-/// The FMI 3.0 closed loop of both FMUs with `n` modes (arrays read and written whole), and the
-/// plant's Model Exchange calls: allocations after the first steps.
+/// The FMI 3.0 closed loop of both FMUs with `n` modes (arrays read and written whole:
+/// fmi3GetFloat64, fmi3SetFloat64, fmi3DoStep), and the plant's Model Exchange calls (time,
+/// states, the input, derivatives, the forward and adjoint Jacobian, the completed step):
+/// allocations after the first steps.
 fn fmi3_allocations(n: u64) -> (u64, u64) {
     use flexarm_fmu::fmi3::interface::{ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3};
     use fmi3h::{x, Fmu3, Iface};
@@ -361,14 +364,69 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
     let mut xs = vec![0.0; nv];
     let mut dx = vec![0.0; nv];
     let (mut enter, mut terminate) = (0u8, 0u8);
+    // A solver's Jacobian: the state derivatives against the states and the torque, one column
+    // per known element (forward) and one row per unknown element (adjoint).
+    let unknowns: Vec<u32> = [
+        "der(theta)",
+        "der(delta)",
+        "der(theta_dot)",
+        "der(delta_dot)",
+    ]
+    .iter()
+    .map(|m| me.vr(m))
+    .collect();
+    let knowns: Vec<u32> = names.iter().map(|m| me.vr(m)).chain([tp]).collect();
+    let mut seed = vec![0.0; nv + 1];
+    let mut column = vec![0.0; nv];
+    let mut row = vec![0.0; nv + 1];
     let mut evaluate = |i: usize| unsafe {
         xs[0] = 1e-3 * i as f64;
         assert_eq!(x::fmi3SetTime(me.c, 1e-3 * i as f64), OK);
         assert_eq!(x::fmi3SetContinuousStates(me.c, xs.as_ptr(), nv), OK);
+        let torque = (7e-3 * i as f64).sin();
+        assert_eq!(x::fmi3SetFloat64(me.c, &tp, 1, &torque, 1), OK);
         assert_eq!(
             x::fmi3GetContinuousStateDerivatives(me.c, dx.as_mut_ptr(), nv),
             OK
         );
+        assert_eq!(x::fmi3GetContinuousStates(me.c, xs.as_mut_ptr(), nv), OK);
+        for k in 0..nv + 1 {
+            seed.iter_mut().for_each(|v| *v = 0.0);
+            seed[k] = 1.0;
+            let (u, kn) = (&unknowns, &knowns);
+            assert_eq!(
+                x::fmi3GetDirectionalDerivative(
+                    me.c,
+                    u.as_ptr(),
+                    4,
+                    kn.as_ptr(),
+                    5,
+                    seed.as_ptr(),
+                    nv + 1,
+                    column.as_mut_ptr(),
+                    nv
+                ),
+                OK
+            );
+        }
+        for k in 0..nv {
+            column.iter_mut().for_each(|v| *v = 0.0);
+            column[k] = 1.0;
+            assert_eq!(
+                x::fmi3GetAdjointDerivative(
+                    me.c,
+                    unknowns.as_ptr(),
+                    4,
+                    knowns.as_ptr(),
+                    5,
+                    column.as_ptr(),
+                    nv,
+                    row.as_mut_ptr(),
+                    nv + 1
+                ),
+                OK
+            );
+        }
         assert_eq!(
             x::fmi3GetFloat64(me.c, out.as_ptr(), 4, y.as_mut_ptr(), nv),
             OK

@@ -162,15 +162,25 @@ impl Instance {
         let run = |s: &mut Self, sensitivity: &mut [f64]| -> Result<(), Status> {
             s.check_lengths(f, unknowns, knowns, seed.len(), sensitivity.len())?;
             s.prepared(f)?;
-            let mut unit = vec![0.0; sensitivity.len()];
-            let mut column = vec![0.0; seed.len()];
+            let mut unit = std::mem::take(&mut s.core.adjoint_unit);
+            let mut column = std::mem::take(&mut s.core.adjoint_column);
+            unit.clear();
+            unit.resize(sensitivity.len(), 0.0);
+            column.clear();
+            column.resize(seed.len(), 0.0);
+            let mut result = Ok(());
             for k in 0..sensitivity.len() {
                 unit[k] = 1.0;
-                s.jacobian_product(f, unknowns, knowns, &unit, &mut column)?;
+                result = s.jacobian_product(f, unknowns, knowns, &unit, &mut column);
+                if result.is_err() {
+                    break;
+                }
                 unit[k] = 0.0;
                 sensitivity[k] = seed.iter().zip(&column).map(|(a, b)| a * b).sum();
             }
-            Ok(())
+            s.core.adjoint_unit = unit;
+            s.core.adjoint_column = column;
+            result
         };
         match run(self, sensitivity) {
             Ok(()) => self.finite(f, sensitivity),

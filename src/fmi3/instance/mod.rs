@@ -69,6 +69,10 @@ struct Core {
     pub seed_x: Vec<f64>,
     pub seed_u: Vec<f64>,
     pub d_der: Vec<f64>,
+    /// fmi3GetAdjointDerivative's unit seed and Jacobian column, kept so that the call does not
+    /// allocate once they have grown to the largest request.
+    pub adjoint_unit: Vec<f64>,
+    pub adjoint_column: Vec<f64>,
     /// The state at the start of an fmi3DoStep, to go back to if the step is refused.
     pub x_start: Vec<f64>,
 }
@@ -153,6 +157,8 @@ impl Core {
             seed_x: vec![0.0; nx],
             seed_u: vec![0.0; variant.inputs.len()],
             d_der: vec![0.0; nx],
+            adjoint_unit: Vec::new(),
+            adjoint_column: Vec::new(),
             x_start: vec![0.0; nx],
         }
     }
