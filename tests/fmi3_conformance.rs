@@ -502,15 +502,39 @@ fn every_function_in_every_state_of_both_interfaces_has_the_standards_status() {
 
 #[test]
 fn the_refusals_name_the_rule() {
-    let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
-    fmu.initialize();
-    assert_eq!(unsafe { x::fmi3EnterConfigurationMode(fmu.c) }, ERROR);
-    assert!(
-        fmu.last()
-            .contains("Reconfiguration Mode must not be entered"),
-        "{}",
-        fmu.last()
-    );
+    // Reconfiguration Mode (2.3): fmi3EnterConfigurationMode from Step Mode, Event Mode (Model
+    // Exchange and Co-Simulation) and Continuous-Time Mode, where it is not allowed in any
+    // case; the FMUs have no tunable structural parameter. The instance stays usable for what
+    // Terminated allows, and fmi3Reset brings it back.
+    for iface in ALL {
+        for (k, to) in [
+            (Iface::CS, S::Step),
+            (Iface::ME, S::Event),
+            (Iface::CSEvent, S::Event),
+            (Iface::ME, S::ContinuousTime),
+        ] {
+            let setup = in_state(iface, k, to);
+            let fmu = &setup.fmu;
+            assert_eq!(unsafe { x::fmi3EnterConfigurationMode(fmu.c) }, ERROR);
+            let m = fmu.last();
+            assert!(
+                m.contains("Reconfiguration Mode must not be entered")
+                    && m.contains("no tunable structural parameter (2.3)"),
+                "{k:?} {to:?}: {m}"
+            );
+            if to == S::ContinuousTime {
+                assert!(m.contains("entered from Event Mode only"), "{m}");
+            }
+            let mut n = 0u64;
+            assert_eq!(
+                unsafe { x::fmi3GetUInt64(fmu.c, &iface.n_modes_vr, 1, &mut n, 1) },
+                OK
+            );
+            assert_eq!(n, 2);
+            assert_eq!(unsafe { x::fmi3Reset(fmu.c) }, OK);
+            assert_eq!(fmu.set_n_modes(5), OK, "{:?}", fmu.messages());
+        }
+    }
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     fmu.initialize();
     assert_eq!(unsafe { x::fmi3EnterEventMode(fmu.c) }, ERROR);

@@ -327,6 +327,8 @@ impl Instance {
             && matches!(self.state, State::EventMode | State::StepMode)
         {
             "illegal call sequence: Reconfiguration Mode must not be entered, the FMU has no tunable structural parameter (2.3); n_modes is fixed: set it in Configuration Mode, from Instantiated".into()
+        } else if f == Func::EnterConfigurationMode && self.state == State::ContinuousTimeMode {
+            "illegal call sequence: not allowed in Continuous-Time Mode (3.2.1, 2.3: in Model Exchange, Reconfiguration Mode is entered from Event Mode only), and Reconfiguration Mode must not be entered at all, the FMU has no tunable structural parameter (2.3); n_modes is fixed: set it in Configuration Mode, from Instantiated".into()
         } else if f == Func::EnterEventMode && self.kind == Kind::CoSimulation && !self.event_mode {
             "illegal call sequence: Event Mode of Co-Simulation needs eventModeUsed = true at fmi3InstantiateCoSimulation".into()
         } else {
