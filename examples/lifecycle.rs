@@ -316,6 +316,7 @@ fn main() {
     let started = Instant::now();
     let recorder = Recorder::default();
     let mut messages = 0;
+    let mut fmi3_time = std::time::Duration::ZERO;
     for k in 0..cycles {
         for interface in [&flexible_arm::INTERFACE, &arm_controller::INTERFACE] {
             cycle(interface, k, &recorder);
@@ -324,14 +325,17 @@ fn main() {
         }
         if k % 5 == 0 {
             let n = if k == 0 { 8 } else { [1, 2, 3][(k / 5) % 3] };
+            let began = Instant::now();
             for iface in flexarm_fmu::fmi3::interface::ALL {
                 cycle3(iface, k / 5, n);
             }
+            fmi3_time += began.elapsed();
         }
     }
     println!(
-        "lifecycle: {cycles} cycles x 2 FMI 2.0 FMUs, {} x 2 FMI 3.0 FMUs, in {:.2?} ({messages} FMI 2.0 log messages)",
+        "lifecycle: {cycles} cycles x 2 FMI 2.0 FMUs, {} x 2 FMI 3.0 FMUs, in {:.2?}, the FMI 3.0 ones {:.2?} of it ({messages} FMI 2.0 log messages)",
         cycles.div_ceil(5),
-        started.elapsed()
+        started.elapsed(),
+        fmi3_time
     );
 }
