@@ -144,7 +144,7 @@ pub fn emit(model: &str, d: &Description, rust_name: &str) -> (String, String, S
     x.push_str("  variableNamingConvention=\"structured\">\n\n");
     let common = "needsExecutionTool=\"false\"\n    canBeInstantiatedOnlyOncePerProcess=\"false\"\n    canGetAndSetFMUState=\"true\"\n    canSerializeFMUState=\"true\"\n    providesDirectionalDerivatives=\"true\"\n    providesAdjointDerivatives=\"true\"\n    providesPerElementDependencies=\"true\"";
     writeln!(x, "  <ModelExchange\n    modelIdentifier=\"{model}\"\n    {common}\n    needsCompletedIntegratorStep=\"true\"/>\n").unwrap();
-    writeln!(x, "  <CoSimulation\n    modelIdentifier=\"{model}\"\n    {common}\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"false\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"true\"/>\n").unwrap();
+    writeln!(x, "  <CoSimulation\n    modelIdentifier=\"{model}\"\n    {common}\n    canHandleVariableCommunicationStepSize=\"true\"\n    maxOutputDerivativeOrder=\"0\"\n    providesIntermediateUpdate=\"true\"\n    canReturnEarlyAfterIntermediateUpdate=\"false\"\n    hasEventMode=\"true\"/>\n").unwrap();
     if !t.units.is_empty() {
         writeln!(x, "  {}\n", t.units).unwrap();
     }

@@ -179,16 +179,32 @@ impl Dopri5 {
         t1: f64,
         tol: Tolerance,
     ) -> Result<(), StepFailure> {
+        self.advance_observed(sys, y, t0, t1, tol, &mut |_| {})
+    }
+
+    /// `advance`, calling `accepted(t)` after each accepted internal step, with `y` then the
+    /// state at its end t (t1 exactly for the last). It only observes: the same operations in
+    /// the same order as `advance`, so the same bits.
+    pub fn advance_observed<S: OdeSystem + ?Sized, A: FnMut(f64)>(
+        &mut self,
+        sys: &S,
+        y: &mut [f64],
+        t0: f64,
+        t1: f64,
+        tol: Tolerance,
+        accepted: &mut A,
+    ) -> Result<(), StepFailure> {
         // The two-mode arm's six states get a copy with the length known at compile time: the
         // same operations in the same order (so the same bits), unrolled.
         match y.len() {
-            6 => self.advance_n(6, sys, y, t0, t1, tol),
-            n => self.advance_n(n, sys, y, t0, t1, tol),
+            6 => self.advance_n(6, sys, y, t0, t1, tol, accepted),
+            n => self.advance_n(n, sys, y, t0, t1, tol, accepted),
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn advance_n<S: OdeSystem + ?Sized>(
+    fn advance_n<S: OdeSystem + ?Sized, A: FnMut(f64)>(
         &mut self,
         n: usize,
         sys: &S,
@@ -196,6 +212,7 @@ impl Dopri5 {
         t0: f64,
         t1: f64,
         tol: Tolerance,
+        accepted: &mut A,
     ) -> Result<(), StepFailure> {
         let y = &mut y[..n];
         let span = t1 - t0;
@@ -225,6 +242,7 @@ impl Dopri5 {
                     (0.9 / err.cbrt()).clamp(0.2, 5.0)
                 };
                 self.h_next = span * grow;
+                accepted(t1);
                 return Ok(());
             }
             self.cheap_rejected += 1;
@@ -260,9 +278,11 @@ impl Dopri5 {
                     if tried_cheap {
                         self.h_next = self.h_next.min(CHEAP_HOLD_SPANS * span);
                     }
+                    accepted(t1);
                     return Ok(());
                 }
                 t += h;
+                accepted(t);
                 h = proposal;
             } else {
                 self.rejected += 1;

@@ -80,13 +80,27 @@ pub fn step(
     solver: &mut Dopri5,
     x: &mut [f64],
     x_start: &mut [f64],
+    span: (f64, f64),
+    rtol: f64,
+) -> Outcome {
+    step_observed(block, solver, x, x_start, span, rtol, &mut |_| {})
+}
+
+/// `step`, with `accepted(t)` called at the end t of each accepted internal step of the
+/// integrator (`Dopri5::advance_observed`): the same bits.
+pub fn step_observed<A: FnMut(f64)>(
+    block: &dyn Block,
+    solver: &mut Dopri5,
+    x: &mut [f64],
+    x_start: &mut [f64],
     (tc, end): (f64, f64),
     rtol: f64,
+    accepted: &mut A,
 ) -> Outcome {
     let tolerance = Tolerance::from_rtol(rtol);
     x_start.copy_from_slice(x);
     let h_start = solver.h_next;
-    match solver.advance(&Equations(block), x, tc, end, tolerance) {
+    match solver.advance_observed(&Equations(block), x, tc, end, tolerance, accepted) {
         Ok(()) => match hard_breach_message(block, x) {
             Some(breach) => {
                 x.copy_from_slice(x_start);

@@ -11,7 +11,7 @@
 #![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
 
 // The pointer checks of the FMI 2.0 boundary (a C string, an array of n elements).
-use super::instance::{Instance, Status};
+use super::instance::{Instance, IntermediateUpdate, Status};
 use super::interface::ALL;
 use super::state::{Func, Kind, State, VType};
 use crate::fmi_common::exports::{panic_text, slice, slice_mut, text};
@@ -30,7 +30,8 @@ pub type Fmi3FMUState = *mut c_void;
 
 /// fmi3LogMessageCallback.
 pub type LogMessageFn = unsafe extern "C" fn(*mut c_void, Fmi3Status, Fmi3String, Fmi3String);
-/// fmi3IntermediateUpdateCallback (never called: providesIntermediateUpdate is false).
+/// fmi3IntermediateUpdateCallback: called by fmi3DoStep at the end of each accepted internal
+/// step (4.2.2).
 pub type IntermediateUpdateFn = unsafe extern "C" fn(
     *mut c_void,
     f64,
@@ -51,6 +52,100 @@ struct CLogger {
 
 // SAFETY: the callback is a plain C function the importer lets any thread call for this instance.
 unsafe impl Send for CLogger {}
+
+/// The importer's intermediate update callback and environment, valid while the instance lives.
+struct CIntermediateUpdate {
+    update: IntermediateUpdateFn,
+    environment: *mut c_void,
+}
+
+// SAFETY: as for CLogger.
+unsafe impl Send for CIntermediateUpdate {}
+
+impl CIntermediateUpdate {
+    /// Intermediate Update Mode at `t`: an accepted internal step (intermediateStepFinished),
+    /// nothing to set (intermediateVariableSetRequested) or get (intermediateVariableGetAllowed:
+    /// no variable has intermediateUpdate = true), and no early return (canReturnEarly, as
+    /// canReturnEarlyAfterIntermediateUpdate is false), so earlyReturnRequested is not read.
+    fn call(&self, t: f64) {
+        let (mut early_return_requested, mut early_return_time) = (0, 0.0);
+        // SAFETY: the importer's function and environment; both out-pointers are locals.
+        unsafe {
+            (self.update)(
+                self.environment,
+                t,
+                0,
+                0,
+                1,
+                0,
+                &mut early_return_requested,
+                &mut early_return_time,
+            )
+        }
+    }
+}
+
+/// The instances whose call is running on this thread, innermost last. A call of one of them
+/// from inside its own callbacks (the logger, the intermediate update) would alias the instance
+/// the running call holds; it is refused at the boundary without touching the instance, and the
+/// running call fails once the callback has returned. A fixed stack: no allocation per call.
+struct Running {
+    stack: [Fmi3Instance; 8],
+    depth: usize,
+    /// The first call refused on a running instance: (the instance, the function).
+    reentered: Option<(Fmi3Instance, &'static str)>,
+}
+
+thread_local! {
+    static RUNNING: std::cell::RefCell<Running> = const {
+        std::cell::RefCell::new(Running {
+            stack: [std::ptr::null_mut(); 8],
+            depth: 0,
+            reentered: None,
+        })
+    };
+}
+
+/// Some(()) and `c` pushed if no call of `c` is running on this thread (and the stack has
+/// room); None, with the refused call noted, otherwise.
+fn enter_running(c: Fmi3Instance, f: &'static str) -> Option<()> {
+    RUNNING.with(|r| {
+        let mut r = r.borrow_mut();
+        let depth = r.depth;
+        if r.stack[..depth].contains(&c) || depth == r.stack.len() {
+            if r.reentered.is_none() {
+                r.reentered = Some((c, f));
+            }
+            return None;
+        }
+        r.stack[depth] = c;
+        r.depth += 1;
+        Some(())
+    })
+}
+
+/// Pops `c`, the innermost running call.
+fn leave_running(c: Fmi3Instance) {
+    RUNNING.with(|r| {
+        let mut r = r.borrow_mut();
+        r.depth -= 1;
+        debug_assert_eq!(r.stack[r.depth], c);
+    })
+}
+
+/// The function refused on `c` while its call ran, if any (taken: noted once).
+fn take_reentered(c: Fmi3Instance) -> Option<&'static str> {
+    RUNNING.with(|r| {
+        let mut r = r.borrow_mut();
+        match r.reentered {
+            Some((i, f)) if i == c => {
+                r.reentered = None;
+                Some(f)
+            }
+            _ => None,
+        }
+    })
+}
 
 impl CLogger {
     fn call(&self, status: Status, category: &str, message: &str) {
@@ -82,8 +177,12 @@ unsafe fn instance<'a>(c: Fmi3Instance) -> Option<&'a mut Instance> {
 /// # Safety
 /// `c` is NULL or a live instance of this library.
 unsafe fn call(c: Fmi3Instance, f: Func, body: impl FnOnce(&mut Instance) -> Status) -> Fmi3Status {
-    // SAFETY: the caller's promise.
+    if c.is_null() || enter_running(c, f.name()).is_none() {
+        return Status::Error as Fmi3Status;
+    }
+    // SAFETY: the caller's promise; no other call of this instance is running on this thread.
     let Some(inst) = (unsafe { instance(c) }) else {
+        leave_running(c);
         return Status::Error as Fmi3Status;
     };
     let result = catch_unwind(AssertUnwindSafe(|| {
@@ -94,10 +193,16 @@ unsafe fn call(c: Fmi3Instance, f: Func, body: impl FnOnce(&mut Instance) -> Sta
         if std::mem::take(&mut inst.panic_on_next_call) {
             panic!("test hook: a panic forced inside {}", f.name());
         }
-        let status = body(inst);
+        let mut status = body(inst);
+        if let Some(inner) = take_reentered(c) {
+            status = inst.fail(f, &format!("{inner} was called on this instance from inside a callback of {} (logMessage or intermediateUpdate) and was refused: in Intermediate Update Mode only variables with intermediateUpdate = true may be got or set (4.2.2), and this FMU has none; no other function may be called from a callback", f.name()));
+        }
         inst.trace(f, status);
         status
     }));
+    // A note left by a call that panicked is dropped with it.
+    let _ = take_reentered(c);
+    leave_running(c);
     match result {
         Ok(s) => s as Fmi3Status,
         Err(panic) => {
@@ -148,6 +253,7 @@ unsafe fn instantiate(
     n_intermediate: size_t,
     environment: *mut c_void,
     log: Option<LogMessageFn>,
+    intermediate_update: Option<IntermediateUpdateFn>,
 ) -> Fmi3Instance {
     let made = catch_unwind(AssertUnwindSafe(|| {
         let log = CLogger { log, environment };
@@ -175,8 +281,15 @@ unsafe fn instantiate(
             ));
         };
         if n_intermediate > 0 {
-            return refuse("requiredIntermediateVariables must be empty: no variable has intermediateUpdate = true (providesIntermediateUpdate is false)");
+            return refuse("requiredIntermediateVariables must be empty: no variable has intermediateUpdate = true (the intermediate update gives the time of each accepted internal step; no variable may be got or set in it)");
         }
+        let update = intermediate_update.map(|update| {
+            let update = CIntermediateUpdate {
+                update,
+                environment,
+            };
+            Box::new(move |t: f64| update.call(t)) as IntermediateUpdate
+        });
         let instance = Instance::new(
             name,
             kind,
@@ -184,6 +297,7 @@ unsafe fn instantiate(
             event_mode,
             Box::new(move |status, category, message| log.call(status, category, message)),
             logging_on != 0,
+            update,
         );
         Some(Box::new(instance))
     }));
@@ -216,6 +330,7 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
             0,
             instance_environment,
             log_message,
+            None,
         )
     }
 }
@@ -234,7 +349,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     n_required_intermediate_variables: size_t,
     instance_environment: *mut c_void,
     log_message: Option<LogMessageFn>,
-    _intermediate_update: Option<IntermediateUpdateFn>,
+    intermediate_update: Option<IntermediateUpdateFn>,
 ) -> Fmi3Instance {
     // SAFETY: forwarded; the importer's promises.
     unsafe {
@@ -248,6 +363,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             n_required_intermediate_variables,
             instance_environment,
             log_message,
+            intermediate_update,
         )
     }
 }
@@ -278,9 +394,11 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeInstance(c: Fmi3Instance) {
-    if c.is_null() {
+    // Not from inside a callback of a call still running on it (see `Running`).
+    if c.is_null() || enter_running(c, "fmi3FreeInstance").is_none() {
         return;
     }
+    leave_running(c);
     let _ = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: c came from Box::into_raw in instantiate and is freed only here, once.
         drop(unsafe { Box::from_raw(c as *mut Instance) });

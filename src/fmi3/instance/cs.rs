@@ -2,11 +2,13 @@
 //! communication point tc to tc + h with the inputs held, by the stepper the FMI 2.0 layer uses
 //! (`fmi_common::cosim`: Dormand-Prince 5(4) with error control, landing on tc + h exactly).
 //! No events, no early return: eventHandlingNeeded and earlyReturn are always false;
-//! terminateSimulation is true only for a step refused at a hard validity limit.
+//! terminateSimulation is true only for a step refused at a hard validity limit. With an
+//! intermediate update callback, the importer hears the end time of each accepted internal step
+//! (Intermediate Update Mode, 4.2.2), and may neither get nor set a variable in it.
 
 use super::{Instance, Status};
 use crate::fmi3::state::Func;
-use crate::fmi_common::cosim::{step, step_end, Outcome};
+use crate::fmi_common::cosim::{step_end, step_observed, Outcome};
 use crate::fmi_common::validity::soft_names;
 
 /// fmi3DoStep's results besides the status.
@@ -37,13 +39,26 @@ impl Instance {
             return (Status::Ok, result);
         }
         let core = &mut self.core;
-        let outcome = step(
+        let update = self.intermediate_update.as_deref();
+        let finished_until = &mut self.finished_until;
+        // 4.2.2: the callback at each accepted internal step, never at a time before one
+        // already given (a refused step taken again repeats times).
+        let mut accepted = |t: f64| {
+            if let Some(update) = update {
+                if t > *finished_until {
+                    *finished_until = t;
+                    update(t);
+                }
+            }
+        };
+        let outcome = step_observed(
             core.block.as_ref(),
             &mut core.solver,
             &mut core.x,
             &mut core.x_start,
             (tc, end),
             self.clock.tolerance,
+            &mut accepted,
         );
         match outcome {
             Outcome::Accepted => {

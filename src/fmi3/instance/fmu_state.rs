@@ -78,6 +78,8 @@ impl Instance {
         self.state = s.state;
         self.breached = s.breached;
         self.discarded = Breaches::NONE;
+        // The importer has set the time back: intermediate updates start again from it.
+        self.finished_until = f64::NEG_INFINITY;
         Status::Ok
     }
 

@@ -37,6 +37,10 @@ pub enum Status {
 /// The importer's logger, wrapped by the boundary: (status, category, message).
 pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
 
+/// The importer's fmi3IntermediateUpdateCallback, called with intermediateUpdateTime (the C
+/// boundary fills in the flags).
+pub type IntermediateUpdate = Box<dyn Fn(f64) + Send>;
+
 /// What one element is to the layer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Role {
@@ -197,6 +201,11 @@ pub struct Instance {
     /// FMI 3.0 value reference -> index of its variable.
     by_vr: HashMap<u32, usize>,
     snapshots: Handles<fmu_state::Snapshot>,
+    /// Co-Simulation: the importer's intermediate update callback, if it gave one.
+    intermediate_update: Option<IntermediateUpdate>,
+    /// The last intermediateUpdateTime given with intermediateStepFinished = true: 4.2.2 forbids
+    /// an earlier one after it, which a step refused and taken again would give.
+    finished_until: f64,
     #[cfg(feature = "test-hooks")]
     pub panic_on_next_call: bool,
 }
@@ -219,6 +228,7 @@ impl Instance {
         event_mode: bool,
         logger: Logger,
         logging_on: bool,
+        intermediate_update: Option<IntermediateUpdate>,
     ) -> Self {
         let core = Core::new(iface, iface.n_modes_start);
         let categories = core.variant.log_categories;
@@ -242,6 +252,8 @@ impl Instance {
                 .map(|(k, v)| (v.vr, k))
                 .collect(),
             snapshots: Handles::default(),
+            intermediate_update,
+            finished_until: f64::NEG_INFINITY,
             core,
             #[cfg(feature = "test-hooks")]
             panic_on_next_call: false,
@@ -480,6 +492,7 @@ impl Instance {
         self.breached = Breaches::NONE;
         self.discarded = Breaches::NONE;
         self.state = State::Instantiated;
+        self.finished_until = f64::NEG_INFINITY;
         Status::Ok
     }
 
