@@ -16,7 +16,8 @@
 //! that under valgrind, and the memory handled is the same at every N): instantiate,
 //! Configuration Mode, initialization, steps or the Model Exchange calls, directional and
 //! adjoint derivatives, variable dependencies, FMU states got, serialized, deserialized, set and
-//! freed (one left for fmi3FreeInstance), a logged error, fmi3Reset, fmi3FreeInstance.
+//! freed (one left for fmi3FreeInstance), a logged error, fmi3Reset, fmi3FreeInstance; the
+//! Co-Simulation cycles with an intermediate update callback.
 //!
 //! Usage: cargo run --release --example lifecycle -- [CYCLES]     (default 10000)
 
@@ -187,10 +188,39 @@ fn cycle(interface: &Interface, k: usize, recorder: &Recorder) {
 }
 
 /// One FMI 3.0 lifecycle (see the module comment).
+/// Intermediate updates the Co-Simulation cycles were given.
+static UPDATES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+extern "C" fn count_update(
+    _env: *mut c_void,
+    _t: f64,
+    _set_requested: u8,
+    _get_allowed: u8,
+    _finished: u8,
+    _can_return_early: u8,
+    early_return_requested: *mut u8,
+    _early_return_time: *mut f64,
+) {
+    // SAFETY: the FMU passes a valid out-pointer.
+    unsafe { *early_return_requested = 0 };
+    UPDATES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+}
+
 fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize, n: u64) {
     use fmi3h::{x, Fmu3, Iface};
     let me = k % 2 == 1;
-    let fmu = Fmu3::new(iface, if me { Iface::ME } else { Iface::CS });
+    let fmu = match me {
+        true => Fmu3::new(iface, Iface::ME),
+        // Co-Simulation with the intermediate update callback.
+        false => Fmu3::try_new_with_update(
+            iface,
+            Iface::CS,
+            iface.instantiation_token,
+            "lifecycle",
+            Some(count_update),
+        )
+        .expect("instantiated"),
+    };
     check("n_modes", fmu.set_n_modes(n));
     let plant = iface.model_identifier == "FlexibleArm";
     let input = if plant { "torque" } else { "theta" };
@@ -333,9 +363,10 @@ fn main() {
         }
     }
     println!(
-        "lifecycle: {cycles} cycles x 2 FMI 2.0 FMUs, {} x 2 FMI 3.0 FMUs, in {:.2?}, the FMI 3.0 ones {:.2?} of it ({messages} FMI 2.0 log messages)",
+        "lifecycle: {cycles} cycles x 2 FMI 2.0 FMUs, {} x 2 FMI 3.0 FMUs, in {:.2?}, the FMI 3.0 ones {:.2?} of it ({messages} FMI 2.0 log messages, {} FMI 3.0 intermediate updates)",
         cycles.div_ceil(5),
         started.elapsed(),
-        fmi3_time
+        fmi3_time,
+        UPDATES.load(std::sync::atomic::Ordering::Relaxed)
     );
 }

@@ -62,6 +62,17 @@ impl Fmu3 {
         token: &str,
         name: &str,
     ) -> Option<Fmu3> {
+        Self::try_new_with_update(iface, kind, token, name, None)
+    }
+
+    /// Co-Simulation (`kind` CS or CSEvent) may take an intermediate update callback.
+    pub fn try_new_with_update(
+        iface: &'static Fmi3Interface,
+        kind: Iface,
+        token: &str,
+        name: &str,
+        update: Option<x::IntermediateUpdateFn>,
+    ) -> Option<Fmu3> {
         let log: Box<Log3> = Box::default();
         let env = &*log as *const Log3 as *mut c_void;
         let name = CString::new(name).unwrap();
@@ -90,7 +101,7 @@ impl Fmu3 {
                     0,
                     env,
                     Some(record),
-                    None,
+                    update,
                 ),
             }
         };
