@@ -279,38 +279,17 @@ fn variable_dependencies_cover_every_nonzero_of_the_jacobian_element_by_element(
         let mut row = 0;
         for name in PLANT_UNKNOWNS {
             let vr = fmu.vr(name);
-            let mut count = 0;
-            assert_eq!(
-                unsafe { x::fmi3GetNumberOfVariableDependencies(fmu.c, vr, &mut count) },
-                OK
-            );
-            let (mut de, mut ind, mut ie, mut kind) = (
-                vec![0; count],
-                vec![0; count],
-                vec![0; count],
-                vec![0; count],
-            );
-            let s = unsafe {
-                x::fmi3GetVariableDependencies(
-                    fmu.c,
-                    vr,
-                    de.as_mut_ptr(),
-                    ind.as_mut_ptr(),
-                    ie.as_mut_ptr(),
-                    kind.as_mut_ptr(),
-                    count,
-                )
-            };
-            assert_eq!(s, OK);
-            assert!(kind.iter().all(|&k| k == 5), "fmi3Dependent");
+            let rows = fmu.dependencies(vr);
+            assert!(rows.iter().all(|r| r.3 == 5), "fmi3Dependent");
             let array = fmu.iface.by_name(name).unwrap().pattern.is_some();
             let listed_in_xml = xml_dependencies(fmu.iface.model_description, vr);
             for e in 0..fmu.size(name) {
                 let dependent = if array { e + 1 } else { 0 };
                 for (k, column) in columns.iter().enumerate() {
                     let (kvr, kel) = known_elements[k];
-                    let listed =
-                        (0..count).any(|i| de[i] == dependent && ind[i] == kvr && ie[i] == kel);
+                    let listed = rows
+                        .iter()
+                        .any(|r| r.0 == dependent && r.1 == kvr && r.2 == kel);
                     if column[row].abs() > 0.0 {
                         assert!(
                             listed,

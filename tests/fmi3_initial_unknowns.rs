@@ -37,31 +37,11 @@ fn xml_initial_dependencies(xml: &str, vr: u32) -> BTreeSet<u32> {
 
 /// fmi3GetVariableDependencies' rows: (element of the dependent, independent, its element).
 fn runtime_dependencies(fmu: &Fmu3, vr: u32) -> BTreeSet<(usize, u32, usize)> {
-    let mut count = 0;
-    let s = unsafe { x::fmi3GetNumberOfVariableDependencies(fmu.c, vr, &mut count) };
-    assert_eq!(s, OK, "{:?}", fmu.messages());
-    let (mut de, mut ind, mut ie, mut kind) = (
-        vec![0; count],
-        vec![0; count],
-        vec![0; count],
-        vec![0; count],
-    );
-    let s = unsafe {
-        x::fmi3GetVariableDependencies(
-            fmu.c,
-            vr,
-            de.as_mut_ptr(),
-            ind.as_mut_ptr(),
-            ie.as_mut_ptr(),
-            kind.as_mut_ptr(),
-            count,
-        )
-    };
-    assert_eq!(s, OK, "{:?}", fmu.messages());
-    assert!(kind.iter().all(|&k| k == 5), "fmi3Dependent");
-    let rows: BTreeSet<_> = (0..count).map(|i| (de[i], ind[i], ie[i])).collect();
-    assert_eq!(rows.len(), count, "no row twice");
-    rows
+    let rows = fmu.dependencies(vr);
+    assert!(rows.iter().all(|r| r.3 == 5), "fmi3Dependent");
+    let set: BTreeSet<_> = rows.iter().map(|r| (r.0, r.1, r.2)).collect();
+    assert_eq!(set.len(), rows.len(), "no row twice");
+    set
 }
 
 /// The FMI 2.0 N-mode variant's InitialUnknowns, in FMI 3.0 terms, with `n_modes` added where

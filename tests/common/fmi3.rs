@@ -196,6 +196,36 @@ impl Fmu3 {
         unsafe { x::fmi3DoStep(self.c, tc, h, 0, &mut a, &mut b, &mut c, &mut last) }
     }
 
+    /// fmi3GetVariableDependencies' rows for `vr`, asked with the count
+    /// fmi3GetNumberOfVariableDependencies gives: (element of the dependent, independent, its
+    /// element, kind).
+    pub fn dependencies(&self, vr: u32) -> Vec<(usize, u32, usize, c_int)> {
+        let mut count = 0;
+        let s = unsafe { x::fmi3GetNumberOfVariableDependencies(self.c, vr, &mut count) };
+        assert_eq!(s, OK, "{:?}", self.messages());
+        let (mut de, mut ind, mut ie, mut kind) = (
+            vec![0; count],
+            vec![0; count],
+            vec![0; count],
+            vec![0; count],
+        );
+        let s = unsafe {
+            x::fmi3GetVariableDependencies(
+                self.c,
+                vr,
+                de.as_mut_ptr(),
+                ind.as_mut_ptr(),
+                ie.as_mut_ptr(),
+                kind.as_mut_ptr(),
+                count,
+            )
+        };
+        assert_eq!(s, OK, "{:?}", self.messages());
+        (0..count)
+            .map(|i| (de[i], ind[i], ie[i], kind[i]))
+            .collect()
+    }
+
     pub fn number_of_states(&self) -> usize {
         let mut n = usize::MAX;
         assert_eq!(
