@@ -83,28 +83,37 @@ impl ModeIntegrals {
         let modes: Vec<Mode> = a.iter().map(|&a| Mode::new(a)).collect();
         let n = modes.len();
         let rule = UnitRule::beam();
-        let xi_phi = modes
-            .iter()
-            .map(|m| rule.integrate(|x| x * m.phi(x)))
-            .collect();
-        let phi_phi = DMatrix::from_fn(n, n, |j, k| {
-            rule.integrate(|x| modes[j].phi(x) * modes[k].phi(x))
-        });
-        let d2phi_d2phi = DMatrix::from_fn(n, n, |j, k| {
-            rule.integrate(|x| modes[j].d2phi(x) * modes[k].d2phi(x))
-        });
-        let dphi_dphi = DMatrix::from_fn(n, n, |j, k| {
-            rule.integrate(|x| modes[j].dphi(x) * modes[k].dphi(x))
-        });
+        // Each shape and derivative tabulated once at the nodes: every integral below is a sum
+        // over the same nodes in the same order of the same products, so the values are those
+        // of evaluating the shapes inside each integrand, at a fraction of the sinh/cosh calls.
+        let table = |f: fn(&Mode, f64) -> f64| -> Vec<Vec<f64>> {
+            modes
+                .iter()
+                .map(|m| rule.nodes.iter().map(|&x| f(m, x)).collect())
+                .collect()
+        };
+        let (phi, dphi, d2phi) = (table(Mode::phi), table(Mode::dphi), table(Mode::d2phi));
+        let sum = |f: &dyn Fn(usize, f64) -> f64| -> f64 {
+            rule.nodes
+                .iter()
+                .zip(&rule.weights)
+                .enumerate()
+                .map(|(i, (&x, &w))| w * f(i, x))
+                .sum()
+        };
+        let xi_phi = (0..n).map(|j| sum(&|i, x| x * phi[j][i])).collect();
+        let phi_phi = DMatrix::from_fn(n, n, |j, k| sum(&|i, _| phi[j][i] * phi[k][i]));
+        let d2phi_d2phi = DMatrix::from_fn(n, n, |j, k| sum(&|i, _| d2phi[j][i] * d2phi[k][i]));
+        let dphi_dphi = DMatrix::from_fn(n, n, |j, k| sum(&|i, _| dphi[j][i] * dphi[k][i]));
         let taper_dphi_dphi = DMatrix::from_fn(n, n, |j, k| {
-            rule.integrate(|x| (1.0 - x * x) * modes[j].dphi(x) * modes[k].dphi(x))
+            sum(&|i, x| (1.0 - x * x) * dphi[j][i] * dphi[k][i])
         });
         let tail_dphi_dphi = DMatrix::from_fn(n, n, |j, k| {
-            rule.integrate(|x| (1.0 - x) * modes[j].dphi(x) * modes[k].dphi(x))
+            sum(&|i, x| (1.0 - x) * dphi[j][i] * dphi[k][i])
         });
         ModeIntegrals {
             tail_dphi_dphi,
-            phi_int: modes.iter().map(|m| rule.integrate(|x| m.phi(x))).collect(),
+            phi_int: (0..n).map(|j| sum(&|i, _| phi[j][i])).collect(),
             dphi_dphi,
             taper_dphi_dphi,
             xi_phi,
@@ -479,5 +488,51 @@ mod tests {
             assert!((ratio / a[j].powi(4) - 1.0).abs() < 1e-11, "{ratio}");
         }
         assert!(c.phi_phi[(0, 1)].abs() < 1e-11 && c.d2phi_d2phi[(0, 1)].abs() < 1e-9);
+    }
+
+    #[test]
+    fn tabulated_integrals_equal_the_shapes_integrated_one_by_one_bit_for_bit() {
+        // The integrands evaluated at each node inside the rule, as the quadrature defines them.
+        let a = [1.42, 4.11, 7.5, 10.9, 14.1, 17.3, 20.4, 23.6];
+        let c = ModeIntegrals::new(&a);
+        let rule = UnitRule::beam();
+        let m: Vec<Mode> = a.iter().map(|&a| Mode::new(a)).collect();
+        for j in 0..a.len() {
+            assert_eq!(
+                c.xi_phi[j].to_bits(),
+                rule.integrate(|x| x * m[j].phi(x)).to_bits()
+            );
+            assert_eq!(
+                c.phi_int[j].to_bits(),
+                rule.integrate(|x| m[j].phi(x)).to_bits()
+            );
+            for k in 0..a.len() {
+                let pairs: [(f64, f64); 5] = [
+                    (
+                        c.phi_phi[(j, k)],
+                        rule.integrate(|x| m[j].phi(x) * m[k].phi(x)),
+                    ),
+                    (
+                        c.d2phi_d2phi[(j, k)],
+                        rule.integrate(|x| m[j].d2phi(x) * m[k].d2phi(x)),
+                    ),
+                    (
+                        c.dphi_dphi[(j, k)],
+                        rule.integrate(|x| m[j].dphi(x) * m[k].dphi(x)),
+                    ),
+                    (
+                        c.taper_dphi_dphi[(j, k)],
+                        rule.integrate(|x| (1.0 - x * x) * m[j].dphi(x) * m[k].dphi(x)),
+                    ),
+                    (
+                        c.tail_dphi_dphi[(j, k)],
+                        rule.integrate(|x| (1.0 - x) * m[j].dphi(x) * m[k].dphi(x)),
+                    ),
+                ];
+                for (got, want) in pairs {
+                    assert_eq!(got.to_bits(), want.to_bits(), "mode pair {j} {k}");
+                }
+            }
+        }
     }
 }
