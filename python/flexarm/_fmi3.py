@@ -468,6 +468,10 @@ class Loop3:
     def run(self, parameters=None, stop=5.0, output_interval=None, outputs=None, strict=False, echo=True):
         """The run of closed_loop() on these FMI 3.0 FMUs (see there); the result's attrs also
         hold n_modes and fmi_version "3.0"."""
+        return self.samples(parameters, stop, output_interval, outputs, strict, echo).frame()
+
+    def samples(self, parameters=None, stop=5.0, output_interval=None, outputs=None, strict=False, echo=True):
+        """run() without its DataFrame, as flexarm.Loop.samples."""
         parameters = dict(parameters or {})
         if STRUCTURAL in parameters:
             raise ValueError("n_modes is the FMUs' structural parameter: give it as closed_loop(..., n_modes=N), "

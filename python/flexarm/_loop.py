@@ -232,6 +232,7 @@ class Loop:
             target.vr = mv.valueReference
         self.guid = fmpy.read_model_description(str(self.directory / "modelDescription.xml")).guid
         self._slave = None
+        self._defaults = None  # the parameters' start values as a run's attrs report them
         self._raw_functions = None
         self._live = False
 
@@ -449,6 +450,10 @@ class Loop:
 
     def run(self, parameters=None, stop=5.0, output_interval=None, outputs=None, strict=False, echo=True):
         """The run of closed_loop() on this container (see there)."""
+        return self.samples(parameters, stop, output_interval, outputs, strict, echo).frame()
+
+    def samples(self, parameters=None, stop=5.0, output_interval=None, outputs=None, strict=False, echo=True):
+        """run() without its DataFrame: the same samples as Samples (what a sweep's metrics read)."""
         parameters = dict(parameters or {})
         self._check_names(parameters, self.parameters, "parameters")
         values = {n: self.value(n, v) for n, v in parameters.items()}
@@ -504,11 +509,12 @@ def raise_failure(failed, status, messages, names, times, interval, strict, stan
 
 
 def finish(lp, data, names, times, values, order, calculated, messages, stop, interval, strict, echo, **attrs):
-    """The DataFrame of a completed run of the loop `lp`, with its attrs (closed_loop's); logs
-    and, with strict, raises the breaches."""
-    frame = pd.DataFrame(data, columns=names)
-    frame.insert(0, "time", times)
-    settings = {n: _number(lp.parameters[n].start) for n in lp.parameters}
+    """The Samples of a completed run of the loop `lp`, with the attrs of closed_loop's DataFrame;
+    logs and, with strict, raises the breaches."""
+    defaults = getattr(lp, "_defaults", None)
+    if defaults is None:
+        defaults = lp._defaults = {n: _number(lp.parameters[n].start) for n in lp.parameters}
+    settings = dict(defaults)
     settings.update(values)
     for n in order:
         if "." not in n:
@@ -516,17 +522,36 @@ def finish(lp, data, names, times, values, order, calculated, messages, stop, in
                 if f"{r}.{n}" in settings:
                     settings[f"{r}.{n}"] = values[n]
     breaches = [m for m in messages if m["level"] >= 1 and m["phase"] in ("initialization", "step")]
-    frame.attrs.update(parameters=settings, given=values, calculated=calculated, step=lp.step, stop=float(stop),
-                       output_interval=interval, plant=lp.plant, controller=lp.controller,
-                       breaches=breaches, messages=messages, **attrs)
+    run = Samples(times, data, names, dict(parameters=settings, given=values, calculated=calculated, step=lp.step,
+                                           stop=float(stop), output_interval=interval, plant=lp.plant,
+                                           controller=lp.controller, breaches=breaches, messages=messages, **attrs))
     if echo:
         for b in breaches:
             log.warning("flexarm: %s", describe_breach(b))
     if strict and breaches:
         more = f" (and {len(breaches) - 1} more)" if len(breaches) > 1 else ""
         raise ValidityError(f"the run left the model's validity at {describe_breach(breaches[0])}{more}",
-                            1, breaches[0]["time"], frame, breaches)
-    return frame
+                            1, breaches[0]["time"], run.frame(), breaches)
+    return run
+
+
+class Samples:
+    """A run's samples as numpy arrays, `time` first, with the attrs its DataFrame carries:
+    metrics() and verdict() read these as they read the DataFrame (frame() builds it)."""
+
+    def __init__(self, times, data, names, attrs):
+        self.times, self.data, self.names, self.attrs = times, data, list(names), attrs
+        self.columns = ["time"] + self.names
+        self.arrays = {"time": times, **{name: data[:, i] for i, name in enumerate(self.names)}}
+
+    def __contains__(self, name):
+        return name in self.arrays
+
+    def frame(self):
+        frame = pd.DataFrame(self.data, columns=self.names)
+        frame.insert(0, "time", self.times)
+        frame.attrs.update(self.attrs)
+        return frame
 
 
 def _positive(what, value):

@@ -1,6 +1,7 @@
-"""The native sampling loop (_sampler.c): built into the package by its install, else compiled
-once per machine with the C compiler on PATH (cc, or $CC) into the temporary folder. Without
-either, None: the loop then samples from Python, the same calls, slower."""
+"""The native loops (_sampler.c: the sampling loop and the directional-derivative Jacobian): built
+into the package by its install, else compiled once per machine with the C compiler on PATH (cc,
+or $CC) into the temporary folder. Without either, None: the callers then make the same calls
+from Python, slower."""
 import ctypes
 import hashlib
 import logging
@@ -14,6 +15,7 @@ _HERE = pathlib.Path(__file__).resolve().parent
 _SOURCE = _HERE / "_sampler.c"
 _LIBRARY = "_sampler.so"
 _loaded = None
+_library = None
 _tried = False
 log = logging.getLogger("flexarm")
 
@@ -51,9 +53,8 @@ def library_path():
     return _compile()
 
 
-def sampler():
-    """flexarm_sample from _sampler.c as a ctypes function, or None where it cannot be had."""
-    global _loaded, _tried
+def _load():
+    global _library, _tried
     if not _tried:
         _tried = True
         try:
@@ -62,10 +63,34 @@ def sampler():
             log.warning("flexarm: no native sampling loop (%s); sampling from Python", e)
             path = None
         if path is not None:
-            function = ctypes.CDLL(str(path)).flexarm_sample
-            function.restype = ctypes.c_int
-            function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.c_long,
-                                 ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.c_void_p,
-                                 ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_int)]
-            _loaded = function
+            _library = ctypes.CDLL(str(path))
+    return _library
+
+
+def sampler():
+    """flexarm_sample from _sampler.c as a ctypes function, or None where it cannot be had."""
+    global _loaded
+    if _loaded is None and _load() is not None:
+        function = _library.flexarm_sample
+        function.restype = ctypes.c_int
+        function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.c_long,
+                             ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.c_void_p,
+                             ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_int)]
+        _loaded = function
     return _loaded
+
+
+_jacobian = None
+
+
+def jacobian():
+    """flexarm_jacobian from _sampler.c as a ctypes function, or None where it cannot be had."""
+    global _jacobian
+    if _jacobian is None and _load() is not None:
+        function = getattr(_library, "flexarm_jacobian", None)
+        if function is not None:
+            function.restype = ctypes.c_int
+            function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p,
+                                 ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(ctypes.c_long)]
+        _jacobian = function
+    return _jacobian

@@ -31,3 +31,28 @@ int flexarm_sample(do_step_t do_step, get_real_t get_real, void *component, doub
     *progress = n;
     return 0;
 }
+
+typedef int (*directional_t)(void *component, const unsigned int *unknowns, size_t nu,
+                             const unsigned int *knowns, size_t nk, const double *seed,
+                             double *out);
+
+/* d unknowns / d knowns of one FMU instance, column j from fmi2GetDirectionalDerivative seeded
+ * with 1 on knowns[j] alone, into jacobian[i * nk + j] (row-major): the calls a column-by-column
+ * loop in Python makes, in one native call. Returns the first status above fmi2Warning (the
+ * column it failed at in *failed_column), else 0. */
+int flexarm_jacobian(directional_t directional, void *component, const unsigned int *unknowns,
+                     size_t nu, const unsigned int *knowns, size_t nk, double *jacobian,
+                     double *column, long *failed_column)
+{
+    const double one = 1.0;
+    for (size_t j = 0; j < nk; j++) {
+        int status = directional(component, unknowns, nu, knowns + j, 1, &one, column);
+        if (status > 1) {
+            *failed_column = (long)j;
+            return status;
+        }
+        for (size_t i = 0; i < nu; i++)
+            jacobian[i * nk + j] = column[i];
+    }
+    return 0;
+}

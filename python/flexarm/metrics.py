@@ -54,7 +54,11 @@ def _window_length(frame, t):
 
 
 def _columns(frame):
-    """{column: numpy array}, read once (pandas deep-copies a frame's attrs on every column access)."""
+    """{column: numpy array}, read once (pandas deep-copies a frame's attrs on every column access);
+    a flexarm Samples (Loop.samples) has them already."""
+    arrays = getattr(frame, "arrays", None)
+    if arrays is not None:
+        return arrays
     values = frame.to_numpy(dtype=float)
     return {name: values[:, i] for i, name in enumerate(frame.columns)}
 
@@ -113,7 +117,8 @@ def _radius(frame):
 
 
 def metrics(frame, theta_ref=None, settle_fraction=SETTLE_FRACTION, spectral=True):
-    """The metrics of a closed_loop() result (a DataFrame with time, theta, delta[1], ...; any
+    """The metrics of a closed_loop() result (a DataFrame with time, theta, delta[1], ..., or the Samples
+    of Loop.samples(); any
     number of modes):
 
     - delta1_peak, delta2_peak: the signed extreme of the first two modal deflections, and when
@@ -201,7 +206,7 @@ def verdict(frame, m=None):
         if m["spectral_radius"] >= 1.0:
             why.append(f"spectral radius {m['spectral_radius']:.6g} at step {frame.attrs.get('step', math.nan):g} s")
         problems.append("unstable: " + (", ".join(why) if why else "non-finite samples"))
-    theta0 = float(frame["theta"].to_numpy()[0])
+    theta0 = float(_columns(frame)["theta"][0]) if hasattr(frame, "arrays") else float(frame["theta"].to_numpy()[0])
     if not on_target(m, theta_ref, theta0):
         problems.append(f"off target: theta ends at {m['theta_final']:.4g} rad, target {theta_ref:.4g} rad")
     return "; ".join(problems) if problems else "ok"

@@ -20,7 +20,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Model, FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
 
-from . import _fmus
+from . import _fmus, _native
 from ._loop import STATUS_NAMES, SimulationError
 
 H_MIN = 1e-8  # the scan's shortest step [s]; 0 is returned when the loop is unstable even there
@@ -96,34 +96,60 @@ def largest_stable_step_of(A, B, F, h_min=H_MIN, h_max=0.2):
     return float(lo)
 
 
+_DESCRIBED = {}  # file key -> (variables by name, ME, states, derivatives): read once per file version
+_IDLE = {}  # (file key, class) -> instances terminated and ready for fmi2Reset
+
+
 class Instance:
     """One instance of an FMU (Model Exchange if it has that interface, else Co-Simulation),
-    initialized with `parameters` ({name: value}, values already checked), for evaluations."""
+    initialized with `parameters` ({name: value}, values already checked), for evaluations.
+
+    close() keeps the terminated instance for the next Instance of the same FMU, which resets it
+    (fmi2Reset: every start value again) instead of instantiating anew; an instance that failed
+    is freed."""
 
     def __init__(self, fmu, parameters):
+        key = _fmus._file_key(fmu)
         md = _fmus.model_description(fmu)
-        self.variables = {v.name: v for v in md.modelVariables}
-        self.me = md.modelExchange is not None
-        self.states = [d.variable.derivative.name for d in md.derivatives] if self.me else []
-        self.derivatives = [d.variable.name for d in md.derivatives] if self.me else []
+        if key not in _DESCRIBED:
+            me = md.modelExchange is not None
+            _DESCRIBED[key] = ({v.name: v for v in md.modelVariables}, me,
+                               [d.variable.derivative.name for d in md.derivatives] if me else [],
+                               [d.variable.name for d in md.derivatives] if me else [])
+        self.variables, self.me, self.states, self.derivatives = _DESCRIBED[key]
         kind, cls = (md.modelExchange, FMU2Model) if self.me else (md.coSimulation, FMU2Slave)
-        key = (_fmus._file_key(fmu), cls)
-        if key not in _LIBRARIES:  # fmpy's wrapper of the library, made once (instances come and go)
-            _LIBRARIES[key] = cls(guid=md.guid, unzipDirectory=_fmus.extracted(fmu), modelIdentifier=kind.modelIdentifier,
-                                  instanceName="stability")
-        self.fmu = _LIBRARIES[key]
-        self.messages = []
+        self._key = (key, cls)
+        if self._key not in _LIBRARIES:  # fmpy's wrapper of the library, made once (instances come and go)
+            _LIBRARIES[self._key] = cls(guid=md.guid, unzipDirectory=_fmus.extracted(fmu),
+                                        modelIdentifier=kind.modelIdentifier, instanceName="stability")
+        self.fmu = _LIBRARIES[self._key]
+        idle = _IDLE.get(self._key)
+        reset = False
+        if idle:
+            self.component, self._callbacks, self.messages = idle.pop()
+            self.messages.clear()
+            self.fmu.component = self.component
+            try:
+                self.fmu.reset()
+                reset = True
+            except FMICallException:
+                self.fmu.fmi2FreeInstance(self.component)
+        if not reset:
+            self.messages = []
+            messages = self.messages
 
-        def logger(env, name, status, category, message):
-            self.messages.append({"time": 0.0, "status": STATUS_NAMES[status] if 0 <= status < 6 else str(status),
-                                  "level": int(status), "category": category.decode(errors="replace") if category else "",
-                                  "message": message.decode(errors="replace") if message else "", "phase": "initialization"})
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks = callbacks
-        self.fmu.instantiate(callbacks=callbacks)
+            def logger(env, name, status, category, message):
+                messages.append({"time": 0.0, "status": STATUS_NAMES[status] if 0 <= status < 6 else str(status),
+                                 "level": int(status), "category": category.decode(errors="replace") if category else "",
+                                 "message": message.decode(errors="replace") if message else "",
+                                 "phase": "initialization"})
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self._callbacks = callbacks
+            self.fmu.instantiate(callbacks=callbacks)
+            self.component = self.fmu.component
         self._open = True
         call = "fmi2SetupExperiment"
         try:
@@ -153,9 +179,11 @@ class Instance:
             raise
 
     def get(self, names):
+        self.fmu.component = self.component
         return self.fmu.getReal([self.variables[n].valueReference for n in names])
 
     def set(self, values):
+        self.fmu.component = self.component
         names = [n for n in values if n not in self.states]
         if names:
             self.fmu.setReal([self.variables[n].valueReference for n in names], [values[n] for n in names])
@@ -169,19 +197,39 @@ class Instance:
             self.fmu.setContinuousStates(x, nx)
 
     def jacobian(self, unknowns, knowns):
-        """d unknowns / d knowns (names) from fmi2GetDirectionalDerivative, column by column."""
+        """d unknowns / d knowns (names) from fmi2GetDirectionalDerivative, column by column (in
+        one native call where the native loops can be had)."""
+        self.fmu.component = self.component
         u = [self.variables[n].valueReference for n in unknowns]
+        k = [self.variables[n].valueReference for n in knowns]
         J = np.zeros((len(unknowns), len(knowns)))
-        for j, known in enumerate(knowns):
-            J[:, j] = self.fmu.getDirectionalDerivative(u, [self.variables[known].valueReference], [1.0])
+        native = _native.jacobian()
+        if native is None or not u or not k:
+            for j, known in enumerate(k):
+                J[:, j] = self.fmu.getDirectionalDerivative(u, [known], [1.0])
+            return J
+        column = np.zeros(len(u))
+        failed = ctypes.c_long(0)
+        status = native(ctypes.cast(self.fmu.dll.fmi2GetDirectionalDerivative, ctypes.c_void_p).value,
+                        self.component, (ctypes.c_uint * len(u))(*u), len(u), (ctypes.c_uint * len(k))(*k), len(k),
+                        J.ctypes.data, column.ctypes.data, ctypes.byref(failed))
+        if status > 1:
+            raise FMICallException(function="fmi2GetDirectionalDerivative", status=status)
         return J
 
     def close(self, terminate=True):
         if self._open:
             self._open = False
+            self.fmu.component = self.component
             if terminate:
-                self.fmu.terminate()
-            self.fmu.fmi2FreeInstance(self.fmu.component)
+                try:
+                    self.fmu.terminate()
+                except FMICallException:
+                    self.fmu.fmi2FreeInstance(self.component)
+                    return
+                _IDLE.setdefault(self._key, []).append((self.component, self._callbacks, self.messages))
+                return
+            self.fmu.fmi2FreeInstance(self.component)
 
 
 def set_parameter(instance, variable, value):

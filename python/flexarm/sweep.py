@@ -59,7 +59,7 @@ def _one(task):
     breached = False
     try:
         lp = _loop.loop(plant, controller, run["step"], run.get("n_modes"))
-        frame = lp.run(parameters, stop=stop, output_interval=output_interval, outputs=_outputs(lp), echo=False)
+        frame = lp.samples(parameters, stop=stop, output_interval=output_interval, outputs=_outputs(lp), echo=False)
         m = metrics(frame)
         row.update(m, status=verdict(frame, m))
         breached = m["breaches"] > 0
