@@ -325,12 +325,33 @@ class _Pair:
         self.c.close()
 
 
+MEMO_SIZE = 256  # operating points kept per process (one per design: parameters, n_modes and FMU versions)
+_MEMO = {}
+
+
 def operating_point(plant, controller, parameters=None, n_modes=None):
     """The linearized loop about the arm held at theta_ref (see the module's text), a dict: A, B
     (the plant's), F (the controller's feedback, T = -F x + ...), states (their names), point
     (the state), torque (there), residual (of the accelerations there) and the controller's
-    calculated parameter fast_pole_max where it has one."""
+    calculated parameter fast_pole_max where it has one.
+
+    It depends on the design alone (the FMU files, the parameters and n_modes), not on the step: each
+    design is linearized once per process (the MEMO_SIZE last kept), and every call gets its own
+    copy."""
     plant, controller = plant or _fmus.plant_fmu(), controller or _fmus.controller_fmu()
+    key = (_fmus._file_key(plant), _fmus._file_key(controller), n_modes,
+           tuple(sorted((str(k), type(v).__name__, repr(v)) for k, v in dict(parameters or {}).items())))
+    if key not in _MEMO:
+        op = _operating_point(plant, controller, parameters, n_modes)
+        if len(_MEMO) >= MEMO_SIZE:
+            del _MEMO[next(iter(_MEMO))]
+        _MEMO[key] = op
+    op = _MEMO[key]
+    return {**op, "A": op["A"].copy(), "B": op["B"].copy(), "F": op["F"].copy(), "states": list(op["states"]),
+            "point": dict(op["point"])}
+
+
+def _operating_point(plant, controller, parameters, n_modes):
     if not provides_derivatives(plant, controller):
         raise NotImplementedError("the spectral radius needs directional derivatives of both FMUs (the plant's Model "
                                   "Exchange interface and the controller): one of them provides none")
