@@ -157,6 +157,73 @@ pub enum Func {
     GetStringStatus,
 }
 
+/// Every function, in declaration order (`ALL_FUNCS[f as usize] == f`).
+pub const ALL_FUNCS: [Func; 41] = [
+    Func::SetDebugLogging,
+    Func::FreeInstance,
+    Func::SetupExperiment,
+    Func::EnterInitializationMode,
+    Func::ExitInitializationMode,
+    Func::Terminate,
+    Func::Reset,
+    Func::GetReal,
+    Func::GetInteger,
+    Func::GetBoolean,
+    Func::GetString,
+    Func::SetReal,
+    Func::SetInteger,
+    Func::SetBoolean,
+    Func::SetString,
+    Func::GetFMUstate,
+    Func::SetFMUstate,
+    Func::FreeFMUstate,
+    Func::SerializedFMUstateSize,
+    Func::SerializeFMUstate,
+    Func::DeSerializeFMUstate,
+    Func::GetDirectionalDerivative,
+    Func::EnterEventMode,
+    Func::NewDiscreteStates,
+    Func::EnterContinuousTimeMode,
+    Func::CompletedIntegratorStep,
+    Func::SetTime,
+    Func::SetContinuousStates,
+    Func::GetEventIndicators,
+    Func::GetContinuousStates,
+    Func::GetDerivatives,
+    Func::GetNominalsOfContinuousStates,
+    Func::SetRealInputDerivatives,
+    Func::GetRealOutputDerivatives,
+    Func::DoStep,
+    Func::CancelStep,
+    Func::GetStatus,
+    Func::GetRealStatus,
+    Func::GetIntegerStatus,
+    Func::GetBooleanStatus,
+    Func::GetStringStatus,
+];
+
+/// `Func::rule` for every function, interface and state: bit `s` of `ALLOWED[f][kind]` says
+/// whether f may be called in state s, so the check every call starts with is one load.
+const ALLOWED: [[u16; 2]; ALL_FUNCS.len()] = {
+    let mut table = [[0u16; 2]; ALL_FUNCS.len()];
+    let mut f = 0;
+    while f < ALL_FUNCS.len() {
+        let mut s = 0;
+        while s < ALL_STATES.len() {
+            let bit = 1u16 << ALL_STATES[s] as u16;
+            if ALL_FUNCS[f].rule(Kind::ModelExchange, ALL_STATES[s]) {
+                table[f][Kind::ModelExchange as usize] |= bit;
+            }
+            if ALL_FUNCS[f].rule(Kind::CoSimulation, ALL_STATES[s]) {
+                table[f][Kind::CoSimulation as usize] |= bit;
+            }
+            s += 1;
+        }
+        f += 1;
+    }
+    table
+};
+
 impl Func {
     pub fn name(self) -> &'static str {
         use Func::*;
@@ -206,7 +273,7 @@ impl Func {
     }
 
     /// The interface a function belongs to; `None` for the common ones.
-    pub fn only_for(self) -> Option<Kind> {
+    pub const fn only_for(self) -> Option<Kind> {
         use Func::*;
         match self {
             EnterEventMode
@@ -237,21 +304,34 @@ impl Func {
     /// columns are absent. fmi2FreeInstance is also accepted in Fatal, so that an importer can
     /// release the memory. Variable-level conditions (the numbered cells) are the instance's.
     pub fn allowed_in(self, kind: Kind, s: State) -> bool {
+        ALLOWED[self as usize][kind as usize] & (1 << s as u16) != 0
+    }
+
+    /// The tables themselves, evaluated once into `ALLOWED` at compile time.
+    const fn rule(self, kind: Kind, s: State) -> bool {
         use Func::*;
         use State::*;
-        if self.only_for().is_some_and(|k| k != kind) || !State::of(kind).contains(&s) {
+        let of_kind = match self.only_for() {
+            Some(k) => k as u8 == kind as u8,
+            None => true,
+        };
+        let in_kind = match kind {
+            Kind::ModelExchange => !matches!(s, StepComplete | StepFailed),
+            Kind::CoSimulation => !matches!(s, EventMode | ContinuousTimeMode),
+        };
+        if !of_kind || !in_kind {
             return false;
         }
         match self {
-            SetDebugLogging => s != Fatal,
+            SetDebugLogging => !matches!(s, Fatal),
             FreeInstance => true,
-            SetupExperiment | EnterInitializationMode => s == Instantiated,
-            ExitInitializationMode => s == InitializationMode,
+            SetupExperiment | EnterInitializationMode => matches!(s, Instantiated),
+            ExitInitializationMode => matches!(s, InitializationMode),
             Terminate => matches!(
                 s,
                 EventMode | ContinuousTimeMode | StepComplete | StepFailed
             ),
-            Reset => s != Fatal,
+            Reset => !matches!(s, Fatal),
             GetReal | GetInteger | GetBoolean | GetString | GetDirectionalDerivative => {
                 !matches!(s, Instantiated | Fatal)
             }
@@ -268,24 +348,46 @@ impl Func {
             | FreeFMUstate
             | SerializedFMUstateSize
             | SerializeFMUstate
-            | DeSerializeFMUstate => s != Fatal,
+            | DeSerializeFMUstate => !matches!(s, Fatal),
             EnterEventMode => matches!(s, EventMode | ContinuousTimeMode),
-            NewDiscreteStates | EnterContinuousTimeMode => s == EventMode,
-            CompletedIntegratorStep | SetContinuousStates => s == ContinuousTimeMode,
+            NewDiscreteStates | EnterContinuousTimeMode => matches!(s, EventMode),
+            CompletedIntegratorStep | SetContinuousStates => matches!(s, ContinuousTimeMode),
             // Cell 8 (fmi2SetTime in Event Mode) is for pure discrete-time FMUs: not these.
-            SetTime => s == ContinuousTimeMode,
+            SetTime => matches!(s, ContinuousTimeMode),
             GetEventIndicators | GetContinuousStates | GetDerivatives => {
                 !matches!(s, Instantiated | Fatal)
             }
-            GetNominalsOfContinuousStates => s != Fatal,
+            GetNominalsOfContinuousStates => !matches!(s, Fatal),
             SetRealInputDerivatives => {
                 matches!(s, Instantiated | InitializationMode | StepComplete)
             }
             GetRealOutputDerivatives => matches!(s, StepComplete | StepFailed | Terminated | Error),
-            DoStep => s == StepComplete,
+            DoStep => matches!(s, StepComplete),
             CancelStep => false,
             GetStatus | GetRealStatus | GetIntegerStatus | GetBooleanStatus | GetStringStatus => {
                 matches!(s, StepComplete | StepFailed | Terminated)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_function_is_listed_in_order_and_the_table_is_the_rule() {
+        assert_eq!(ALL_FUNCS.len(), Func::GetStringStatus as usize + 1);
+        for (i, &f) in ALL_FUNCS.iter().enumerate() {
+            assert_eq!(f as usize, i, "{}", f.name());
+            for kind in [Kind::ModelExchange, Kind::CoSimulation] {
+                for &s in &ALL_STATES {
+                    assert_eq!(f.allowed_in(kind, s), f.rule(kind, s), "{} {s:?}", f.name());
+                    // Outside the interface's functions and states nothing is allowed.
+                    if f.only_for().is_some_and(|k| k != kind) || !State::of(kind).contains(&s) {
+                        assert!(!f.allowed_in(kind, s), "{} {s:?}", f.name());
+                    }
+                }
             }
         }
     }

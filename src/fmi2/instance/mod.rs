@@ -12,7 +12,7 @@ mod variables;
 
 pub use me::EventInfo;
 
-use super::state::{Func, Kind, State};
+use super::state::{Func, Kind, State, ALL_STATES};
 use crate::block::{Block, Breaches};
 use crate::integrator::Dopri5;
 use crate::interface::{BaseType, Causality, Interface, Variable};
@@ -49,6 +49,9 @@ enum Role {
 struct Slot {
     pub var: &'static Variable,
     pub role: Role,
+    /// Bit `s` set: the variable may be set in state s (`variables::settable_in`), so the
+    /// check of each value set is one load.
+    pub settable: u16,
 }
 
 /// The lookup table behind `Instance::variable`; value references are small (under 256 here).
@@ -69,7 +72,15 @@ fn index_by_reference(interface: &'static Interface) -> Vec<[Option<Slot>; 4]> {
             (_, Some(i)) => Role::Derivative(i),
             _ => Role::Block,
         };
-        table[var.vr as usize][var.ty.base() as usize] = Some(Slot { var, role });
+        let settable = ALL_STATES
+            .iter()
+            .filter(|&&s| variables::settable_in(var, s))
+            .fold(0, |bits, &s| bits | 1 << s as u16);
+        table[var.vr as usize][var.ty.base() as usize] = Some(Slot {
+            var,
+            role,
+            settable,
+        });
     }
     table
 }
@@ -234,14 +245,20 @@ impl Instance {
     }
 
     /// The logCalls category: every call that reached the instance, with its status.
+    #[inline]
     pub fn trace(&self, f: Func, status: Status) {
         if self.calls_on {
-            (self.logger)(
-                Status::Ok,
-                "logCalls",
-                &format!("{} -> fmi2{status:?}", f.name()),
-            );
+            self.log_call(f, status);
         }
+    }
+
+    #[cold]
+    fn log_call(&self, f: Func, status: Status) {
+        (self.logger)(
+            Status::Ok,
+            "logCalls",
+            &format!("{} -> fmi2{status:?}", f.name()),
+        );
     }
 
     /// Reports a broken rule: fmi2Error, and the instance enters the Error state (2.1.3).
@@ -263,10 +280,19 @@ impl Instance {
     }
 
     /// The call-order check every function starts with.
+    #[inline]
     pub fn enter(&mut self, f: Func) -> Result<(), Status> {
         if f.allowed_in(self.kind, self.state) {
             Ok(())
-        } else if self.state == State::Fatal {
+        } else {
+            Err(self.refuse(f))
+        }
+    }
+
+    /// Why `f` may not be called now, reported: the status the call returns.
+    #[cold]
+    fn refuse(&mut self, f: Func) -> Status {
+        if self.state == State::Fatal {
             // Nothing may be called after fmi2Fatal; stay fatal.
             self.log(
                 Status::Fatal,
@@ -275,19 +301,19 @@ impl Instance {
                     f.name()
                 ),
             );
-            Err(Status::Fatal)
+            Status::Fatal
         } else if let Some(kind) = f.only_for().filter(|&k| k != self.kind) {
             let (theirs, ours) = (kind.name(), self.kind.name());
-            Err(self.fail(
+            self.fail(
                 f,
                 &format!("illegal call sequence: a {theirs} function, and this instance was instantiated for {ours}"),
-            ))
+            )
         } else {
             let state = self.state.name();
-            Err(self.fail(
+            self.fail(
                 f,
                 &format!("illegal call sequence: not allowed in state {state}"),
-            ))
+            )
         }
     }
 

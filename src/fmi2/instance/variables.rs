@@ -6,59 +6,63 @@ use crate::block::{Block, Rejection};
 use crate::fmi2::state::{Func, State};
 use crate::interface::{BaseType, Causality, Initial, Variability, Variable};
 
+/// The numbered cells of the tables in 3.2.3 and 4.2.4, for one variable.
+pub(super) fn settable_in(v: &Variable, state: State) -> bool {
+    let not_constant = v.variability != Variability::Constant;
+    match state {
+        // 4.2.4 excludes inputs here; fmpy sets their start values here all the same, and
+        // accepting them breaks no rule an importer relies on.
+        State::Instantiated => {
+            v.causality == Causality::Input
+                || (not_constant && matches!(v.initial, Initial::Exact | Initial::Approx))
+        }
+        State::InitializationMode => {
+            (not_constant && v.initial == Initial::Exact) || v.causality == Causality::Input
+        }
+        State::StepComplete | State::EventMode => {
+            v.causality == Causality::Input
+                || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
+        }
+        // 3.2.3 cell 5: continuous inputs (and the states: `set_real_with_states`).
+        State::ContinuousTimeMode => {
+            v.causality == Causality::Input && v.variability == Variability::Continuous
+        }
+        _ => false,
+    }
+}
+
 impl Instance {
-    /// The numbered cells of the tables in 3.2.3 and 4.2.4, for one variable.
-    fn may_set(&self, v: &Variable) -> bool {
-        let not_constant = v.variability != Variability::Constant;
-        match self.state {
-            // 4.2.4 excludes inputs here; fmpy sets their start values here all the same, and
-            // accepting them breaks no rule an importer relies on.
-            State::Instantiated => {
-                v.causality == Causality::Input
-                    || (not_constant && matches!(v.initial, Initial::Exact | Initial::Approx))
-            }
-            State::InitializationMode => {
-                (not_constant && v.initial == Initial::Exact) || v.causality == Causality::Input
-            }
-            State::StepComplete | State::EventMode => {
-                v.causality == Causality::Input
-                    || (v.causality == Causality::Parameter
-                        && v.variability == Variability::Tunable)
-            }
-            // 3.2.3 cell 5: continuous inputs (and the states: `set_real_with_states`).
-            State::ContinuousTimeMode => {
-                v.causality == Causality::Input && v.variability == Variability::Continuous
-            }
-            _ => false,
+    #[inline]
+    pub(super) fn slot(&mut self, f: Func, base: BaseType, vr: u32) -> Result<Slot, Status> {
+        match self
+            .by_vr
+            .get(vr as usize)
+            .and_then(|slots| slots[base as usize])
+        {
+            Some(v) => Ok(v),
+            None => Err(self.no_slot(f, base, vr)),
         }
     }
 
-    pub(super) fn slot(&mut self, f: Func, base: BaseType, vr: u32) -> Result<Slot, Status> {
-        let found = self
-            .by_vr
-            .get(vr as usize)
-            .and_then(|slots| slots[base as usize]);
-        match found {
-            Some(v) => Ok(v),
-            None => {
-                let kind = self
-                    .interface
-                    .variables
-                    .iter()
-                    .find(|v| v.vr == vr)
-                    .map(|v| v.ty.base());
-                let msg = match kind {
-                    Some(other) => format!(
-                        "value reference {vr} is a{} {} variable, not {}",
-                        if other == BaseType::Integer { "n" } else { "" },
-                        other.name(),
-                        base.name()
-                    ),
-                    None => format!("unknown value reference {vr} (not in the modelDescription)"),
-                };
-                Err(self.fail(f, &msg))
-            }
-        }
+    /// Why `vr` names no variable of type `base`, reported.
+    #[cold]
+    fn no_slot(&mut self, f: Func, base: BaseType, vr: u32) -> Status {
+        let kind = self
+            .interface
+            .variables
+            .iter()
+            .find(|v| v.vr == vr)
+            .map(|v| v.ty.base());
+        let msg = match kind {
+            Some(other) => format!(
+                "value reference {vr} is a{} {} variable, not {}",
+                if other == BaseType::Integer { "n" } else { "" },
+                other.name(),
+                base.name()
+            ),
+            None => format!("unknown value reference {vr} (not in the modelDescription)"),
+        };
+        self.fail(f, &msg)
     }
 
     /// Every variable may be read wherever fmi2GetXXX is allowed, Initialization Mode included:
@@ -70,27 +74,35 @@ impl Instance {
         Some(slot.role)
     }
 
+    #[inline]
     fn check_get(&mut self, f: Func, base: BaseType, vr: u32) -> Result<Slot, Status> {
         self.slot(f, base, vr)
     }
 
+    #[inline]
     fn check_set(&mut self, f: Func, base: BaseType, vr: u32) -> Result<&'static Variable, Status> {
-        let v = self.slot(f, base, vr)?.var;
-        if !self.may_set(v) {
-            let state = self.state.name();
-            let what = match (v.causality, v.variability) {
-                (Causality::Output | Causality::Local | Causality::CalculatedParameter, _) => {
-                    "is calculated by the FMU and can never be set"
-                }
-                (Causality::Independent, _) => "is the independent variable and can never be set",
-                (Causality::Parameter, Variability::Fixed) => {
-                    "is a fixed parameter: settable only before fmi2ExitInitializationMode"
-                }
-                _ => "cannot be set",
-            };
-            return Err(self.fail(f, &format!("{} {what} (state {state})", v.name)));
+        let slot = self.slot(f, base, vr)?;
+        if slot.settable & (1 << self.state as u16) == 0 {
+            return Err(self.not_settable(f, slot.var));
         }
-        Ok(v)
+        Ok(slot.var)
+    }
+
+    /// Why `v` may not be set in this state, reported.
+    #[cold]
+    fn not_settable(&mut self, f: Func, v: &'static Variable) -> Status {
+        let state = self.state.name();
+        let what = match (v.causality, v.variability) {
+            (Causality::Output | Causality::Local | Causality::CalculatedParameter, _) => {
+                "is calculated by the FMU and can never be set"
+            }
+            (Causality::Independent, _) => "is the independent variable and can never be set",
+            (Causality::Parameter, Variability::Fixed) => {
+                "is a fixed parameter: settable only before fmi2ExitInitializationMode"
+            }
+            _ => "cannot be set",
+        };
+        self.fail(f, &format!("{} {what} (state {state})", v.name))
     }
 
     fn rejected(&mut self, f: Func, v: &Variable, r: Rejection) -> Status {
