@@ -85,7 +85,7 @@ def breakdown(n=20):
     full = [cpu_timed(lambda: lp.run(params, stop=STOP, output_interval=STEP, outputs=["theta", "delta[1]", "delta[2]", "torque"]))
             for _ in range(n)]
     frame = full[-1][1]
-    metric = [cpu_timed(lambda: flexarm.metrics(frame))[0] for _ in range(n)]
+    metric = [cpu_timed(lambda: (flexarm.stability.clear_memo(), flexarm.metrics(frame)))[0] for _ in range(n)]
     steps = int(round(STOP / STEP))
     # The native cost of the same 5000 closed-loop steps (container's C loop and both FMUs),
     # measured by running with one output sample at the end only.
@@ -96,7 +96,9 @@ def breakdown(n=20):
     per_step = [cpu_timed(lambda: python_loop.run(params, stop=STOP, output_interval=STEP,
                                                   outputs=["theta", "delta[1]", "delta[2]", "torque"]))[0]
                 for _ in range(n)]
-    spectral = [cpu_timed(lambda: flexarm.metrics(frame, spectral=True))[0] for _ in range(n)]
+    # Each from a cold memo (stability keeps the operating point of every design it linearized).
+    spectral = [cpu_timed(lambda: (flexarm.stability.clear_memo(), flexarm.metrics(frame, spectral=True)))[0]
+                for _ in range(n)]
     no_spectral = [cpu_timed(lambda: flexarm.metrics(frame, spectral=False))[0] for _ in range(n)]
     design = fmu_alone(flexarm.controller_fmu(), n)
     plant_init = fmu_alone(flexarm.plant_fmu(), n)
@@ -118,6 +120,9 @@ def main():
     cpu1 = time.process_time() - c0
     result["load_after_serial"] = load()
     c0, k0 = time.process_time(), children_cpu()
+    # Every sweep linearizes its designs anew: the forked workers would inherit the serial
+    # sweep's kept operating points, and the Dask workers the first Dask sweep's.
+    flexarm.stability.clear_memo()
     wall2, local = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, processes=2, progress=False))
     cpu2 = time.process_time() - c0 + children_cpu() - k0
     result["load_after_local"] = load()
@@ -125,6 +130,7 @@ def main():
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         cold, dask1 = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, client=client, progress=False))
+        client.run(flexarm.stability.clear_memo)
         w0 = workers_cpu(client)
         wall3, dask2 = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, client=client, progress=False))
         cpu3 = workers_cpu(client) - w0

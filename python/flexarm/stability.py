@@ -329,6 +329,11 @@ MEMO_SIZE = 256  # operating points kept per process (one per design: parameters
 _MEMO = {}
 
 
+def clear_memo():
+    """Forgets the kept operating points (the next call for each design linearizes it anew)."""
+    _MEMO.clear()
+
+
 def operating_point(plant, controller, parameters=None, n_modes=None):
     """The linearized loop about the arm held at theta_ref (see the module's text), a dict: A, B
     (the plant's), F (the controller's feedback, T = -F x + ...), states (their names), point

@@ -35,7 +35,7 @@ def test_the_native_jacobian_is_the_column_by_column_one(plant, controller, monk
     assert _native.jacobian() is not None, "no C compiler: the native loops could not be built"
     parameters = {"J_h": 1.0, "law": 2}
     native = stability.operating_point(plant, controller, parameters)
-    stability._MEMO.clear()
+    stability.clear_memo()
     monkeypatch.setattr(_native, "jacobian", lambda: None)
     python = stability.operating_point(plant, controller, parameters)
     for name in ("A", "B", "F"):
@@ -54,7 +54,7 @@ def test_reused_instances_and_kept_designs_give_fresh_results(plant, controller)
             seen.append(stability.spectral_radius_at(2e-3, parameters, plant, controller))
         except flexarm.SimulationError as e:
             seen.append(e.call)
-    stability._MEMO.clear()
+    stability.clear_memo()
     fresh = []
     for parameters in designs:
         stability._IDLE.clear()
