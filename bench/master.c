@@ -11,11 +11,16 @@
  *   kind=loop    the plant fields, and cso=..;cguid=..;cints=..;creals=..;cins=vr,..;ctorque=vr
  *       per step: plant fmi2GetReal(outs) -> controller fmi2SetReal(cins), controller
  *       fmi2GetReal(ctorque) -> plant fmi2SetReal(input), then both fmi2DoStep.
+ *   kind=plant3  the plant case through FMI 3.0 Co-Simulation: guid is the instantiation token,
+ *       reals are set with fmi3SetFloat64, no ints; nvalues=N the values the outs' (array)
+ *       variables hold in all, the first two theta and theta_dot. Per step: fmi3SetFloat64(input) +
+ *       fmi3DoStep + fmi3GetFloat64(outs).
  *
  * Build: cc -O2 -o master bench/master.c -ldl. Usage: master ROUNDS REPS CASE... */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -39,6 +44,22 @@ typedef Status (*SetInteger)(Component, const unsigned *, size_t, const int *);
 typedef Status (*DoStep)(Component, double, double, int);
 typedef void (*FreeInstance)(Component);
 
+typedef Component (*Instantiate3)(const char *, const char *, const char *, bool, bool, bool, bool,
+                                  const unsigned *, size_t, void *,
+                                  void (*)(void *, Status, const char *, const char *), void *);
+typedef Status (*EnterInit3)(Component, bool, double, double, bool, double);
+typedef Status (*Float64s3)(Component, const unsigned *, size_t, double *, size_t);
+typedef Status (*DoStep3)(Component, double, double, bool, bool *, bool *, bool *, double *);
+
+typedef struct {
+    Instantiate3 instantiate;
+    EnterInit3 enter;
+    Plain exit, terminate;
+    Float64s3 set_float64, get_float64; /* set_float64 takes a const buffer; the shape is the same */
+    DoStep3 do_step;
+    FreeInstance free_instance;
+} Api3;
+
 typedef struct {
     Instantiate instantiate;
     Setup setup;
@@ -56,10 +77,11 @@ typedef struct {
     int ints_v[MAXV], cints_v[MAXV];
     double reals_v[MAXV], creals_v[MAXV];
     int n_ints, n_reals, n_cints, n_creals, n_outs, n_cins;
-    long input, ctorque;
+    long input, ctorque, nvalues;
     double h;
     long steps;
     Api plant, controller;
+    Api3 plant3;
 } Case;
 
 static void logger(void *env, const char *name, Status s, const char *cat, const char *msg, ...) {
@@ -101,6 +123,27 @@ static Api load(const char *so) {
     a.set_integer = (SetInteger)sym(lib, "fmi2SetInteger");
     a.do_step = (DoStep)sym(lib, "fmi2DoStep");
     a.free_instance = (FreeInstance)sym(lib, "fmi2FreeInstance");
+    return a;
+}
+
+static void logger3(void *env, Status s, const char *cat, const char *msg) {
+    (void)env;
+    if (s < 2) return;
+    fprintf(stderr, "[fmi3 %d %s] %s\n", s, cat, msg);
+}
+
+static Api3 load3(const char *so) {
+    void *lib = dlopen(so, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) die("dlopen", dlerror());
+    Api3 a;
+    a.instantiate = (Instantiate3)sym(lib, "fmi3InstantiateCoSimulation");
+    a.enter = (EnterInit3)sym(lib, "fmi3EnterInitializationMode");
+    a.exit = (Plain)sym(lib, "fmi3ExitInitializationMode");
+    a.terminate = (Plain)sym(lib, "fmi3Terminate");
+    a.set_float64 = (Float64s3)sym(lib, "fmi3SetFloat64");
+    a.get_float64 = (Float64s3)sym(lib, "fmi3GetFloat64");
+    a.do_step = (DoStep3)sym(lib, "fmi3DoStep");
+    a.free_instance = (FreeInstance)sym(lib, "fmi3FreeInstance");
     return a;
 }
 
@@ -159,6 +202,7 @@ static Case parse(char *arg) {
         else if (!strcmp(k, "cins")) c.n_cins = parse_vrs(v, c.cins);
         else if (!strcmp(k, "input")) c.input = strtol(v, NULL, 10);
         else if (!strcmp(k, "ctorque")) c.ctorque = strtol(v, NULL, 10);
+        else if (!strcmp(k, "nvalues")) c.nvalues = strtol(v, NULL, 10);
         else if (!strcmp(k, "h")) c.h = strtod(v, NULL);
         else if (!strcmp(k, "steps")) c.steps = strtol(v, NULL, 10);
         else die("unknown field", k);
@@ -187,8 +231,41 @@ static double now(void) {
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
+/* One timed run of an FMI 3.0 plant case: ns per communication step. */
+static double run3(Case *c) {
+    const Api3 *p = &c->plant3;
+    Component plant = p->instantiate("plant", c->guid, NULL, false, false, false, false, NULL, 0, NULL,
+                                     logger3, NULL);
+    if (!plant) die("fmi3InstantiateCoSimulation failed", c->label);
+    Status s = 0;
+    for (int i = 0; i < c->n_reals; i++)
+        s |= p->set_float64(plant, &c->reals_vr[i], 1, &c->reals_v[i], 1);
+    s |= p->enter(plant, false, 0.0, 0.0, false, 0.0);
+    s |= p->exit(plant);
+    if (s > 1) die("set-up failed", c->label);
+    double y[MAXV] = {0};
+    unsigned in = (unsigned)c->input;
+    size_t nv = (size_t)c->nvalues;
+    bool event, terminate, early;
+    double last;
+    s |= p->get_float64(plant, c->outs, c->n_outs, y, nv);
+    double t0 = now();
+    for (long i = 0; i < c->steps; i++) {
+        double t = i * c->h, torque = 8.0 * (1.5707963267948966 - y[0]) - 4.0 * y[1];
+        s |= p->set_float64(plant, &in, 1, &torque, 1);
+        s |= p->do_step(plant, t, c->h, true, &event, &terminate, &early, &last);
+        s |= p->get_float64(plant, c->outs, c->n_outs, y, nv);
+    }
+    double wall = now() - t0;
+    if (s > 1) die("a step failed", c->label);
+    p->terminate(plant);
+    p->free_instance(plant);
+    return wall / c->steps * 1e9;
+}
+
 /* One timed run of a case: ns per communication step. */
 static double run(Case *c) {
+    if (!strcmp(c->kind, "plant3")) return run3(c);
     const Api *p = &c->plant;
     Component plant = start(p, "plant", c->guid, c->ints_vr, c->ints_v, c->n_ints, c->reals_vr,
                             c->reals_v, c->n_reals);
@@ -242,7 +319,11 @@ int main(int argc, char **argv) {
     double *ns = calloc((size_t)n * rounds * reps, sizeof(double));
     for (int i = 0; i < n; i++) {
         cases[i] = parse(argv[i + 3]);
-        cases[i].plant = load(cases[i].so);
+        if (!strcmp(cases[i].kind, "plant3")) {
+            if (cases[i].nvalues <= 0 || cases[i].nvalues > MAXV) die("plant3 needs nvalues", cases[i].label);
+            cases[i].plant3 = load3(cases[i].so);
+        } else
+            cases[i].plant = load(cases[i].so);
         if (!strcmp(cases[i].kind, "loop")) cases[i].controller = load(cases[i].cso);
         run(&cases[i]); /* warm-up: page faults, caches, the CPU's clock */
     }

@@ -481,11 +481,13 @@ fn main() {
     let mut targets: Vec<(String, bool, String)> = Vec::new();
     json.kv("quick", quick);
     json.kv("horizon", horizon);
+    json.kv("load_before", load_average());
     json.kv(
         "cores",
         std::thread::available_parallelism().map_or(1, |n| n.get()),
     );
 
+    let mut busy = vec![("start", busy_cores())];
     let overhead = timer_overhead();
     json.kv("timer_overhead_s", f(overhead));
     let _ = writeln!(
@@ -540,6 +542,7 @@ fn main() {
     json.kv("plant", plant_json);
 
     // 2. Closed loop, the paper's four cases.
+    busy.push(("closed_loop", busy_cores()));
     let _ = writeln!(
         report,
         "\nclosed loop, both FMUs, every value exchanged each step, 0..{horizon} s:"
@@ -896,10 +899,23 @@ fn main() {
     json.kv("sweep_jobs", format!("[{}]", steps_json.join(", ")));
 
     // 6. FMI 3.0 against FMI 2.0, side by side.
+    busy.push(("fmi3", busy_cores()));
     let fmi3_json = fmi3_section(quick, &mut report, &mut targets);
     json.kv("fmi3_vs_fmi2", fmi3_json);
+    let busy_json: Vec<String> = busy
+        .iter()
+        .map(|(part, b)| format!("\"{part}\": {}", f(*b)))
+        .collect();
+    json.kv("busy", format!("{{{}}}", busy_json.join(", ")));
 
-    let _ = writeln!(report, "\ntargets:");
+    let _ = writeln!(
+        report,
+        "\ntargets (wall clock; cores busy with other work before the parts: {}):",
+        busy.iter()
+            .map(|(part, b)| format!("{part} {b:.2}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let mut tj = String::from("[");
     for (name, met, value) in &targets {
         let _ = writeln!(
@@ -923,6 +939,49 @@ fn main() {
     std::fs::write(dir.join("native.json"), &json.0).unwrap();
     std::fs::write(dir.join("native.txt"), &report).unwrap();
     println!("wrote {}", dir.join("native.json").display());
+}
+
+/// The 1-minute load average (Linux), NaN elsewhere.
+fn load_average() -> String {
+    let load = std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .unwrap_or(f64::NAN);
+    f(load)
+}
+
+/// (all, idle) CPU time of the machine from /proc/stat, in ticks.
+fn cpu_ticks() -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let v: Vec<u64> = stat
+        .lines()
+        .next()?
+        .split_whitespace()
+        .skip(1)
+        .take(8)
+        .map(|x| x.parse().ok())
+        .collect::<Option<_>>()?;
+    (v.len() == 8).then(|| (v.iter().sum(), v[3] + v[4]))
+}
+
+/// Cores' worth of other work over the next second, the bench idle meanwhile (as bench/load.py
+/// measures it): beside a wall-clock figure, whether the machine was the bench's alone. NaN
+/// where /proc/stat is not there.
+fn busy_cores() -> f64 {
+    let Some((t0, i0)) = cpu_ticks() else {
+        return f64::NAN;
+    };
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let Some((t1, i1)) = cpu_ticks() else {
+        return f64::NAN;
+    };
+    let span = (t1 - t0) as f64;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+    if span > 0.0 {
+        (span - (i1 - i0) as f64) / span * cores
+    } else {
+        f64::NAN
+    }
 }
 
 /// Section 6: fmi3DoStep against fmi2DoStep at 1 ms and 0.1 ms, three runs pooled, medians

@@ -2,6 +2,10 @@
 m_payload x both laws) serial, on 2 local processes and on a Dask LocalCluster of 2 worker
 processes; the three results must be identical bit for bit. Then where one run's time goes
 (instantiation and initialization with the Riccati design, the stepping loop, the metrics).
+Beside the serial sweep, in the same run, the serial sweep of the reference revision (REFERENCE,
+or `--reference REV`: checked out and its FMUs built on the spot), whose runs sampled the outputs
+from Python after every step, each into a DataFrame, and instantiated the linearization's FMUs
+anew: the reference of the target "a third of its serial time". `--no-reference` leaves it out.
 Writes bench/out/sweep.md and sweep.json. Run by bench/run.sh; alone: python -m bench.sweep
 [--quick] (--quick: 40 runs)."""
 import json
@@ -18,11 +22,16 @@ import pandas as pd
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
 import flexarm
+from bench.load import busy_cores
 
 QUICK = "--quick" in sys.argv
 GRID = {"J_h": list(np.linspace(0.25, 2.5, 5 if QUICK else 20)), "m_payload": [0.05, 0.1, 0.2, 0.4, 0.8][:4 if QUICK else 10]}
 GRID["m_payload"] = [0.05, 0.1, 0.2, 0.4] if QUICK else list(np.linspace(0.05, 0.5, 10))
 STEP, STOP = 1e-3, 5.0
+# The last revision whose sweep sampled every output from Python after each step (the native
+# sampling loop, the arrays without a DataFrame and the reused linearization came after it).
+REFERENCE = "4f99837"
+THIRD = 0.37  # "about a third" of the reference's serial time, with a tenth of slack
 
 
 def load():
@@ -109,12 +118,65 @@ def breakdown(n=20):
             "native_sampler": flexarm._native.sampler() is not None}
 
 
+def arg_value(name, default):
+    if name in sys.argv:
+        i = sys.argv.index(name)
+        if i + 1 >= len(sys.argv):
+            sys.exit(f"{name} needs a value")
+        return sys.argv[i + 1]
+    return default
+
+
+_REFERENCE_RUN = """
+import json, sys, time
+import flexarm
+grid, step, stop, root = json.loads(sys.argv[1])
+assert flexarm.__file__.startswith(root), f"flexarm imported from {flexarm.__file__}, not from {root}"
+flexarm.loop(step=step)
+c0, t0 = time.process_time(), time.perf_counter()
+table = flexarm.sweep(grid, steps=(step,), stop=stop, processes=1, progress=False)
+wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+print(json.dumps({"wall": wall, "cpu": cpu, "runs": len(table), "ok_runs": int((table["status"] == "ok").sum())}))
+"""
+
+
+def reference_build(rev):
+    """The reference revision checked out (bench.table's worktree) and its FMUs packaged into its
+    fmus/ with a target directory of its own: (sha, checkout)."""
+    from bench import table
+    sha, path = table.baseline_checkout(rev)
+    env = dict(os.environ, CARGO_TARGET_DIR=str(table.baseline_target(sha)))
+    print(f"sweep: building the reference {rev} ({sha[:7]}) ...", flush=True)
+    subprocess.run(["cargo", "run", "--quiet", "--release", "--bin", "package", "--", "fmus"], cwd=path, env=env,
+                   check=True, stdout=subprocess.DEVNULL)
+    return sha, path
+
+
+def reference_sweep(path):
+    """The reference revision's serial sweep of GRID in a process of its own (its flexarm and its
+    FMUs): wall and CPU seconds."""
+    src = path / "python"
+    env = dict(os.environ, PYTHONPATH=str(src), FLEXARM_FMUS=str(path / "fmus"))
+    grid = {k: [float(v) for v in vs] for k, vs in GRID.items()}
+    out = subprocess.run([sys.executable, "-c", _REFERENCE_RUN, json.dumps([grid, STEP, STOP, str(src)])], env=env,
+                         cwd=path, check=True, text=True, stdout=subprocess.PIPE).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def main():
     OUT.mkdir(parents=True, exist_ok=True)
     todo = flexarm.runs(GRID, laws=(1, 2), steps=(STEP,))
     n = len(todo)
     result = {"runs": n, "step": STEP, "stop": STOP, "cores": os.cpu_count(), "load_before": load()}
+    busy = result["busy"] = {}  # cores busy with other work before each timed part (bench.load)
+    reference = None if "--no-reference" in sys.argv else arg_value("--reference", REFERENCE)
+    if reference:
+        sha, path = reference_build(reference)
+        busy["reference"] = busy_cores()
+        result["reference"] = {"rev": reference, "sha": sha, "load_before": load()}
+        result["reference"].update(reference_sweep(path))
     flexarm.loop(step=STEP)  # the container, built once before any timing (forked workers inherit it)
+    busy["serial"] = busy_cores()
     c0 = time.process_time()
     wall1, serial = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, processes=1, progress=False))
     cpu1 = time.process_time() - c0
@@ -123,6 +185,7 @@ def main():
     # Every sweep linearizes its designs anew: the forked workers would inherit the serial
     # sweep's kept operating points, and the Dask workers the first Dask sweep's.
     flexarm.stability.clear_memo()
+    busy["local"] = busy_cores()
     wall2, local = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, processes=2, progress=False))
     cpu2 = time.process_time() - c0 + children_cpu() - k0
     result["load_after_local"] = load()
@@ -131,6 +194,7 @@ def main():
             Client(cluster) as client:
         cold, dask1 = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, client=client, progress=False))
         client.run(flexarm.stability.clear_memo)
+        busy["dask"] = busy_cores()
         w0 = workers_cpu(client)
         wall3, dask2 = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, client=client, progress=False))
         cpu3 = workers_cpu(client) - w0
@@ -141,7 +205,9 @@ def main():
                   projected_local=2 * cpu1 / cpu2, projected_dask=2 * cpu1 / cpu3)
     result.update(serial=wall1, local_2=wall2, dask_2_cold=cold, dask_2=wall3,
                   speedup_local=wall1 / wall2, speedup_dask=wall1 / wall3, identical=True,
-                  ok_runs=int((serial["status"] == "ok").sum()), breakdown=breakdown(5 if QUICK else 20))
+                  ok_runs=int((serial["status"] == "ok").sum()))
+    busy["breakdown"] = busy_cores()
+    result["breakdown"] = breakdown(5 if QUICK else 20)
     try:
         result["uptime"] = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     except OSError:
@@ -159,6 +225,18 @@ def main():
         f"| Dask LocalCluster, 2 worker processes (warm) | {wall3:.2f} s | {wall1 / wall3:.2f}x | >= 1.7x: {'met' if wall1 / wall3 >= 1.7 else 'NOT met'} |",
         f"| the same, first sweep (workers build their container) | {cold:.2f} s | {wall1 / cold:.2f}x | |", "",
         "The three DataFrames are identical bit for bit (pandas assert_frame_equal, check_exact).", "",
+    ]
+    ref = result.get("reference")
+    if ref:
+        lines += [
+            f"The same {n} runs serial on the reference revision {ref['rev']} ({ref['sha'][:7]}: the outputs sampled from "
+            "Python after every step, a DataFrame a run, the linearization's FMUs instantiated a run; its FMUs built "
+            f"in this run), just before the serial sweep above: {ref['wall']:.2f} s wall, {ref['cpu']:.2f} s CPU "
+            f"(load average {ref['load_before'][0]:.2f} before it). This tree's serial sweep takes "
+            f"{wall1 / ref['wall']:.3f} of its wall time and {cpu1 / ref['cpu']:.3f} of its CPU time (target: about a "
+            f"third, <= {THIRD:.2f}: {'met' if cpu1 / ref['cpu'] <= THIRD else 'NOT met'} by CPU time).", ""]
+    lines += [
+
         "Wall-clock speedups need the machine to itself. What does not depend on the load is the CPU time each "
         f"sweep consumed: serial {cpu1:.2f} s; on 2 local processes {cpu2:.2f} s in all (parent and workers); on the "
         f"2 Dask workers {cpu3:.2f} s (the client's own share not counted). With the work spread evenly over 2 idle "

@@ -23,6 +23,8 @@ import sys
 import tempfile
 import xml.etree.ElementTree as ET
 
+from bench.load import busy_cores
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
 TARGET = ROOT / "target"
@@ -30,6 +32,7 @@ QUICK = "--quick" in sys.argv
 PLANT_OUTPUTS = ["theta", "theta_dot", "delta[1]", "delta[2]", "delta_dot[1]", "delta_dot[2]", "tip_x", "tip_y"]
 MEASURED = PLANT_OUTPUTS[:6]
 REFERENCE_FMUS_TAG = "v0.0.39"
+TABLE_BUSY = None  # cores busy with other work when the master's timing starts
 
 
 def arg_values(name):
@@ -77,6 +80,13 @@ def description(xml_path):
     return root.get("guid"), vrs
 
 
+def fmi3_description(xml_path):
+    """(instantiation token, value references by name) of an FMI 3.0 description."""
+    root = ET.parse(xml_path).getroot()
+    vrs = {v.get("name"): int(v.get("valueReference")) for v in root.find("ModelVariables")}
+    return root.get("instantiationToken"), vrs
+
+
 def baseline_checkout(rev):
     sha = run(["git", "rev-parse", "--verify", f"{rev}^{{commit}}"], cwd=ROOT, stdout=subprocess.PIPE).stdout.strip()
     # Outside the repository: a revision without a [workspace] table of its own would take this
@@ -87,6 +97,11 @@ def baseline_checkout(rev):
         run(["git", "worktree", "prune"], cwd=ROOT)
         run(["git", "worktree", "add", "--detach", str(path), sha], cwd=ROOT)
     return sha, path
+
+
+def baseline_target(sha):
+    """A target directory per revision: revisions built into one would rebuild each other."""
+    return TARGET / "baseline" / sha[:12]
 
 
 def reference_fmus_source():
@@ -144,6 +159,14 @@ def plant_case(label, so, guid, vrs, model, h=1e-3, steps=5000):
             f"input={vrs['torque']};outs={outs};h={h};steps={steps}")
 
 
+def plant3_case(label, so, token, vrs, h=1e-3, steps=5000):
+    """The plant case of plant_case (default model, J_h = 2, the same PD torque and 8 output values)
+    through FMI 3.0 Co-Simulation: the arrays delta and delta_dot read whole."""
+    outs = ",".join(str(vrs[n]) for n in ("theta", "theta_dot", "delta", "delta_dot", "tip_x", "tip_y"))
+    return (f"kind=plant3;label={label};so={so};guid={token};ints=;reals={vrs['J_h']}:2.0;input={vrs['torque']};"
+            f"outs={outs};nvalues={len(PLANT_OUTPUTS)};h={h};steps={steps}")
+
+
 def loop_case(label, plant, controller, j_h, law, h, steps, model=1):
     (pso, pguid, pv), (cso, cguid, cv) = plant, controller
     return (f"kind=loop;label={label};so={pso};guid={pguid};ints={field([(pv['model'], model)])};"
@@ -160,17 +183,21 @@ def main():
     baselines = arg_values("--baseline")
     for rev in baselines:
         sha, path = baseline_checkout(rev)
-        revs.append((f"{rev} ({sha[:7]})", path, TARGET / "baseline" / "target"))
+        revs.append((f"{rev} ({sha[:7]})", path, baseline_target(sha)))
     baseline = ", ".join(baselines)
     built = []
     for name, path, target_dir in revs:
         print(f"table: building {name} ...", flush=True)
         so, out_dir = cargo_build(path, target_dir)
+        fmi3 = out_dir / "fmi3" / "FlexibleArm.xml"
         built.append((name, (so,) + description(out_dir / "FlexibleArm.xml"),
-                      (so,) + description(out_dir / "ArmController.xml")))
+                      (so,) + description(out_dir / "ArmController.xml"),
+                      (so,) + fmi3_description(fmi3) if fmi3.exists() else None))
     plant_cases, loop_cases = [], []
-    for name, plant, _ in built:
+    for name, plant, _, plant3 in built:
         plant_cases.append(plant_case(f"{name}: plant, default model", *plant, model=None))
+        if plant3:
+            plant_cases.append(plant3_case(f"{name}: plant, FMI 3.0, default model", *plant3))
         for model in (1, 2):
             if "model" in plant[2]:
                 plant_cases.append(plant_case(f"{name}: plant, model = {model}", *plant, model=model))
@@ -180,11 +207,13 @@ def main():
         plant_cases.append(f"kind=plant;label=VanDerPol (Reference FMUs {version}, -O3);so={so};"
                            f"guid={guid};ints=;reals=;input=-1;outs={vrs['x0']},{vrs['x1']};h=1e-3;steps=5000")
     t_loop = 0.5 if QUICK else 5.0
-    for name, plant, controller in built:
+    for name, plant, controller, _ in built:
         loop_cases.append(loop_case(f"{name}: closed loop J_h = 0 composite, 2 us, model = 1", plant, controller,
                                     0.0, 2, 2e-6, int(round(t_loop / 2e-6))))
         loop_cases.append(loop_case(f"{name}: closed loop J_h = 0 composite, 2 us, model = 2", plant, controller,
                                     0.0, 2, 2e-6, int(round(t_loop / 2e-6)), model=2))
+    global TABLE_BUSY
+    TABLE_BUSY = busy_cores()
     rows = []
     for cases, rounds, reps in ((plant_cases, 3, 1 if QUICK else 5), (loop_cases, 1 if QUICK else 3, 1)):
         out = run([str(master), str(rounds), str(reps)] + cases, stdout=subprocess.PIPE).stdout
@@ -197,7 +226,7 @@ def main():
         # of n and 2n steps under callgrind, so that loading and initialization cancel.
         print("table: counting instructions (valgrind) ...", flush=True)
         for case, r in zip(plant_cases + loop_cases, rows):
-            n = 2000 if r["kind"] == "plant" else 20000
+            n = 20000 if r["kind"] == "loop" else 2000
             counts = [instructions(master, case, k * n) for k in (1, 2)]
             # The master runs each case twice (a warm-up and one timed run).
             r["instructions"] = (counts[1] - counts[0]) / (2 * n)
@@ -239,6 +268,119 @@ def equal_error(wp_fmu_row, scipy_rows):
     return min(fit, key=lambda r: r[1]) if fit else None
 
 
+# Above this many cores' worth of other work when a part started (bench.load), a wall-clock figure
+# is what the machine gave, not a verdict on the target.
+BUSY = 0.25
+
+
+def verdict(met, measure, busy):
+    """met / NOT met, or, for a wall-clock figure taken beside other work, no verdict."""
+    if measure == "wall clock" and (busy is None or busy > BUSY):
+        if busy is None:
+            return "no verdict (the machine's load unknown)"
+        return f"{'met' if met else 'not met'} with {busy:.2f} cores busy: no verdict (needs an idle machine)"
+    return "met" if met else "NOT met"
+
+
+def targets(rows, extra, baseline):
+    """One line per target of the speed work: measured value, target, measure, verdict. Each from
+    this run only; a part that did not run says so."""
+    L = ["", "## Targets", "",
+         "Each line names how many cores other work kept busy when its part started (a 1 s sample of /proc/stat). "
+         "Instruction counts and CPU times do not depend on the load the way wall-clock times do; a wall-clock "
+         f"verdict needs at most {BUSY:g} cores busy.", "",
+         "| target | measured | goal | measure | verdict |", "|---|---|---|---|---|"]
+
+    def line(name, value, goal, measure, met, busy):
+        where = "" if busy is None else f", {busy:.2f} cores busy"
+        L.append(f"| {name} | {value} | {goal} | {measure}{where} | {verdict(met, measure, busy)} |")
+
+    def missing(name, why):
+        L.append(f"| {name} | - | - | - | not measured: {why} |")
+
+    sweep = json.loads((OUT / "sweep.json").read_text()) if "--with-bench" in sys.argv and (OUT / "sweep.json").exists() \
+        else None
+    nat = extra.get("native")
+    whole = "needs the whole bench/run.sh (not --table)"
+    # 1. A closed-loop run against its native loop.
+    if sweep:
+        b, busy = sweep["breakdown"], sweep.get("busy", {})
+        r = b["run_sampled_every_step"] / b["run_one_sample"]
+        line("a 5 s closed-loop run (4 outputs sampled every step) against its native loop (one sample)",
+             f"{b['run_sampled_every_step'] * 1e3:.2f} ms / {b['run_one_sample'] * 1e3:.2f} ms = {r:.2f}x", "<= 1.5x",
+             "CPU time", r <= 1.5, busy.get("breakdown"))
+        ref = sweep.get("reference")
+        if ref:
+            rc, rw = sweep["cpu_serial"] / ref["cpu"], sweep["serial"] / ref["wall"]
+            line(f"the {sweep['runs']}-run sweep serial against the same sweep on {ref['rev']} ({ref['sha'][:7]}, "
+                 "outputs sampled from Python every step), both in this run",
+                 f"CPU {sweep['cpu_serial']:.2f} s / {ref['cpu']:.2f} s = {rc:.3f}; wall {sweep['serial']:.2f} s / "
+                 f"{ref['wall']:.2f} s = {rw:.3f}", "about a third (<= 0.37)", "CPU time", rc <= 0.37,
+                 busy.get("reference"))
+        else:
+            missing("the sweep serial against the reference revision's", "bench/sweep.py ran with --no-reference")
+        line("the sweep on 2 local processes, wall-clock speedup over serial",
+             f"{sweep['speedup_local']:.2f}x (CPU-time bound {sweep['projected_local']:.2f}x)", ">= 1.85x",
+             "wall clock", sweep["speedup_local"] >= 1.85, busy.get("local"))
+        line("the sweep on a Dask LocalCluster of 2 workers (warm), wall-clock speedup over serial",
+             f"{sweep['speedup_dask']:.2f}x (CPU-time bound {sweep['projected_dask']:.2f}x)", ">= 1.7x",
+             "wall clock", sweep["speedup_dask"] >= 1.7, busy.get("dask"))
+    else:
+        for name in ("a closed-loop run against its native loop", "the sweep serial against the reference revision's",
+                     "the sweep on 2 local processes", "the sweep on Dask, 2 workers"):
+            missing(name, whole)
+    # 2. The native bench's cases.
+    if nat:
+        busy = nat.get("busy", {})
+        case = next((c for c in nat["cases"] if c["J_h"] == 0.0 and c["law"] == "composite"), None)
+        if case:
+            full = case["wall"] * 5.0 / nat["horizon"]
+            line("J_h = 0 composite, 5 s at 2 us natively (bench/native.rs, both FMUs through the FMI functions)",
+                 f"{full:.3f} s" + (" (0.5 s run, scaled)" if nat.get("quick") else ""), "<= 0.4 s", "wall clock",
+                 full <= 0.4, busy.get("closed_loop"))
+            per, floor = case["wall"] / case["steps"], case["floor"] / case["steps"]
+            account = nat.get("step_account")
+            text = f"{per * 1e9:.0f} ns against {floor * 1e9:.0f} ns = {per / floor:.2f}x"
+            if account:
+                text += (f"; account: the six FMI calls {sum(a['median'] for a in account) * 1e9:.0f} ns, the core "
+                         f"without the FMI layer {nat['step_account_core'] * 1e9:.0f} ns")
+            line("the closed-loop step (J_h = 0 composite, 2 us) against its counted-flops floor", text,
+                 "<= 1.5x, or the measured account", "wall clock", per <= 1.5 * floor, busy.get("closed_loop"))
+        fmi3 = next((c for c in nat.get("fmi3_vs_fmi2", []) if c["h"] == 1e-3), None)
+        if fmi3:
+            line("the FMI 3.0 Co-Simulation step against the FMI 2.0 step (plant, 1 ms, timed alternately)",
+                 f"{fmi3['fmi3_median'] * 1e9:.0f} ns / {fmi3['fmi2_median'] * 1e9:.0f} ns = {fmi3['ratio']:.3f}",
+                 "<= 1.05", "wall clock", fmi3["ratio"] <= 1.05, busy.get("fmi3"))
+    else:
+        for name in ("J_h = 0 composite, 5 s natively", "the closed-loop step against its floor",
+                     "the FMI 3.0 step against the FMI 2.0 step"):
+            missing(name, whole)
+    # 3. The default model's plant step against the baseline's, side by side in the C master.
+    d = next((r for r in rows if r["label"] == "this tree: plant, default model"), None)
+    d3 = next((r for r in rows if r["label"] == "this tree: plant, FMI 3.0, default model"), None)
+    if d3 and "instructions" in d3 and "instructions" in d:
+        ri = d3["instructions"] / d["instructions"]
+        line("the FMI 3.0 Co-Simulation plant step against the FMI 2.0 one (set torque, DoStep, get 8 values; the C "
+             "master)", f"{d3['instructions']:.0f} / {d['instructions']:.0f} instructions = {ri:.3f}; medians "
+             f"{d3['median_ns']:.0f} ns / {d['median_ns']:.0f} ns = {d3['median_ns'] / d['median_ns']:.3f}", "<= 1.05",
+             "instructions", ri <= 1.05, None)
+    base = [r for r in rows if r["kind"] == "plant" and r["label"].endswith(": plant, default model")
+            and not r["label"].startswith("this tree")]
+    for b in base:
+        rev = b["label"].split(":")[0]
+        if "instructions" in d and "instructions" in b:
+            ri = d["instructions"] / b["instructions"]
+            line(f"the plant step on the default model (with its validity checks) against {rev}'s default",
+                 f"{d['instructions']:.0f} / {b['instructions']:.0f} instructions = {ri:.3f}",
+                 "<= 1", "instructions", ri <= 1.0, None)
+        rm = d["median_ns"] / b["median_ns"]
+        line("the same, time per step", f"{d['median_ns']:.0f} ns / {b['median_ns']:.0f} ns = {rm:.3f} (medians)",
+             "<= 1", "wall clock", rm <= 1.0, TABLE_BUSY)
+    if not base:
+        missing("the plant step on the default model against 6fa3f50's", "needs --baseline 6fa3f50")
+    return L
+
+
 def write(rows, baseline):
     by = {r["label"]: r for r in rows}
     anchor = next((r for r in rows if r["label"].startswith("VanDerPol")), None)
@@ -249,7 +391,7 @@ def write(rows, baseline):
          "| case | h | median | best | / VanDerPol (median) | instructions per step | / VanDerPol |",
          "|---|---|---|---|---|---|---|"]
     for r in rows:
-        if r["kind"] != "plant":
+        if r["kind"] not in ("plant", "plant3"):
             continue
         ratio = f"{r['median_ns'] / anchor['median_ns']:.1f}x" if anchor else "-"
         ins = f"{r['instructions']:.0f}" if "instructions" in r else "-"
@@ -258,7 +400,8 @@ def write(rows, baseline):
         L.append(f"| {r['label']} | {r['h']:g} s | {r['median_ns']:.0f} ns | {r['best_ns']:.0f} ns | {ratio} | "
                  f"{ins} | {ins_ratio} |")
     L += ["", "Plant: fmi2SetReal(torque) + fmi2DoStep + fmi2GetReal(8 outputs), J_h = 2, a hub PD torque, 5000 "
-          "steps a run. VanDerPol: fmi2DoStep + fmi2GetReal(2).", ""]
+          "steps a run; FMI 3.0: the same through fmi3SetFloat64 + fmi3DoStep + fmi3GetFloat64 (the same 8 values, "
+          "the arrays read whole). VanDerPol: fmi2DoStep + fmi2GetReal(2).", ""]
     cur = [r for r in rows if r["label"].startswith("this tree: plant")]
     if baseline:
         base = [r for r in rows if r["kind"] == "plant" and not r["label"].startswith(("this tree", "VanDerPol"))]
@@ -321,6 +464,7 @@ def write(rows, baseline):
                 if e:
                     L.append(f"- {method} at rtol {e[0]:.0e}: {e[1] * 1e3:.2f} ms, |err| {e[2]:.1e}: "
                              f"{e[1] / fmu[1e-6][1]:.0f}x the FMU")
+    L += targets(rows, extra, baseline)
     text = "\n".join(L) + "\n"
     (OUT / "table.md").write_text(text)
     (OUT / "table.json").write_text(json.dumps({"master": rows, "baseline": baseline}, indent=1))
