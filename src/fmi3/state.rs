@@ -257,6 +257,20 @@ impl Func {
         }
     }
 
+    /// `allowed_in`, with the calls of every communication step (the gets, the sets and
+    /// fmi3DoStep in Step Mode) answered by one comparison before the tables are consulted: the
+    /// same answers (tests below).
+    #[inline]
+    pub fn allowed(self, kind: Kind, event_mode: bool, s: State) -> bool {
+        if s == State::StepMode
+            && kind == Kind::CoSimulation
+            && matches!(self, Func::Get(_) | Func::Set(_) | Func::DoStep)
+        {
+            return true;
+        }
+        self.allowed_in(kind, event_mode, s)
+    }
+
     /// The state tables of 2.3 (common states), 3.2 and 4.2. `event_mode`: a Co-Simulation
     /// instance made with eventModeUsed.
     pub fn allowed_in(self, kind: Kind, event_mode: bool, s: State) -> bool {
@@ -383,3 +397,29 @@ const SET_NAMES: [&str; 13] = [
     "fmi3SetString",
     "fmi3SetBinary",
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_step_calls_short_cut_gives_the_tables_answers() {
+        let funcs = ALL_VTYPES
+            .iter()
+            .flat_map(|&t| [Func::Get(t), Func::Set(t)])
+            .chain([Func::DoStep, Func::EnterStepMode, Func::Terminate]);
+        for f in funcs {
+            for kind in [Kind::ModelExchange, Kind::CoSimulation] {
+                for event_mode in [false, true] {
+                    for s in ALL_STATES {
+                        assert_eq!(
+                            f.allowed(kind, event_mode, s),
+                            f.allowed_in(kind, event_mode, s),
+                            "{f:?} {kind:?} event_mode {event_mode} {s:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

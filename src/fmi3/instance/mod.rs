@@ -199,7 +199,7 @@ pub struct Instance {
     categories: Vec<bool>,
     calls_on: bool,
     /// FMI 3.0 value reference -> index of its variable.
-    by_vr: HashMap<u32, usize>,
+    by_vr: VrTable,
     snapshots: Handles<fmu_state::Snapshot>,
     /// Co-Simulation: the importer's intermediate update callback, if it gave one.
     intermediate_update: Option<IntermediateUpdate>,
@@ -208,6 +208,64 @@ pub struct Instance {
     finished_until: f64,
     #[cfg(feature = "test-hooks")]
     pub panic_on_next_call: bool,
+}
+
+/// The variables' indices by value reference in a table indexed by the reference: every get and
+/// set looks one up per reference, and a hashed map made those lookups half of an FMI 3.0 plant
+/// step. The value references the descriptions generate are small (under a thousand); a larger
+/// one is looked up in the sorted list instead, so any reference works.
+#[derive(Debug, Clone)]
+struct VrTable {
+    dense: Vec<usize>,
+    sparse: Vec<(u32, usize)>,
+}
+
+impl VrTable {
+    const DENSE_LIMIT: u32 = 1 << 14;
+    const NONE: usize = usize::MAX;
+
+    fn new(vrs: impl Iterator<Item = u32>) -> VrTable {
+        let mut t = VrTable {
+            dense: Vec::new(),
+            sparse: Vec::new(),
+        };
+        for (k, vr) in vrs.enumerate() {
+            if vr < Self::DENSE_LIMIT {
+                let i = vr as usize;
+                if t.dense.len() <= i {
+                    t.dense.resize(i + 1, Self::NONE);
+                }
+                t.dense[i] = k;
+            } else {
+                // A later variable of the same reference wins, as a map collected in order keeps.
+                t.sparse.retain(|&(r, _)| r != vr);
+                t.sparse.push((vr, k));
+            }
+        }
+        t.sparse.sort_unstable();
+        t
+    }
+
+    #[inline]
+    fn get(&self, vr: &u32) -> Option<&usize> {
+        if *vr < Self::DENSE_LIMIT {
+            self.dense.get(*vr as usize).filter(|&&k| k != Self::NONE)
+        } else {
+            self.sparse
+                .binary_search_by_key(vr, |&(r, _)| r)
+                .ok()
+                .map(|i| &self.sparse[i].1)
+        }
+    }
+}
+
+impl std::ops::Index<&u32> for VrTable {
+    type Output = usize;
+
+    #[inline]
+    fn index(&self, vr: &u32) -> &usize {
+        self.get(vr).expect("a value reference checked before")
+    }
 }
 
 fn vtype_of(t: Fmi3Type) -> VType {
@@ -245,12 +303,7 @@ impl Instance {
             logger,
             categories: vec![logging_on; categories.len()],
             calls_on: logging_on && categories.contains(&"logCalls"),
-            by_vr: iface
-                .variables
-                .iter()
-                .enumerate()
-                .map(|(k, v)| (v.vr, k))
-                .collect(),
+            by_vr: VrTable::new(iface.variables.iter().map(|v| v.vr)),
             snapshots: Handles::default(),
             intermediate_update,
             finished_until: f64::NEG_INFINITY,
@@ -316,16 +369,24 @@ impl Instance {
     }
 
     /// The call-order check every function starts with.
+    #[inline]
     pub fn enter(&mut self, f: Func) -> Result<(), Status> {
-        if f.allowed_in(self.kind, self.event_mode, self.state) {
+        if f.allowed(self.kind, self.event_mode, self.state) {
             return Ok(());
         }
+        Err(self.refused(f))
+    }
+
+    /// The message and status of a call the state tables do not allow.
+    #[cold]
+    #[inline(never)]
+    fn refused(&mut self, f: Func) -> Status {
         if self.state == State::Fatal {
             self.log(
                 Status::Fatal,
                 &format!("{}: illegal call sequence: the instance is in state Fatal; only fmi3FreeInstance remains", f.name()),
             );
-            return Err(Status::Fatal);
+            return Status::Fatal;
         }
         let msg = if let Some(why) = f.not_provided() {
             format!("not provided: {why}")
@@ -350,7 +411,7 @@ impl Instance {
                 f.allowed_states(self.kind, self.event_mode)
             )
         };
-        Err(self.fail(f, &msg))
+        self.fail(f, &msg)
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status {
@@ -518,17 +579,27 @@ impl Instance {
         self.breached = change.now;
     }
 
+    // The lookups run for every reference of every get and set; their messages are formatted
+    // apart, in cold functions, so that the checks inline into the callers.
+    #[inline(always)]
     fn variable(&mut self, f: Func, vr: u32) -> Result<(usize, &'static Fmi3Variable), Status> {
         match self.by_vr.get(&vr) {
             Some(&k) => Ok((k, &self.iface.variables[k])),
-            None => Err(self.fail(
-                f,
-                &format!("unknown value reference {vr} (not in the modelDescription)"),
-            )),
+            None => Err(self.unknown_reference(f, vr)),
         }
     }
 
+    #[cold]
+    #[inline(never)]
+    fn unknown_reference(&mut self, f: Func, vr: u32) -> Status {
+        self.fail(
+            f,
+            &format!("unknown value reference {vr} (not in the modelDescription)"),
+        )
+    }
+
     /// The variable `vr` of the type the function reads or writes.
+    #[inline(always)]
     fn typed(
         &mut self,
         f: Func,
@@ -537,16 +608,22 @@ impl Instance {
     ) -> Result<(usize, &'static Fmi3Variable), Status> {
         let (k, v) = self.variable(f, vr)?;
         if vtype_of(v.ty) != t {
-            return Err(self.fail(
-                f,
-                &format!(
-                    "{} (value reference {vr}) is a {} variable, not {t:?}",
-                    v.name,
-                    v.ty.name()
-                ),
-            ));
+            return Err(self.wrong_type(f, t, vr, v));
         }
         Ok((k, v))
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn wrong_type(&mut self, f: Func, t: VType, vr: u32, v: &Fmi3Variable) -> Status {
+        self.fail(
+            f,
+            &format!(
+                "{} (value reference {vr}) is a {} variable, not {t:?}",
+                v.name,
+                v.ty.name()
+            ),
+        )
     }
 
     /// The number of values of variable k: its elements (n_modes for an array).
@@ -555,6 +632,7 @@ impl Instance {
     }
 
     /// nValues against the values the references hold (2.2.6: arrays are serialized).
+    #[inline]
     fn check_count(
         &mut self,
         f: Func,
@@ -568,12 +646,18 @@ impl Instance {
             total += self.size(k);
         }
         if total != n_values {
-            return Err(self.fail(
-                f,
-                &format!("nValues = {n_values}, the {} value references hold {total} values (arrays count every element)", vrs.len()),
-            ));
+            return Err(self.wrong_count(f, vrs.len(), total, n_values));
         }
         Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn wrong_count(&mut self, f: Func, n_vrs: usize, total: usize, n_values: usize) -> Status {
+        self.fail(
+            f,
+            &format!("nValues = {n_values}, the {n_vrs} value references hold {total} values (arrays count every element)"),
+        )
     }
 
     /// Whether variable `v` may be set in the present state (the tables of 2.3).
@@ -681,6 +765,7 @@ impl Instance {
 
     /// Before Initialization Mode only the values an importer can set have a value (their
     /// start values, 2.3 Instantiated: "Get variable start values").
+    #[inline]
     fn may_get(&self, k: usize) -> Result<(), String> {
         let v = &self.iface.variables[k];
         let before = matches!(self.state, State::Instantiated | State::ConfigurationMode);
@@ -689,13 +774,19 @@ impl Instance {
             Fmi3Causality::Parameter | Fmi3Causality::Input | Fmi3Causality::StructuralParameter
         ) || v.causality == Fmi3Causality::Independent;
         if before && !has_start {
-            return Err(format!(
-                "{} is calculated and has no value in {} (2.3: only start values before Initialization Mode)",
-                v.name,
-                self.state.name()
-            ));
+            return Err(self.no_value_yet(v));
         }
         Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn no_value_yet(&self, v: &Fmi3Variable) -> String {
+        format!(
+            "{} is calculated and has no value in {} (2.3: only start values before Initialization Mode)",
+            v.name,
+            self.state.name()
+        )
     }
 
     fn unavailable(&mut self, f: Func, k: usize, evr: u32) -> Status {
@@ -893,5 +984,48 @@ impl Instance {
 
     pub fn unsupported(&mut self, f: Func, why: &str) -> Status {
         self.fail(f, &format!("not supported: {why}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::VrTable;
+    use std::collections::HashMap;
+
+    #[test]
+    fn the_value_reference_table_finds_what_a_map_finds() {
+        for iface in crate::fmi3::interface::ALL {
+            let vrs: Vec<u32> = iface.variables.iter().map(|v| v.vr).collect();
+            let table = VrTable::new(vrs.iter().copied());
+            let map: HashMap<u32, usize> = vrs.iter().enumerate().map(|(k, &r)| (r, k)).collect();
+            assert!(
+                table.sparse.is_empty(),
+                "{}: a reference above the dense table",
+                iface.model_identifier
+            );
+            for vr in 0..=*vrs.iter().max().unwrap() + 2 {
+                assert_eq!(table.get(&vr), map.get(&vr), "value reference {vr}");
+            }
+            assert_eq!(table.get(&u32::MAX), None);
+        }
+        // References beyond the dense part, a repeated one, and the gaps between them.
+        let vrs = [3, 70_000, 5, 1 << 31, 70_000, u32::MAX];
+        let table = VrTable::new(vrs.iter().copied());
+        let map: HashMap<u32, usize> = vrs.iter().enumerate().map(|(k, &r)| (r, k)).collect();
+        for vr in [
+            0,
+            3,
+            4,
+            5,
+            6,
+            69_999,
+            70_000,
+            70_001,
+            1 << 31,
+            u32::MAX - 1,
+            u32::MAX,
+        ] {
+            assert_eq!(table.get(&vr), map.get(&vr), "value reference {vr}");
+        }
     }
 }
