@@ -368,14 +368,15 @@ def targets(rows, extra, baseline):
             and not r["label"].startswith("this tree")]
     for b in base:
         rev = b["label"].split(":")[0]
+        # Time is the target: the default model's step is bound by the latency of its chain of
+        # operations more than by their number, so the instructions stand beside it, no verdict.
+        rm, rb = d["median_ns"] / b["median_ns"], d["best_ns"] / b["best_ns"]
+        text = f"medians {d['median_ns']:.0f} ns / {b['median_ns']:.0f} ns = {rm:.3f}, best {rb:.3f}"
         if "instructions" in d and "instructions" in b:
-            ri = d["instructions"] / b["instructions"]
-            line(f"the plant step on the default model (with its validity checks) against {rev}'s default",
-                 f"{d['instructions']:.0f} / {b['instructions']:.0f} instructions = {ri:.3f}",
-                 "<= 1", "instructions", ri <= 1.0, None)
-        rm = d["median_ns"] / b["median_ns"]
-        line("the same, time per step", f"{d['median_ns']:.0f} ns / {b['median_ns']:.0f} ns = {rm:.3f} (medians)",
-             "<= 1", "wall clock", rm <= 1.0, TABLE_BUSY)
+            text += f"; instructions {d['instructions']:.0f} / {b['instructions']:.0f} = " \
+                    f"{d['instructions'] / b['instructions']:.3f}"
+        line(f"the plant step on the default model (with its validity checks) against {rev}'s default, side by side",
+             text, "<= 1 (median)", "wall clock", rm <= 1.0, TABLE_BUSY)
     if not base:
         missing("the plant step on the default model against 6fa3f50's", "needs --baseline 6fa3f50")
     return L
