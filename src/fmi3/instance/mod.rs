@@ -343,14 +343,22 @@ impl Instance {
         }
     }
 
+    /// After every call: one comparison when the trace is off (the importer's default).
+    #[inline]
     pub fn trace(&self, f: Func, status: Status) {
         if self.calls_on {
-            (self.logger)(
-                Status::Ok,
-                "logCalls",
-                &format!("{} -> fmi3{status:?}", f.name()),
-            );
+            self.trace_call(f, status);
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn trace_call(&self, f: Func, status: Status) {
+        (self.logger)(
+            Status::Ok,
+            "logCalls",
+            &format!("{} -> fmi3{status:?}", f.name()),
+        );
     }
 
     /// A broken rule: fmi3Error, and the instance enters Terminated (2.3).
@@ -632,7 +640,7 @@ impl Instance {
     }
 
     /// nValues against the values the references hold (2.2.6: arrays are serialized).
-    #[inline]
+    #[inline(always)]
     fn check_count(
         &mut self,
         f: Func,
