@@ -4,11 +4,13 @@ and prints the table.
 
 Rows, all timed by one C master (bench/master.c) that loads each FMU binary with dlopen, in
 alternating rounds: the plant's fmi2SetReal(torque) + fmi2DoStep + fmi2GetReal(8 outputs) at
-1 ms on both models (J_h = 2, a hub PD torque); the closed loop (both FMUs, every value exchanged)
-for the paper's J_h = 0 composite case at 2 us; the Reference FMU VanDerPol's fmi2DoStep +
-fmi2GetReal built from source with -O3 (the cost of an FMU call that does almost nothing). Beside
-them, from the same `bench/run.sh` run: the native bench (bench/native.rs, the crate linked
-in) and bench/bench.py's SciPy at equal error and fmpy loops, where their outputs are present.
+1 ms on both models (J_h = 2, a hub PD torque), and on the default model through FMI 3.0
+(fmi3SetFloat64 + fmi3DoStep + fmi3GetFloat64 of the same 8 values); the closed loop (both
+FMUs, every value exchanged) for the paper's J_h = 0 composite case at 2 us; the Reference FMU
+VanDerPol's fmi2DoStep + fmi2GetReal built from source with -O3 (the cost of an FMU call that
+does almost nothing). Beside them, from the same `bench/run.sh` run: the native bench
+(bench/native.rs, the crate linked in), bench/bench.py's SciPy at equal error and fmpy loops and
+the sweep (bench/sweep.py), where their outputs are present; last, one line per speed target.
 
 The Reference FMUs' sources: $REFERENCE_FMUS (a checkout or a git directory), else a shallow
 clone of modelica/Reference-FMUs v0.0.39 into target/; without either the anchor is left out
