@@ -7,7 +7,8 @@
 #   bash bench/run.sh                  the whole run
 #   bash bench/run.sh --quick          a short smoke run of every part
 #   bash bench/run.sh --table          the table alone (builds, then about a minute)
-#   bash bench/run.sh --baseline REV   the table also for revision REV, built on the spot
+#   bash bench/run.sh --baseline REV   the table also for revision REV, built on the spot (REV: a git
+#                                      revision or a name of bench/table.py's NAMED_REVISIONS, e.g. paper-default)
 #
 # VanDerPol's sources: $REFERENCE_FMUS (a checkout or a git directory of modelica/Reference-FMUs),
 # else a clone of it into target/; without either the table says the anchor is left out.

@@ -28,9 +28,7 @@ QUICK = "--quick" in sys.argv
 GRID = {"J_h": list(np.linspace(0.25, 2.5, 5 if QUICK else 20)), "m_payload": [0.05, 0.1, 0.2, 0.4, 0.8][:4 if QUICK else 10]}
 GRID["m_payload"] = [0.05, 0.1, 0.2, 0.4] if QUICK else list(np.linspace(0.05, 0.5, 10))
 STEP, STOP = 1e-3, 5.0
-# The last revision whose sweep sampled every output from Python after each step (the native
-# sampling loop, the arrays without a DataFrame and the reused linearization came after it).
-REFERENCE = "4f99837"
+REFERENCE = "python-sampling"  # bench.table.NAMED_REVISIONS
 THIRD = 0.37  # "about a third" of the reference's serial time, with a tenth of slack
 
 
@@ -146,7 +144,7 @@ def reference_build(rev):
     from bench import table
     sha, path = table.baseline_checkout(rev)
     env = dict(os.environ, CARGO_TARGET_DIR=str(table.baseline_target(sha)))
-    print(f"sweep: building the reference {rev} ({sha[:7]}) ...", flush=True)
+    print(f"sweep: building the reference {rev} ...", flush=True)
     subprocess.run(["cargo", "run", "--quiet", "--release", "--bin", "package", "--", "fmus"], cwd=path, env=env,
                    check=True, stdout=subprocess.DEVNULL)
     return sha, path

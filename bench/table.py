@@ -89,7 +89,19 @@ def fmi3_description(xml_path):
     return root.get("instantiationToken"), vrs
 
 
+# The revisions the speed targets are measured against, by name (`--baseline paper-default`,
+# `bench/sweep.py --reference python-sampling`); any other name is a git revision.
+NAMED_REVISIONS = {
+    # The last revision whose default plant ran the paper's equations.
+    "paper-default": "6fa3f50",
+    # The last revision whose sweep sampled every output from Python after each step, into a
+    # DataFrame, and instantiated the linearization's FMUs anew for every run.
+    "python-sampling": "4f99837",
+}
+
+
 def baseline_checkout(rev):
+    rev = NAMED_REVISIONS.get(rev, rev)
     sha = run(["git", "rev-parse", "--verify", f"{rev}^{{commit}}"], cwd=ROOT, stdout=subprocess.PIPE).stdout.strip()
     # Outside the repository: a revision without a [workspace] table of its own would take this
     # one's Cargo.toml for its workspace.
@@ -185,7 +197,7 @@ def main():
     baselines = arg_values("--baseline")
     for rev in baselines:
         sha, path = baseline_checkout(rev)
-        revs.append((f"{rev} ({sha[:7]})", path, baseline_target(sha)))
+        revs.append((rev if rev in NAMED_REVISIONS else f"{rev} ({sha[:7]})", path, baseline_target(sha)))
     baseline = ", ".join(baselines)
     built = []
     for name, path, target_dir in revs:
@@ -314,8 +326,9 @@ def targets(rows, extra, baseline):
         ref = sweep.get("reference")
         if ref:
             rc, rw = sweep["cpu_serial"] / ref["cpu"], sweep["serial"] / ref["wall"]
-            line(f"the {sweep['runs']}-run sweep serial against the same sweep on {ref['rev']} ({ref['sha'][:7]}, "
-                 "outputs sampled from Python every step), both in this run",
+            name = ref["rev"] if ref["rev"] in NAMED_REVISIONS else f"{ref['rev']} ({ref['sha'][:7]})"
+            line(f"the {sweep['runs']}-run sweep serial against the same sweep on {name} "
+                 "(outputs sampled from Python every step), both in this run",
                  f"CPU {sweep['cpu_serial']:.2f} s / {ref['cpu']:.2f} s = {rc:.3f}; wall {sweep['serial']:.2f} s / "
                  f"{ref['wall']:.2f} s = {rw:.3f}", "about a third (<= 0.37)", "CPU time", rc <= 0.37,
                  busy.get("reference"))
@@ -380,7 +393,7 @@ def targets(rows, extra, baseline):
         line(f"the plant step on the default model (with its validity checks) against {rev}'s default, side by side",
              text, "<= 1 (median)", "wall clock", rm <= 1.0, TABLE_BUSY)
     if not base:
-        missing("the plant step on the default model against 6fa3f50's", "needs --baseline 6fa3f50")
+        missing("the plant step on the default model against paper-default's", "needs --baseline paper-default")
     return L
 
 
