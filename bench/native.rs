@@ -6,38 +6,19 @@
 //!
 //! `cargo bench --bench native` (add `-- --quick` for a short smoke run).
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-#[path = "../tests/common/fmi3.rs"]
-mod fmi3h;
-
-use common::{fmi2DoStep, fmi2GetReal, fmi2SetReal, Fmu, OK};
 use flexarm_fmu::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant};
 use flexarm_fmu::control::composite::{ArmMeasurement, CompositeDesign, ControlParams, Reference};
 use flexarm_fmu::integrator::{Dopri5, OdeSystem, Tolerance};
 use flexarm_fmu::interface::{arm_controller as ac, flexible_arm as fa};
+use flexarm_fmu::test_kit::fmi2::{self, fmi2DoStep, fmi2GetReal, fmi2SetReal, Fmu, OK};
+use flexarm_fmu::test_kit::fmi3;
+use flexarm_fmu::test_kit::vrs::{CONTROLLER_MEASURED, PLANT_MEASURED};
 use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-const PLANT_OUT: [u32; 6] = [
-    fa::vr::THETA,
-    fa::vr::THETA_DOT,
-    fa::vr::DELTA_1,
-    fa::vr::DELTA_2,
-    fa::vr::DELTA_DOT_1,
-    fa::vr::DELTA_DOT_2,
-];
-const CONTROLLER_IN: [u32; 6] = [
-    ac::vr::THETA,
-    ac::vr::THETA_DOT,
-    ac::vr::DELTA_1,
-    ac::vr::DELTA_2,
-    ac::vr::DELTA_DOT_1,
-    ac::vr::DELTA_DOT_2,
-];
 const THETA_REF: f64 = std::f64::consts::FRAC_PI_2;
 
 /// The paper's four cases at the study's communication steps: (J_h, law, step).
@@ -97,8 +78,8 @@ impl Loop {
         assert_eq!(controller.set_integer(ac::vr::MODEL, 1), OK);
         for f in [&plant, &controller] {
             assert_eq!(f.setup(rtol, 0.0, None), OK);
-            assert_eq!(common::fmi2EnterInitializationMode(f.c), OK);
-            assert_eq!(common::fmi2ExitInitializationMode(f.c), OK);
+            assert_eq!(fmi2::fmi2EnterInitializationMode(f.c), OK);
+            assert_eq!(fmi2::fmi2ExitInitializationMode(f.c), OK);
         }
         Loop { plant, controller }
     }
@@ -111,8 +92,13 @@ impl Loop {
         let mut torque = 0.0;
         let vr_t = ac::vr::TORQUE;
         let vr_p = fa::vr::TORQUE;
-        let s = fmi2GetReal(self.plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr())
-            | fmi2SetReal(self.controller.c, CONTROLLER_IN.as_ptr(), 6, y.as_ptr())
+        let s = fmi2GetReal(self.plant.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr())
+            | fmi2SetReal(
+                self.controller.c,
+                CONTROLLER_MEASURED.as_ptr(),
+                6,
+                y.as_ptr(),
+            )
             | fmi2GetReal(self.controller.c, &vr_t, 1, &mut torque)
             | fmi2SetReal(self.plant.c, &vr_p, 1, &torque)
             | fmi2DoStep(self.plant.c, t, h, 1)
@@ -123,7 +109,7 @@ impl Loop {
     fn outputs(&self) -> [f64; 6] {
         let mut y = [0.0; 6];
         assert_eq!(
-            fmi2GetReal(self.plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+            fmi2GetReal(self.plant.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr()),
             OK
         );
         y
@@ -178,7 +164,7 @@ fn timed_plant(h: f64, steps: usize) -> [Vec<f64>; 4] {
     let mut samples: [Vec<f64>; 4] = std::array::from_fn(|_| Vec::with_capacity(steps));
     let vr = fa::vr::TORQUE;
     assert_eq!(
-        fmi2GetReal(plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+        fmi2GetReal(plant.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr()),
         OK
     );
     for i in 0..steps {
@@ -188,7 +174,7 @@ fn timed_plant(h: f64, steps: usize) -> [Vec<f64>; 4] {
         let t1 = Instant::now();
         let b = fmi2DoStep(plant.c, i as f64 * h, h, 1);
         let t2 = Instant::now();
-        let c = fmi2GetReal(plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr());
+        let c = fmi2GetReal(plant.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr());
         let t3 = Instant::now();
         assert_eq!(a | b | c, OK);
         samples[0].push((t1 - t0).as_secs_f64());
@@ -279,9 +265,9 @@ fn timed_calls(j_h: f64, law: i32, h: f64, steps: usize) -> [Vec<f64>; 6] {
         let t = i as f64 * h;
         let mut s = OK;
         let t0 = Instant::now();
-        s |= fmi2GetReal(lp.plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr());
+        s |= fmi2GetReal(lp.plant.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr());
         let t1 = Instant::now();
-        s |= fmi2SetReal(lp.controller.c, CONTROLLER_IN.as_ptr(), 6, y.as_ptr());
+        s |= fmi2SetReal(lp.controller.c, CONTROLLER_MEASURED.as_ptr(), 6, y.as_ptr());
         let t2 = Instant::now();
         s |= fmi2GetReal(lp.controller.c, &vr_t, 1, &mut torque);
         let t3 = Instant::now();
@@ -404,10 +390,10 @@ fn fmi2_vs_fmi3(h: f64, steps: usize) -> (Vec<f64>, Vec<f64>) {
     let design = CompositeDesign::new(&ArmMatrices::new(&p), &ControlParams::paper()).unwrap();
     let two = Fmu::instantiate(fa::INTERFACE.guid).unwrap();
     two.initialize();
-    let three = fmi3h::Fmu3::new(&FLEXIBLE_ARM_FMI3, fmi3h::Iface::CS);
+    let three = fmi3::Fmu3::new(&FLEXIBLE_ARM_FMI3, fmi3::Iface::CS);
     // SAFETY: a live instance; logging off as an importer's default.
     assert_eq!(
-        unsafe { fmi3h::x::fmi3SetDebugLogging(three.c, 0, 0, std::ptr::null()) },
+        fmi3::x::fmi3SetDebugLogging(three.c, 0, 0, std::ptr::null()),
         OK
     );
     three.initialize();
@@ -417,7 +403,7 @@ fn fmi2_vs_fmi3(h: f64, steps: usize) -> (Vec<f64>, Vec<f64>) {
     let (mut e, mut term, mut early, mut last) = (0u8, 0u8, 0u8, 0.0);
     for i in 0..steps {
         assert_eq!(
-            fmi2GetReal(two.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+            fmi2GetReal(two.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr()),
             OK
         );
         let torque = law_torque(&design, 2, &y);
@@ -434,9 +420,7 @@ fn fmi2_vs_fmi3(h: f64, steps: usize) -> (Vec<f64>, Vec<f64>) {
         let mut time3 = || {
             let t0 = Instant::now();
             // SAFETY: a live instance and valid output pointers.
-            let s = unsafe {
-                fmi3h::x::fmi3DoStep(three.c, t, h, 1, &mut e, &mut term, &mut early, &mut last)
-            };
+            let s = fmi3::x::fmi3DoStep(three.c, t, h, 1, &mut e, &mut term, &mut early, &mut last);
             let d = t0.elapsed().as_secs_f64();
             assert_eq!(s, OK);
             d
@@ -1034,8 +1018,8 @@ fn fmi3_section(
 fn open_loop(rtol: f64) -> (f64, [f64; 6]) {
     let plant = paper_plant();
     assert_eq!(plant.setup(Some(rtol), 0.0, None), OK);
-    assert_eq!(common::fmi2EnterInitializationMode(plant.c), OK);
-    assert_eq!(common::fmi2ExitInitializationMode(plant.c), OK);
+    assert_eq!(fmi2::fmi2EnterInitializationMode(plant.c), OK);
+    assert_eq!(fmi2::fmi2ExitInitializationMode(plant.c), OK);
     let vr = fa::vr::TORQUE;
     let start = Instant::now();
     for i in 0..50 {
@@ -1046,7 +1030,7 @@ fn open_loop(rtol: f64) -> (f64, [f64; 6]) {
     let wall = start.elapsed().as_secs_f64();
     let mut y = [0.0; 6];
     assert_eq!(
-        fmi2GetReal(plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+        fmi2GetReal(plant.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr()),
         OK
     );
     (wall, y)

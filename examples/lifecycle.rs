@@ -21,13 +21,8 @@
 //!
 //! Usage: cargo run --release --example lifecycle -- [CYCLES]     (default 10000)
 
-#[path = "../tests/common/fmi.rs"]
-mod fmi;
-#[path = "../tests/common/fmi3.rs"]
-mod fmi3h;
-
 use flexarm_fmu::interface::{arm_controller, flexible_arm, BaseType, Causality, Interface};
-use fmi::*;
+use flexarm_fmu::test_kit::fmi2::*;
 use libc::{c_char, c_int, c_void};
 use std::ptr::null_mut;
 use std::time::Instant;
@@ -191,6 +186,8 @@ fn cycle(interface: &Interface, k: usize, recorder: &Recorder) {
 /// Intermediate updates the Co-Simulation cycles were given.
 static UPDATES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
+// The importer's side of a C boundary: it writes through the pointer the FMU passes.
+#[allow(unsafe_code)]
 extern "C" fn count_update(
     _env: *mut c_void,
     _t: f64,
@@ -207,7 +204,7 @@ extern "C" fn count_update(
 }
 
 fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize, n: u64) {
-    use fmi3h::{x, Fmu3, Iface};
+    use flexarm_fmu::test_kit::fmi3::{x, Fmu3, Iface};
     let me = k % 2 == 1;
     let fmu = match me {
         true => Fmu3::new(iface, Iface::ME),
@@ -228,7 +225,7 @@ fn cycle3(iface: &'static flexarm_fmu::fmi3::interface::Fmi3Interface, k: usize,
     fmu.initialize();
     let nx = if plant { 2 + 2 * n as usize } else { 0 };
     let output = if plant { "delta" } else { "torque" };
-    unsafe {
+    {
         if me {
             check(
                 "fmi3EnterContinuousTimeMode",

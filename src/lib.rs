@@ -7,9 +7,9 @@
 
 // Index loops read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
-// The physics and the safe FMI layers are safe Rust; only the C boundaries (`fmi2::exports`,
-// `fmi3::exports` and their shared pointer helpers `fmi_common::exports`) may use `unsafe` (each
-// says so with its own allow).
+// The physics and the safe FMI layers are safe Rust; only the C boundaries may use `unsafe`, each
+// with its own allow: `fmi2::exports`, `fmi3::exports`, their shared pointer helpers
+// `fmi_common::exports`, and the test kit that calls them.
 #![deny(unsafe_code)]
 
 pub mod arm;
@@ -23,3 +23,6 @@ pub mod fmi_common;
 pub mod integrator;
 pub mod interface;
 pub mod quadrature;
+#[cfg(feature = "test-kit")]
+#[allow(unsafe_code)]
+pub mod test_kit;

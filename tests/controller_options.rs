@@ -4,25 +4,15 @@
 //! stiffened law has no quasi-steady deflection is an error that names the rule, and the torque's
 //! directional derivatives, which depend on the state under the options, match central differences.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::arm::frequency::exact_clamped_frequencies;
 use flexarm_fmu::arm::ArmParams;
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
+use flexarm_fmu::test_kit::fmi2::*;
+use flexarm_fmu::test_kit::vrs::{CONTROLLER_MEASURED, PLANT_MEASURED};
 use std::f64::consts::FRAC_PI_2;
 
 use arm_controller::vr as c;
 use flexible_arm::vr as p;
-
-const MEASURED: [(u32, u32); 6] = [
-    (p::THETA, c::THETA),
-    (p::THETA_DOT, c::THETA_DOT),
-    (p::DELTA_1, c::DELTA_1),
-    (p::DELTA_2, c::DELTA_2),
-    (p::DELTA_DOT_1, c::DELTA_DOT_1),
-    (p::DELTA_DOT_2, c::DELTA_DOT_2),
-];
 
 fn set_bool(fmu: &Fmu, vr: u32, value: bool) {
     assert_eq!(fmi2SetBoolean(fmu.c, &vr, 1, &(value as i32)), OK);
@@ -43,7 +33,7 @@ fn hold(model: i32, theta_ref: f64, g_plant: f64, g_controller: f64, seconds: f6
     assert_eq!(controller.set_real(c::THETA_REF, theta_ref), OK);
     let h = 1e-3;
     for k in 0..(seconds / h).round() as usize {
-        for (from, to) in MEASURED {
+        for (from, to) in PLANT_MEASURED.into_iter().zip(CONTROLLER_MEASURED) {
             assert_eq!(controller.set_real(to, plant.get_real(from)), OK);
         }
         assert_eq!(

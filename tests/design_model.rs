@@ -7,9 +7,6 @@
 //! the two FMUs' directional derivatives stable (and, for the smaller ones, a simulation that
 //! decays), or is refused with a reason.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::arm::frequency::{exact_clamped_frequencies, payload_eigenvalues};
 use flexarm_fmu::arm::{ArmDynamics, ArmMatrices, ArmParams, ModelVariant, PhysicsOptions};
 use flexarm_fmu::control::closed_loop::{linearize, MARGINAL_SHARE};
@@ -17,6 +14,8 @@ use flexarm_fmu::control::composite::{ArmMeasurement, CompositeDesign, ControlPa
 use flexarm_fmu::control::eig::eigenvalues;
 use flexarm_fmu::integrator::{Dopri5, Tolerance};
 use flexarm_fmu::interface::{Interface, ARM_CONTROLLER_MODES, FLEXIBLE_ARM_MODES};
+use flexarm_fmu::test_kit::fmi2::*;
+use flexarm_fmu::test_kit::vrs::{measured, vr_of as vr};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::FRAC_PI_2;
 
@@ -63,13 +62,6 @@ fn issue_arm() -> Arm {
         k_p: 16.0,
         k_v: 8.0,
     }
-}
-
-fn vr(interface: &Interface, name: &str) -> u32 {
-    interface
-        .by_name(name)
-        .unwrap_or_else(|| panic!("{} has no {name}", interface.model_identifier))
-        .vr
 }
 
 fn interfaces(n: usize) -> (&'static Interface, &'static Interface) {
@@ -292,13 +284,9 @@ fn cosim(arm: &Arm, theta_start: f64) -> Result<Loop, String> {
     plant.initialize();
     let (controller, checked) = controller(arm, 1);
     checked?;
-    let mut names = vec!["theta".to_string(), "theta_dot".to_string()];
-    for j in 1..=arm.n {
-        names.push(format!("delta[{j}]"));
-        names.push(format!("delta_dot[{j}]"));
-    }
+    let (outs, ins) = measured(pi, ci);
     Ok(Loop {
-        wires: names.iter().map(|s| (vr(pi, s), vr(ci, s))).collect(),
+        wires: outs.into_iter().zip(ins).collect(),
         theta: vr(pi, "theta"),
         tip: vr(pi, "tip_deflection"),
         torque: (vr(ci, "torque"), vr(pi, "torque")),

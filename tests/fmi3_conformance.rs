@@ -3,11 +3,8 @@
 //! standard (2.3, 3.2, 4.2) written out here, then the per-variable rules, argument checks,
 //! n_modes, FMU states and panics.
 
-#[path = "common/fmi3.rs"]
-mod fmi3h;
-
 use flexarm_fmu::fmi3::interface::{Fmi3Interface, ALL, ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3};
-use fmi3h::*;
+use flexarm_fmu::test_kit::fmi3::*;
 use libc::{c_int, c_void, size_t};
 use std::ptr::{null, null_mut};
 
@@ -123,39 +120,37 @@ fn in_state(iface: &'static Fmi3Interface, k: Iface, s: S) -> Setup {
     let fmu = Fmu3::new(iface, k);
     let mut handle = null_mut();
     let mut size: size_t = 0;
-    unsafe {
+    {
         assert_eq!(x::fmi3GetFMUState(fmu.c, &mut handle), OK);
         assert_eq!(x::fmi3SerializedFMUStateSize(fmu.c, handle, &mut size), OK);
     }
     let mut bytes = vec![0u8; size];
     assert_eq!(
-        unsafe { x::fmi3SerializeFMUState(fmu.c, handle, bytes.as_mut_ptr(), size) },
+        x::fmi3SerializeFMUState(fmu.c, handle, bytes.as_mut_ptr(), size),
         OK
     );
-    unsafe {
-        match s {
-            S::Instantiated => {}
-            S::Configuration => assert_eq!(x::fmi3EnterConfigurationMode(fmu.c), OK),
-            S::Initialization => assert_eq!(fmu.enter_init(), OK),
-            S::Event => fmu.initialize(),
-            S::ContinuousTime => {
-                fmu.initialize();
-                assert_eq!(x::fmi3EnterContinuousTimeMode(fmu.c), OK);
+    match s {
+        S::Instantiated => {}
+        S::Configuration => assert_eq!(x::fmi3EnterConfigurationMode(fmu.c), OK),
+        S::Initialization => assert_eq!(fmu.enter_init(), OK),
+        S::Event => fmu.initialize(),
+        S::ContinuousTime => {
+            fmu.initialize();
+            assert_eq!(x::fmi3EnterContinuousTimeMode(fmu.c), OK);
+        }
+        S::Step => {
+            fmu.initialize();
+            if k == Iface::CSEvent {
+                assert_eq!(x::fmi3EnterStepMode(fmu.c), OK);
             }
-            S::Step => {
-                fmu.initialize();
-                if k == Iface::CSEvent {
-                    assert_eq!(x::fmi3EnterStepMode(fmu.c), OK);
-                }
-            }
-            S::Terminated => {
-                fmu.initialize();
-                assert_eq!(x::fmi3Terminate(fmu.c), OK);
-            }
-            S::Fatal => {
-                x::flexarm_fmi3_test_panic_on_next_call(fmu.c);
-                assert_eq!(x::fmi3SetDebugLogging(fmu.c, 1, 0, null()), FATAL);
-            }
+        }
+        S::Terminated => {
+            fmu.initialize();
+            assert_eq!(x::fmi3Terminate(fmu.c), OK);
+        }
+        S::Fatal => {
+            x::flexarm_fmi3_test_panic_on_next_call(fmu.c);
+            assert_eq!(x::fmi3SetDebugLogging(fmu.c, 1, 0, null()), FATAL);
         }
     }
     let initial = matches!(s, S::Instantiated | S::Configuration | S::Initialization);
@@ -177,100 +172,98 @@ fn plant(s: &Setup) -> bool {
 /// allowed in.
 fn calls() -> Vec<(&'static str, Call)> {
     let mut v: Vec<(&'static str, Call)> = vec![
-        ("fmi3SetDebugLogging", |s| unsafe {
+        ("fmi3SetDebugLogging", |s| {
             x::fmi3SetDebugLogging(s.fmu.c, 1, 0, null())
         }),
-        ("fmi3EnterConfigurationMode", |s| unsafe {
+        ("fmi3EnterConfigurationMode", |s| {
             x::fmi3EnterConfigurationMode(s.fmu.c)
         }),
-        ("fmi3ExitConfigurationMode", |s| unsafe {
+        ("fmi3ExitConfigurationMode", |s| {
             x::fmi3ExitConfigurationMode(s.fmu.c)
         }),
         ("fmi3EnterInitializationMode", |s| s.fmu.enter_init()),
-        ("fmi3ExitInitializationMode", |s| unsafe {
+        ("fmi3ExitInitializationMode", |s| {
             x::fmi3ExitInitializationMode(s.fmu.c)
         }),
-        ("fmi3EnterEventMode", |s| unsafe {
-            x::fmi3EnterEventMode(s.fmu.c)
-        }),
-        ("fmi3Terminate", |s| unsafe { x::fmi3Terminate(s.fmu.c) }),
-        ("fmi3Reset", |s| unsafe { x::fmi3Reset(s.fmu.c) }),
-        ("fmi3GetFloat32", |s| unsafe {
+        ("fmi3EnterEventMode", |s| x::fmi3EnterEventMode(s.fmu.c)),
+        ("fmi3Terminate", |s| x::fmi3Terminate(s.fmu.c)),
+        ("fmi3Reset", |s| x::fmi3Reset(s.fmu.c)),
+        ("fmi3GetFloat32", |s| {
             x::fmi3GetFloat32(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetFloat64", |s| unsafe {
+        ("fmi3GetFloat64", |s| {
             x::fmi3GetFloat64(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetInt8", |s| unsafe {
+        ("fmi3GetInt8", |s| {
             x::fmi3GetInt8(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetUInt8", |s| unsafe {
+        ("fmi3GetUInt8", |s| {
             x::fmi3GetUInt8(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetInt16", |s| unsafe {
+        ("fmi3GetInt16", |s| {
             x::fmi3GetInt16(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetUInt16", |s| unsafe {
+        ("fmi3GetUInt16", |s| {
             x::fmi3GetUInt16(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetInt32", |s| unsafe {
+        ("fmi3GetInt32", |s| {
             x::fmi3GetInt32(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetUInt32", |s| unsafe {
+        ("fmi3GetUInt32", |s| {
             x::fmi3GetUInt32(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetInt64", |s| unsafe {
+        ("fmi3GetInt64", |s| {
             x::fmi3GetInt64(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetUInt64", |s| unsafe {
+        ("fmi3GetUInt64", |s| {
             x::fmi3GetUInt64(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetBoolean", |s| unsafe {
+        ("fmi3GetBoolean", |s| {
             x::fmi3GetBoolean(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetString", |s| unsafe {
+        ("fmi3GetString", |s| {
             x::fmi3GetString(s.fmu.c, null(), 0, null_mut(), 0)
         }),
-        ("fmi3GetBinary", |s| unsafe {
+        ("fmi3GetBinary", |s| {
             x::fmi3GetBinary(s.fmu.c, null(), 0, null_mut(), null_mut(), 0)
         }),
-        ("fmi3SetFloat32", |s| unsafe {
+        ("fmi3SetFloat32", |s| {
             x::fmi3SetFloat32(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetFloat64", |s| unsafe {
+        ("fmi3SetFloat64", |s| {
             x::fmi3SetFloat64(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetInt8", |s| unsafe {
+        ("fmi3SetInt8", |s| {
             x::fmi3SetInt8(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetUInt8", |s| unsafe {
+        ("fmi3SetUInt8", |s| {
             x::fmi3SetUInt8(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetInt16", |s| unsafe {
+        ("fmi3SetInt16", |s| {
             x::fmi3SetInt16(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetUInt16", |s| unsafe {
+        ("fmi3SetUInt16", |s| {
             x::fmi3SetUInt16(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetInt32", |s| unsafe {
+        ("fmi3SetInt32", |s| {
             x::fmi3SetInt32(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetUInt32", |s| unsafe {
+        ("fmi3SetUInt32", |s| {
             x::fmi3SetUInt32(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetInt64", |s| unsafe {
+        ("fmi3SetInt64", |s| {
             x::fmi3SetInt64(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetUInt64", |s| unsafe {
+        ("fmi3SetUInt64", |s| {
             x::fmi3SetUInt64(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetBoolean", |s| unsafe {
+        ("fmi3SetBoolean", |s| {
             x::fmi3SetBoolean(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetString", |s| unsafe {
+        ("fmi3SetString", |s| {
             x::fmi3SetString(s.fmu.c, null(), 0, null(), 0)
         }),
-        ("fmi3SetBinary", |s| unsafe {
+        ("fmi3SetBinary", |s| {
             x::fmi3SetBinary(s.fmu.c, null(), 0, null(), null(), 0)
         }),
         ("fmi3GetNumberOfVariableDependencies", |s| {
@@ -280,7 +273,7 @@ fn calls() -> Vec<(&'static str, Call)> {
             } else {
                 s.fmu.vr("torque")
             };
-            unsafe { x::fmi3GetNumberOfVariableDependencies(s.fmu.c, dependent, &mut n) }
+            x::fmi3GetNumberOfVariableDependencies(s.fmu.c, dependent, &mut n)
         }),
         ("fmi3GetVariableDependencies", |s| {
             // theta depends on itself after initialization and on theta_start before; the
@@ -292,106 +285,98 @@ fn calls() -> Vec<(&'static str, Call)> {
                 (false, true) => (s.fmu.vr("torque"), 29),
             };
             let (mut a, mut b, mut c, mut d) = (vec![0; n], vec![0; n], vec![0; n], vec![0; n]);
-            unsafe {
-                x::fmi3GetVariableDependencies(
-                    s.fmu.c,
-                    dependent,
-                    a.as_mut_ptr(),
-                    b.as_mut_ptr(),
-                    c.as_mut_ptr(),
-                    d.as_mut_ptr(),
-                    n,
-                )
-            }
+            x::fmi3GetVariableDependencies(
+                s.fmu.c,
+                dependent,
+                a.as_mut_ptr(),
+                b.as_mut_ptr(),
+                c.as_mut_ptr(),
+                d.as_mut_ptr(),
+                n,
+            )
         }),
         ("fmi3GetFMUState", |s| {
             let mut h = null_mut();
-            unsafe { x::fmi3GetFMUState(s.fmu.c, &mut h) }
+            x::fmi3GetFMUState(s.fmu.c, &mut h)
         }),
-        ("fmi3SetFMUState", |s| unsafe {
-            x::fmi3SetFMUState(s.fmu.c, s.handle)
-        }),
+        ("fmi3SetFMUState", |s| x::fmi3SetFMUState(s.fmu.c, s.handle)),
         ("fmi3FreeFMUState", |s| {
             let mut h = s.handle;
-            unsafe { x::fmi3FreeFMUState(s.fmu.c, &mut h) }
+            x::fmi3FreeFMUState(s.fmu.c, &mut h)
         }),
         ("fmi3SerializedFMUStateSize", |s| {
             let mut n = 0;
-            unsafe { x::fmi3SerializedFMUStateSize(s.fmu.c, s.handle, &mut n) }
+            x::fmi3SerializedFMUStateSize(s.fmu.c, s.handle, &mut n)
         }),
         ("fmi3SerializeFMUState", |s| {
             let mut buf = vec![0u8; s.bytes.len()];
-            unsafe { x::fmi3SerializeFMUState(s.fmu.c, s.handle, buf.as_mut_ptr(), buf.len()) }
+            x::fmi3SerializeFMUState(s.fmu.c, s.handle, buf.as_mut_ptr(), buf.len())
         }),
         ("fmi3DeserializeFMUState", |s| {
             let mut h = null_mut();
-            unsafe { x::fmi3DeserializeFMUState(s.fmu.c, s.bytes.as_ptr(), s.bytes.len(), &mut h) }
+            x::fmi3DeserializeFMUState(s.fmu.c, s.bytes.as_ptr(), s.bytes.len(), &mut h)
         }),
         ("fmi3GetDirectionalDerivative", |s| derivative(s, false)),
         ("fmi3GetAdjointDerivative", |s| derivative(s, true)),
-        ("fmi3GetClock", |s| unsafe {
+        ("fmi3GetClock", |s| {
             x::fmi3GetClock(s.fmu.c, null(), 0, null_mut())
         }),
-        ("fmi3SetClock", |s| unsafe {
+        ("fmi3SetClock", |s| {
             x::fmi3SetClock(s.fmu.c, null(), 0, null())
         }),
-        ("fmi3GetIntervalDecimal", |s| unsafe {
+        ("fmi3GetIntervalDecimal", |s| {
             x::fmi3GetIntervalDecimal(s.fmu.c, null(), 0, null_mut(), null_mut())
         }),
-        ("fmi3SetShiftDecimal", |s| unsafe {
+        ("fmi3SetShiftDecimal", |s| {
             x::fmi3SetShiftDecimal(s.fmu.c, null(), 0, null())
         }),
-        ("fmi3EvaluateDiscreteStates", |s| unsafe {
+        ("fmi3EvaluateDiscreteStates", |s| {
             x::fmi3EvaluateDiscreteStates(s.fmu.c)
         }),
-        ("fmi3ActivateModelPartition", |s| unsafe {
+        ("fmi3ActivateModelPartition", |s| {
             x::fmi3ActivateModelPartition(s.fmu.c, 0, 0.0)
         }),
         ("fmi3UpdateDiscreteStates", |s| {
             let (mut a, mut b, mut c, mut d, mut e, mut t) = (0, 0, 0, 0, 0, 0.0);
-            unsafe {
-                x::fmi3UpdateDiscreteStates(s.fmu.c, &mut a, &mut b, &mut c, &mut d, &mut e, &mut t)
-            }
+            x::fmi3UpdateDiscreteStates(s.fmu.c, &mut a, &mut b, &mut c, &mut d, &mut e, &mut t)
         }),
-        ("fmi3EnterContinuousTimeMode", |s| unsafe {
+        ("fmi3EnterContinuousTimeMode", |s| {
             x::fmi3EnterContinuousTimeMode(s.fmu.c)
         }),
         ("fmi3CompletedIntegratorStep", |s| {
             let (mut a, mut b) = (0, 0);
-            unsafe { x::fmi3CompletedIntegratorStep(s.fmu.c, 1, &mut a, &mut b) }
+            x::fmi3CompletedIntegratorStep(s.fmu.c, 1, &mut a, &mut b)
         }),
-        ("fmi3SetTime", |s| unsafe { x::fmi3SetTime(s.fmu.c, 0.0) }),
+        ("fmi3SetTime", |s| x::fmi3SetTime(s.fmu.c, 0.0)),
         ("fmi3SetContinuousStates", |s| {
             let x0 = vec![0.0; nx(s)];
-            unsafe { x::fmi3SetContinuousStates(s.fmu.c, x0.as_ptr(), x0.len()) }
+            x::fmi3SetContinuousStates(s.fmu.c, x0.as_ptr(), x0.len())
         }),
         ("fmi3GetContinuousStateDerivatives", |s| {
             let mut out = vec![0.0; nx(s)];
-            unsafe { x::fmi3GetContinuousStateDerivatives(s.fmu.c, out.as_mut_ptr(), out.len()) }
+            x::fmi3GetContinuousStateDerivatives(s.fmu.c, out.as_mut_ptr(), out.len())
         }),
-        ("fmi3GetEventIndicators", |s| unsafe {
+        ("fmi3GetEventIndicators", |s| {
             x::fmi3GetEventIndicators(s.fmu.c, null_mut(), 0)
         }),
         ("fmi3GetContinuousStates", |s| {
             let mut out = vec![0.0; nx(s)];
-            unsafe { x::fmi3GetContinuousStates(s.fmu.c, out.as_mut_ptr(), out.len()) }
+            x::fmi3GetContinuousStates(s.fmu.c, out.as_mut_ptr(), out.len())
         }),
         ("fmi3GetNominalsOfContinuousStates", |s| {
             let mut out = vec![0.0; nx(s)];
-            unsafe { x::fmi3GetNominalsOfContinuousStates(s.fmu.c, out.as_mut_ptr(), out.len()) }
+            x::fmi3GetNominalsOfContinuousStates(s.fmu.c, out.as_mut_ptr(), out.len())
         }),
         ("fmi3GetNumberOfEventIndicators", |s| {
             let mut n = 0;
-            unsafe { x::fmi3GetNumberOfEventIndicators(s.fmu.c, &mut n) }
+            x::fmi3GetNumberOfEventIndicators(s.fmu.c, &mut n)
         }),
         ("fmi3GetNumberOfContinuousStates", |s| {
             let mut n = 0;
-            unsafe { x::fmi3GetNumberOfContinuousStates(s.fmu.c, &mut n) }
+            x::fmi3GetNumberOfContinuousStates(s.fmu.c, &mut n)
         }),
-        ("fmi3EnterStepMode", |s| unsafe {
-            x::fmi3EnterStepMode(s.fmu.c)
-        }),
-        ("fmi3GetOutputDerivatives", |s| unsafe {
+        ("fmi3EnterStepMode", |s| x::fmi3EnterStepMode(s.fmu.c)),
+        ("fmi3GetOutputDerivatives", |s| {
             x::fmi3GetOutputDerivatives(s.fmu.c, null(), 0, null(), null_mut(), 0)
         }),
         ("fmi3DoStep", |s| s.fmu.step(0.0, 1e-3)),
@@ -416,31 +401,29 @@ fn derivative(s: &Setup, adjoint: bool) -> c_int {
         (s.fmu.vr("torque"), s.fmu.vr("theta"))
     };
     let (seed, mut out) = ([1.0], [0.0]);
-    unsafe {
-        match adjoint {
-            false => x::fmi3GetDirectionalDerivative(
-                s.fmu.c,
-                &u,
-                1,
-                &k,
-                1,
-                seed.as_ptr(),
-                1,
-                out.as_mut_ptr(),
-                1,
-            ),
-            true => x::fmi3GetAdjointDerivative(
-                s.fmu.c,
-                &u,
-                1,
-                &k,
-                1,
-                seed.as_ptr(),
-                1,
-                out.as_mut_ptr(),
-                1,
-            ),
-        }
+    match adjoint {
+        false => x::fmi3GetDirectionalDerivative(
+            s.fmu.c,
+            &u,
+            1,
+            &k,
+            1,
+            seed.as_ptr(),
+            1,
+            out.as_mut_ptr(),
+            1,
+        ),
+        true => x::fmi3GetAdjointDerivative(
+            s.fmu.c,
+            &u,
+            1,
+            &k,
+            1,
+            seed.as_ptr(),
+            1,
+            out.as_mut_ptr(),
+            1,
+        ),
     }
 }
 
@@ -476,13 +459,10 @@ fn every_function_in_every_state_of_both_interfaces_has_the_standards_status() {
                         // can still be read, initialization cannot start again without reset.
                         let mut v = 0.0;
                         let jh = setup.fmu.vr("J_h");
-                        assert_eq!(
-                            unsafe { x::fmi3GetFloat64(setup.fmu.c, &jh, 1, &mut v, 1) },
-                            OK
-                        );
+                        assert_eq!(x::fmi3GetFloat64(setup.fmu.c, &jh, 1, &mut v, 1), OK);
                         assert_eq!(v, 2.0);
                         assert_eq!(setup.fmu.enter_init(), ERROR);
-                        assert_eq!(unsafe { x::fmi3Reset(setup.fmu.c) }, OK);
+                        assert_eq!(x::fmi3Reset(setup.fmu.c), OK);
                         assert_eq!(setup.fmu.enter_init(), OK, "usable again after fmi3Reset");
                     }
                     if s == S::Fatal {
@@ -515,7 +495,7 @@ fn the_refusals_name_the_rule() {
         ] {
             let setup = in_state(iface, k, to);
             let fmu = &setup.fmu;
-            assert_eq!(unsafe { x::fmi3EnterConfigurationMode(fmu.c) }, ERROR);
+            assert_eq!(x::fmi3EnterConfigurationMode(fmu.c), ERROR);
             let m = fmu.last();
             assert!(
                 m.contains("Reconfiguration Mode must not be entered")
@@ -526,18 +506,15 @@ fn the_refusals_name_the_rule() {
                 assert!(m.contains("entered from Event Mode only"), "{m}");
             }
             let mut n = 0u64;
-            assert_eq!(
-                unsafe { x::fmi3GetUInt64(fmu.c, &iface.n_modes_vr, 1, &mut n, 1) },
-                OK
-            );
+            assert_eq!(x::fmi3GetUInt64(fmu.c, &iface.n_modes_vr, 1, &mut n, 1), OK);
             assert_eq!(n, 2);
-            assert_eq!(unsafe { x::fmi3Reset(fmu.c) }, OK);
+            assert_eq!(x::fmi3Reset(fmu.c), OK);
             assert_eq!(fmu.set_n_modes(5), OK, "{:?}", fmu.messages());
         }
     }
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     fmu.initialize();
-    assert_eq!(unsafe { x::fmi3EnterEventMode(fmu.c) }, ERROR);
+    assert_eq!(x::fmi3EnterEventMode(fmu.c), ERROR);
     assert!(fmu.last().contains("eventModeUsed"), "{}", fmu.last());
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     assert_eq!(fmu.step(0.0, 1e-3), ERROR);
@@ -549,20 +526,14 @@ fn the_refusals_name_the_rule() {
     );
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let mut n = 0;
-    assert_eq!(
-        unsafe { x::fmi3GetNumberOfContinuousStates(fmu.c, &mut n) },
-        ERROR
-    );
+    assert_eq!(x::fmi3GetNumberOfContinuousStates(fmu.c, &mut n), ERROR);
     assert!(
         fmu.last().contains("Model Exchange function"),
         "{}",
         fmu.last()
     );
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::ME);
-    assert_eq!(
-        unsafe { x::fmi3GetClock(fmu.c, null(), 0, null_mut()) },
-        ERROR
-    );
+    assert_eq!(x::fmi3GetClock(fmu.c, null(), 0, null_mut()), ERROR);
     assert!(fmu.last().contains("declares no Clock"), "{}", fmu.last());
 }
 
@@ -631,7 +602,7 @@ fn each_variable_is_settable_exactly_where_the_standard_says() {
             continue;
         }
         let setup = in_state(plant, Iface::CS, s);
-        let status = unsafe { x::fmi3SetUInt64(setup.fmu.c, &plant.n_modes_vr, 1, &3, 1) };
+        let status = x::fmi3SetUInt64(setup.fmu.c, &plant.n_modes_vr, 1, &3, 1);
         let expected = if s == S::Configuration { OK } else { ERROR };
         assert_eq!(status, expected, "n_modes in {s:?}");
         if expected == ERROR {
@@ -662,12 +633,12 @@ fn values_are_counted_element_by_element_and_checked_before_any_is_set() {
     // J_h and a[2]: three values.
     let mut out = [0.0; 3];
     assert_eq!(
-        unsafe { x::fmi3GetFloat64(fmu.c, vrs.as_ptr(), 2, out.as_mut_ptr(), 3) },
+        x::fmi3GetFloat64(fmu.c, vrs.as_ptr(), 2, out.as_mut_ptr(), 3),
         OK
     );
     assert_eq!(out, [2.0, 1.42, 4.11]);
     assert_eq!(
-        unsafe { x::fmi3GetFloat64(fmu.c, vrs.as_ptr(), 2, out.as_mut_ptr(), 2) },
+        x::fmi3GetFloat64(fmu.c, vrs.as_ptr(), 2, out.as_mut_ptr(), 2),
         ERROR
     );
     assert!(
@@ -680,23 +651,23 @@ fn values_are_counted_element_by_element_and_checked_before_any_is_set() {
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let values = [3.0, 1.5, -1.0];
     assert_eq!(
-        unsafe { x::fmi3SetFloat64(fmu.c, vrs.as_ptr(), 2, values.as_ptr(), 3) },
+        x::fmi3SetFloat64(fmu.c, vrs.as_ptr(), 2, values.as_ptr(), 3),
         ERROR
     );
-    assert_eq!(unsafe { x::fmi3Reset(fmu.c) }, OK);
+    assert_eq!(x::fmi3Reset(fmu.c), OK);
     assert_eq!(fmu.get("J_h"), [2.0]);
     assert_eq!(fmu.get("a"), [1.42, 4.11]);
     // Unknown references and the wrong type.
     let bad = 12345;
     assert_eq!(
-        unsafe { x::fmi3GetFloat64(fmu.c, &bad, 1, out.as_mut_ptr(), 1) },
+        x::fmi3GetFloat64(fmu.c, &bad, 1, out.as_mut_ptr(), 1),
         ERROR
     );
     assert!(fmu.last().contains("unknown value reference 12345"));
-    assert_eq!(unsafe { x::fmi3Reset(fmu.c) }, OK);
+    assert_eq!(x::fmi3Reset(fmu.c), OK);
     let model = fmu.vr("model");
     assert_eq!(
-        unsafe { x::fmi3GetFloat64(fmu.c, &model, 1, out.as_mut_ptr(), 1) },
+        x::fmi3GetFloat64(fmu.c, &model, 1, out.as_mut_ptr(), 1),
         ERROR
     );
     assert!(
@@ -704,12 +675,12 @@ fn values_are_counted_element_by_element_and_checked_before_any_is_set() {
         "{}",
         fmu.last()
     );
-    assert_eq!(unsafe { x::fmi3Reset(fmu.c) }, OK);
+    assert_eq!(x::fmi3Reset(fmu.c), OK);
     // Int32 options and Boolean options have their FMI 3.0 types.
     let (mut law, mut stiff) = (0i32, 9u8);
     let fmu = Fmu3::new(&ARM_CONTROLLER_FMI3, Iface::CS);
     let (vlaw, vstiff) = (fmu.vr("law"), fmu.vr("geometric_stiffening"));
-    unsafe {
+    {
         assert_eq!(x::fmi3GetInt32(fmu.c, &vlaw, 1, &mut law, 1), OK);
         assert_eq!(x::fmi3GetBoolean(fmu.c, &vstiff, 1, &mut stiff, 1), OK);
         assert_eq!((law, stiff), (2, 0));
@@ -723,10 +694,7 @@ fn values_are_counted_element_by_element_and_checked_before_any_is_set() {
     // Calculated values have no value before Initialization Mode.
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let w = fmu.vr("omega_free");
-    assert_eq!(
-        unsafe { x::fmi3GetFloat64(fmu.c, &w, 1, out.as_mut_ptr(), 2) },
-        ERROR
-    );
+    assert_eq!(x::fmi3GetFloat64(fmu.c, &w, 1, out.as_mut_ptr(), 2), ERROR);
     assert!(fmu
         .last()
         .contains("only start values before Initialization Mode"));
@@ -741,10 +709,7 @@ fn n_modes_sizes_the_arrays_the_states_and_keeps_the_scalars() {
         assert_eq!(fmu.n_modes(), n as usize);
         assert_eq!(fmu.number_of_states(), 2 + 2 * n as usize);
         let mut ni = 99;
-        assert_eq!(
-            unsafe { x::fmi3GetNumberOfEventIndicators(fmu.c, &mut ni) },
-            OK
-        );
+        assert_eq!(x::fmi3GetNumberOfEventIndicators(fmu.c, &mut ni), OK);
         assert_eq!(ni, 0);
         assert_eq!(fmu.get("J_h"), [3.5], "a scalar set before keeps its value");
         // The a_j start values of the N-mode FMI 2.0 variant (the clamped-free roots).
@@ -761,7 +726,7 @@ fn n_modes_sizes_the_arrays_the_states_and_keeps_the_scalars() {
         assert_eq!(controller.get("delta").len(), n as usize);
     }
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
-    unsafe {
+    {
         assert_eq!(x::fmi3EnterConfigurationMode(fmu.c), OK);
         assert_eq!(
             x::fmi3SetUInt64(fmu.c, &FLEXIBLE_ARM_FMI3.n_modes_vr, 1, &9, 1),
@@ -788,13 +753,13 @@ fn fmu_states_round_trip_across_n_modes_and_refuse_foreign_bytes() {
     }
     let mut h = null_mut();
     let mut size = 0;
-    unsafe {
+    {
         assert_eq!(x::fmi3GetFMUState(fmu.c, &mut h), OK);
         assert_eq!(x::fmi3SerializedFMUStateSize(fmu.c, h, &mut size), OK);
     }
     let mut bytes = vec![0u8; size];
     assert_eq!(
-        unsafe { x::fmi3SerializeFMUState(fmu.c, h, bytes.as_mut_ptr(), size) },
+        x::fmi3SerializeFMUState(fmu.c, h, bytes.as_mut_ptr(), size),
         OK
     );
     for i in 50..100 {
@@ -804,7 +769,7 @@ fn fmu_states_round_trip_across_n_modes_and_refuse_foreign_bytes() {
     // A fresh instance of the default n_modes = 2 takes the 3-mode state whole.
     let other = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let mut h2 = null_mut();
-    unsafe {
+    {
         assert_eq!(
             x::fmi3DeserializeFMUState(other.c, bytes.as_ptr(), size, &mut h2),
             OK,
@@ -827,7 +792,7 @@ fn fmu_states_round_trip_across_n_modes_and_refuse_foreign_bytes() {
     bad[20] ^= 1;
     let mut h3 = null_mut();
     let controller = Fmu3::new(&ARM_CONTROLLER_FMI3, Iface::CS);
-    unsafe {
+    {
         let fresh = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
         assert_eq!(
             x::fmi3DeserializeFMUState(fresh.c, bad.as_ptr(), size, &mut h3),
@@ -888,45 +853,41 @@ fn instantiation_refuses_what_it_cannot_honour() {
     let env = &*log as *const Log3 as *mut c_void;
     let token = std::ffi::CString::new(FLEXIBLE_ARM_FMI3.instantiation_token).unwrap();
     let vr = 1u32;
-    let c = unsafe {
-        x::fmi3InstantiateCoSimulation(
-            c"x".as_ptr(),
-            token.as_ptr(),
-            null(),
-            0,
-            1,
-            0,
-            0,
-            &vr,
-            1,
-            env,
-            Some(record),
-            None,
-        )
-    };
+    let c = x::fmi3InstantiateCoSimulation(
+        c"x".as_ptr(),
+        token.as_ptr(),
+        null(),
+        0,
+        1,
+        0,
+        0,
+        &vr,
+        1,
+        env,
+        Some(record),
+        None,
+    );
     assert!(c.is_null());
-    let msg = log.0.lock().unwrap().last().unwrap().2.clone();
+    let msg = log.entries().last().unwrap().2.clone();
     assert!(
         msg.contains("requiredIntermediateVariables must be empty"),
         "{msg}"
     );
-    let c = unsafe {
-        x::fmi3InstantiateScheduledExecution(
-            c"x".as_ptr(),
-            token.as_ptr(),
-            null(),
-            0,
-            1,
-            env,
-            Some(record),
-            None,
-            None,
-            None,
-        )
-    };
+    let c = x::fmi3InstantiateScheduledExecution(
+        c"x".as_ptr(),
+        token.as_ptr(),
+        null(),
+        0,
+        1,
+        env,
+        Some(record),
+        None,
+        None,
+        None,
+    );
     assert!(c.is_null());
     // NULL instances: ignored by fmi3FreeInstance, fmi3Error elsewhere.
-    unsafe {
+    {
         x::fmi3FreeInstance(null_mut());
         assert_eq!(x::fmi3Terminate(null_mut()), ERROR);
     }
@@ -936,7 +897,7 @@ fn instantiation_refuses_what_it_cannot_honour() {
 fn logging_follows_the_categories_and_is_silent_when_off() {
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let cats = [c"logStatusError".as_ptr()];
-    unsafe {
+    {
         assert_eq!(x::fmi3SetDebugLogging(fmu.c, 0, 0, null()), OK);
         assert_eq!(x::fmi3SetDebugLogging(fmu.c, 1, 1, cats.as_ptr()), OK);
     }
@@ -944,7 +905,7 @@ fn logging_follows_the_categories_and_is_silent_when_off() {
     assert_eq!(fmu.step(0.0, 1e-3), ERROR);
     assert_eq!(fmu.messages().len(), before + 1);
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
-    unsafe { assert_eq!(x::fmi3SetDebugLogging(fmu.c, 0, 0, null()), OK) };
+    assert_eq!(x::fmi3SetDebugLogging(fmu.c, 0, 0, null()), OK);
     assert_eq!(fmu.step(0.0, 1e-3), ERROR);
     assert!(
         fmu.messages().is_empty(),
@@ -952,7 +913,7 @@ fn logging_follows_the_categories_and_is_silent_when_off() {
     );
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let bad = [c"noSuchCategory".as_ptr()];
-    unsafe { assert_eq!(x::fmi3SetDebugLogging(fmu.c, 1, 1, bad.as_ptr()), ERROR) };
+    assert_eq!(x::fmi3SetDebugLogging(fmu.c, 1, 1, bad.as_ptr()), ERROR);
     assert!(fmu.last().contains("unknown log category"));
 }
 
@@ -960,7 +921,7 @@ fn logging_follows_the_categories_and_is_silent_when_off() {
 fn a_panic_inside_is_fmi3_fatal_and_only_free_instance_remains() {
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     fmu.initialize();
-    unsafe {
+    {
         x::flexarm_fmi3_test_panic_on_next_call(fmu.c);
         assert_eq!(fmu.step(0.0, 1e-3), FATAL);
         assert!(
@@ -980,7 +941,7 @@ fn a_step_that_stops_short_is_discard_with_the_time_it_reached() {
     assert_eq!(fmu.set("torque", &[1e308]), OK);
     let (mut a, mut b, mut c) = (0u8, 0u8, 0u8);
     let mut last = f64::NAN;
-    let s = unsafe { x::fmi3DoStep(fmu.c, 0.0, 1e-3, 0, &mut a, &mut b, &mut c, &mut last) };
+    let s = x::fmi3DoStep(fmu.c, 0.0, 1e-3, 0, &mut a, &mut b, &mut c, &mut last);
     assert_eq!(s, DISCARD, "{:?}", fmu.messages());
     assert!((0.0..1e-3).contains(&last), "{last}");
     assert!(fmu.last().contains("stopped at t ="), "{}", fmu.last());

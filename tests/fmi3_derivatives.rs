@@ -3,11 +3,8 @@
 //! round-off); fmi3GetVariableDependencies against the Jacobian's sparsity, for 1, 2, 5 and 8
 //! modes.
 
-#[path = "common/fmi3.rs"]
-mod fmi3h;
-
 use flexarm_fmu::fmi3::interface::{ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3};
-use fmi3h::*;
+use flexarm_fmu::test_kit::fmi3::*;
 
 const PLANT_UNKNOWNS: [&str; 9] = [
     "der(theta)",
@@ -50,7 +47,7 @@ fn products(
     let (u, k) = (vrs(fmu, unknowns), vrs(fmu, knowns));
     let mut jw = vec![0.0; v.len()];
     let mut vj = vec![0.0; w.len()];
-    unsafe {
+    {
         let s = x::fmi3GetDirectionalDerivative(
             fmu.c,
             u.as_ptr(),
@@ -104,11 +101,11 @@ fn plant_at(n: u64) -> (Fmu3, Vec<f64>) {
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::ME);
     assert_eq!(fmu.set_n_modes(n), OK);
     let stiff = fmu.vr("geometric_stiffening");
-    unsafe { assert_eq!(x::fmi3SetBoolean(fmu.c, &stiff, 1, &1, 1), OK) };
+    assert_eq!(x::fmi3SetBoolean(fmu.c, &stiff, 1, &1, 1), OK);
     assert_eq!(fmu.set("zeta", &vec![0.02; n as usize]), OK);
     assert_eq!(fmu.set("g", &[9.81]), OK);
     fmu.initialize();
-    unsafe { assert_eq!(x::fmi3EnterContinuousTimeMode(fmu.c), OK) };
+    assert_eq!(x::fmi3EnterContinuousTimeMode(fmu.c), OK);
     let nx = 2 + 2 * n as usize;
     let r = pseudo(n, nx);
     let mut x0 = vec![0.0; nx];
@@ -118,7 +115,7 @@ fn plant_at(n: u64) -> (Fmu3, Vec<f64>) {
         x0[1 + j] = 2e-3 * r[(2 + j) % nx] / (j + 1) as f64;
         x0[n as usize + 2 + j] = 5e-2 * r[(3 + j) % nx] / (j + 1) as f64;
     }
-    unsafe { assert_eq!(x::fmi3SetContinuousStates(fmu.c, x0.as_ptr(), nx), OK) };
+    assert_eq!(x::fmi3SetContinuousStates(fmu.c, x0.as_ptr(), nx), OK);
     assert_eq!(fmu.set("torque", &[0.8]), OK);
     (fmu, x0)
 }
@@ -141,7 +138,7 @@ fn plant_column_fd(fmu: &Fmu3, x0: &[f64], k: usize) -> Vec<f64> {
         } else {
             torque += d;
         }
-        unsafe { assert_eq!(x::fmi3SetContinuousStates(fmu.c, x1.as_ptr(), nx), OK) };
+        assert_eq!(x::fmi3SetContinuousStates(fmu.c, x1.as_ptr(), nx), OK);
         assert_eq!(fmu.set("torque", &[torque]), OK);
         values(fmu, &PLANT_UNKNOWNS)
     };

@@ -3,12 +3,9 @@
 //! element for 1, 2, 5 and 8 modes; and which initial unknowns depend on the structural
 //! parameter `n_modes` is checked against the values themselves (same knowns, one mode more).
 
-#[path = "common/fmi3.rs"]
-mod fmi3h;
-
 use flexarm_fmu::blocks::with_modes;
 use flexarm_fmu::fmi3::interface::{Fmi3Causality, Fmi3Interface, Fmi3Type, ALL};
-use fmi3h::*;
+use flexarm_fmu::test_kit::fmi3::*;
 use std::collections::BTreeSet;
 
 /// The FMI 3.0 name and element (from 1; 0 for a scalar) of an FMI 2.0 variant's variable:
@@ -114,12 +111,12 @@ fn initial_dependencies_agree_in_the_xml_at_run_time_and_with_the_fmi2_variant()
                     );
                 }
             }
-            unsafe { assert_eq!(x::fmi3ExitInitializationMode(fmu.c), OK) };
+            assert_eq!(x::fmi3ExitInitializationMode(fmu.c), OK);
             // After initialization the runtime dependencies hold: an unknown of initialization
             // only (a calculated parameter) has none to give.
             for &vr in iface.initial_unknowns {
                 let mut count = 0;
-                let s = unsafe { x::fmi3GetNumberOfVariableDependencies(fmu.c, vr, &mut count) };
+                let s = x::fmi3GetNumberOfVariableDependencies(fmu.c, vr, &mut count);
                 let runtime =
                     iface.outputs.contains(&vr) || iface.continuous_state_derivatives.contains(&vr);
                 assert_eq!(s == OK, runtime, "{vr}: {}", fmu.last());
@@ -182,10 +179,10 @@ fn initial_values(iface: &'static Fmi3Interface, n: u64, clamped: bool) -> Vec<(
         }
     }
     let stiff = fmu.vr("geometric_stiffening");
-    unsafe { assert_eq!(x::fmi3SetBoolean(fmu.c, &stiff, 1, &1, 1), OK) };
+    assert_eq!(x::fmi3SetBoolean(fmu.c, &stiff, 1, &1, 1), OK);
     if clamped {
         let hub = fmu.vr("hub_clamped");
-        unsafe { assert_eq!(x::fmi3SetBoolean(fmu.c, &hub, 1, &1, 1), OK) };
+        assert_eq!(x::fmi3SetBoolean(fmu.c, &hub, 1, &1, 1), OK);
     }
     assert_eq!(fmu.enter_init(), OK, "{:?}", fmu.messages());
     let values = iface

@@ -3,9 +3,7 @@
 //! table the layer reads, and the same trajectories as the FMI 2.0 FMU of the same N (same model,
 //! same stepper: equal to the last bit) for 1 to 8 modes.
 
-mod common;
-#[path = "common/fmi3.rs"]
-mod fmi3h;
+use flexarm_fmu::test_kit::{fmi2, fmi3};
 
 use flexarm_fmu::blocks::with_modes;
 use flexarm_fmu::fmi3::interface::{
@@ -147,8 +145,8 @@ fn the_packaged_xml_declares_the_variables_the_layer_serves() {
 
 #[test]
 fn fmi3_co_simulation_is_the_fmi2_fmu_of_the_same_n_to_the_last_bit() {
-    use common::Fmu;
-    use fmi3h::{Fmu3, Iface, OK};
+    use fmi2::Fmu;
+    use fmi3::{Fmu3, Iface, OK};
     for n in 1..=8usize {
         let [plant2, _] = with_modes(n).unwrap();
         let fmu2 = Fmu::instantiate(plant2.interface.guid).unwrap();

@@ -5,11 +5,8 @@
 //! into the instance from inside the callback is refused without touching it; and a step refused
 //! at a hard limit and taken again never gives an earlier time than one already given.
 
-#[path = "common/fmi3.rs"]
-mod fmi3h;
-
 use flexarm_fmu::fmi3::interface::{Fmi3Interface, ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3};
-use fmi3h::*;
+use flexarm_fmu::test_kit::fmi3::*;
 use libc::c_void;
 use std::cell::RefCell;
 use std::ffi::CString;
@@ -33,6 +30,8 @@ thread_local! {
     static SEEN: RefCell<Seen> = RefCell::new(Seen::default());
 }
 
+// The importer's side of a C boundary: it writes through the pointer the FMU passes.
+#[allow(unsafe_code)]
 extern "C" fn update(
     _env: *mut c_void,
     t: f64,
@@ -55,10 +54,10 @@ extern "C" fn update(
         let status = match what {
             1 => {
                 let (vr, mut v) = (10u32, 0.0);
-                unsafe { x::fmi3GetFloat64(c, &vr, 1, &mut v, 1) }
+                x::fmi3GetFloat64(c, &vr, 1, &mut v, 1)
             }
             _ => {
-                unsafe { x::fmi3FreeInstance(c) };
+                x::fmi3FreeInstance(c);
                 -1
             }
         };
@@ -76,22 +75,20 @@ fn instantiate(iface: &'static Fmi3Interface, with_update: bool) -> Fmu3 {
     let env = &*log as *const Log3 as *mut c_void;
     let name = CString::new("test").unwrap();
     let token = CString::new(iface.instantiation_token).unwrap();
-    let c = unsafe {
-        x::fmi3InstantiateCoSimulation(
-            name.as_ptr(),
-            token.as_ptr(),
-            null(),
-            0,
-            1,
-            0,
-            0,
-            null(),
-            0,
-            env,
-            Some(record),
-            if with_update { Some(update) } else { None },
-        )
-    };
+    let c = x::fmi3InstantiateCoSimulation(
+        name.as_ptr(),
+        token.as_ptr(),
+        null(),
+        0,
+        1,
+        0,
+        0,
+        null(),
+        0,
+        env,
+        Some(record),
+        if with_update { Some(update) } else { None },
+    );
     assert!(!c.is_null());
     Fmu3 {
         c,
@@ -112,7 +109,7 @@ fn closed_loop(n: u64, with_update: bool, steps: usize) -> (Vec<u64>, Vec<Vec<Ca
     // The computed-torque law: the composite law's fast part needs a shorter communication step
     // than this test's for 5 modes (the step guidance), and this test is about the callback.
     let law = controller.vr("law");
-    unsafe { assert_eq!(x::fmi3SetInt32(controller.c, &law, 1, &1, 1), OK) };
+    assert_eq!(x::fmi3SetInt32(controller.c, &law, 1, &1, 1), OK);
     for fmu in [&plant, &controller] {
         fmu.initialize();
     }
@@ -238,7 +235,7 @@ fn a_call_into_the_instance_from_the_callback_is_refused_and_the_step_fails() {
 fn a_refused_step_taken_again_gives_no_earlier_time() {
     let plant = instantiate(&FLEXIBLE_ARM_FMI3, true);
     let limit = plant.vr("tip_deflection_limit");
-    unsafe { assert_eq!(x::fmi3SetFloat64(plant.c, &limit, 1, &2e-3, 1), OK) };
+    assert_eq!(x::fmi3SetFloat64(plant.c, &limit, 1, &2e-3, 1), OK);
     plant.initialize();
     assert_eq!(plant.set("torque", &[3.0]), OK);
     let h = 0.05;

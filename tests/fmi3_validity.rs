@@ -8,11 +8,8 @@
 //! terminateSimulation. With logging off the FMU says nothing (FMI 3.0 forbids logMessage then)
 //! and the statuses are the same.
 
-#[path = "common/fmi3.rs"]
-mod fmi3h;
-
 use flexarm_fmu::fmi3::interface::FLEXIBLE_ARM_FMI3;
-use fmi3h::*;
+use flexarm_fmu::test_kit::fmi3::*;
 use std::ptr::{null, null_mut};
 
 /// Each soft rule the FMU reported entering, in order.
@@ -26,10 +23,10 @@ fn soft_breaches(fmu: &Fmu3) -> Vec<String> {
 
 /// (status, category, message) of every soft breach logged.
 fn soft_entries(fmu: &Fmu3) -> Vec<(i32, String, String)> {
-    let log = fmu.log.0.lock().unwrap();
-    log.iter()
+    fmu.log
+        .entries()
+        .into_iter()
         .filter(|e| e.2.contains("entered the soft validity breach"))
-        .cloned()
         .collect()
 }
 
@@ -37,18 +34,16 @@ fn soft_entries(fmu: &Fmu3) -> Vec<(i32, String, String)> {
 fn do_step(fmu: &Fmu3, tc: f64, h: f64) -> (i32, u8, u8, f64) {
     let (mut event, mut terminate, mut early) = (7u8, 7u8, 7u8);
     let mut last = f64::NAN;
-    let s = unsafe {
-        x::fmi3DoStep(
-            fmu.c,
-            tc,
-            h,
-            0,
-            &mut event,
-            &mut terminate,
-            &mut early,
-            &mut last,
-        )
-    };
+    let s = x::fmi3DoStep(
+        fmu.c,
+        tc,
+        h,
+        0,
+        &mut event,
+        &mut terminate,
+        &mut early,
+        &mut last,
+    );
     assert_eq!(event, 0, "no events");
     (s, terminate, early, last)
 }
@@ -92,7 +87,7 @@ fn each_breach_is_reported_when_entered_and_a_hard_limit_refuses_the_step() {
     );
 
     let mut saved = null_mut();
-    assert_eq!(unsafe { x::fmi3GetFMUState(fmu.c, &mut saved) }, OK);
+    assert_eq!(x::fmi3GetFMUState(fmu.c, &mut saved), OK);
     let theta_saved = fmu.get("theta");
 
     let (failed_at, status) = held_torque(&fmu, 8.0, end, 8.0);
@@ -124,14 +119,14 @@ fn each_breach_is_reported_when_entered_and_a_hard_limit_refuses_the_step() {
     assert!((last - failed_at - 1e-5).abs() < 1e-12);
 
     // Usable: back to the saved state, the same motion again, the same breaches again.
-    assert_eq!(unsafe { x::fmi3SetFMUState(fmu.c, saved) }, OK);
+    assert_eq!(x::fmi3SetFMUState(fmu.c, saved), OK);
     assert_eq!(fmu.get("theta"), theta_saved);
     let before = soft_breaches(&fmu).len();
     let (again, status) = held_torque(&fmu, 8.0, end, 8.0);
     assert_eq!((status, again), (DISCARD, failed_at));
     assert_eq!(soft_breaches(&fmu)[before..], ["small_deflection"]);
-    assert_eq!(unsafe { x::fmi3FreeFMUState(fmu.c, &mut saved) }, OK);
-    assert_eq!(unsafe { x::fmi3Reset(fmu.c) }, OK);
+    assert_eq!(x::fmi3FreeFMUState(fmu.c, &mut saved), OK);
+    assert_eq!(x::fmi3Reset(fmu.c), OK);
     fmu.initialize();
     assert_eq!(held_torque(&fmu, 8.0, 0.0, 0.01), (0.01, OK));
 }
@@ -144,26 +139,23 @@ fn a_serialized_state_keeps_its_breaches() {
     fmu.initialize();
     assert_eq!(held_torque(&fmu, 8.0, 0.0, 7.0), (7.0, OK));
     let mut saved = null_mut();
-    assert_eq!(unsafe { x::fmi3GetFMUState(fmu.c, &mut saved) }, OK);
+    assert_eq!(x::fmi3GetFMUState(fmu.c, &mut saved), OK);
     let mut size = 0;
-    assert_eq!(
-        unsafe { x::fmi3SerializedFMUStateSize(fmu.c, saved, &mut size) },
-        OK
-    );
+    assert_eq!(x::fmi3SerializedFMUStateSize(fmu.c, saved, &mut size), OK);
     let mut bytes = vec![0u8; size];
     assert_eq!(
-        unsafe { x::fmi3SerializeFMUState(fmu.c, saved, bytes.as_mut_ptr(), size) },
+        x::fmi3SerializeFMUState(fmu.c, saved, bytes.as_mut_ptr(), size),
         OK
     );
     let other = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let mut state = null_mut();
     assert_eq!(
-        unsafe { x::fmi3DeserializeFMUState(other.c, bytes.as_ptr(), size, &mut state) },
+        x::fmi3DeserializeFMUState(other.c, bytes.as_ptr(), size, &mut state),
         OK,
         "{:?}",
         other.messages()
     );
-    assert_eq!(unsafe { x::fmi3SetFMUState(other.c, state) }, OK);
+    assert_eq!(x::fmi3SetFMUState(other.c, state), OK);
     assert_eq!(held_torque(&other, 8.0, 7.0, 8.0), (7.691, DISCARD));
     assert_eq!(soft_breaches(&other), ["small_deflection"]);
 }
@@ -186,10 +178,10 @@ fn a_huge_torque_is_refused_at_the_hard_limit() {
 #[test]
 fn with_logging_off_nothing_is_logged_and_the_statuses_are_the_same() {
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
-    assert_eq!(unsafe { x::fmi3SetDebugLogging(fmu.c, 0, 0, null()) }, OK);
+    assert_eq!(x::fmi3SetDebugLogging(fmu.c, 0, 0, null()), OK);
     fmu.initialize();
     assert_eq!(held_torque(&fmu, 8.0, 0.0, 8.0), (7.691, DISCARD));
-    assert!(fmu.log.0.lock().unwrap().is_empty());
+    assert!(fmu.log.entries().is_empty());
 }
 
 /// Model Exchange: the same rules at fmi3CompletedIntegratorStep (soft: logged, fmi3OK, reported
@@ -200,15 +192,15 @@ fn with_logging_off_nothing_is_logged_and_the_statuses_are_the_same() {
 fn model_exchange_reports_soft_breaches_and_refuses_hard_ones() {
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::ME);
     fmu.initialize();
-    assert_eq!(unsafe { x::fmi3EnterContinuousTimeMode(fmu.c) }, OK);
+    assert_eq!(x::fmi3EnterContinuousTimeMode(fmu.c), OK);
     let omega_1 = fmu.get("omega_clamped")[0];
     let completed = |fmu: &Fmu3| {
         let (mut event, mut terminate) = (7u8, 7u8);
-        let s = unsafe { x::fmi3CompletedIntegratorStep(fmu.c, 1, &mut event, &mut terminate) };
+        let s = x::fmi3CompletedIntegratorStep(fmu.c, 1, &mut event, &mut terminate);
         (s, event, terminate)
     };
     let mut dx = [0.0; 6];
-    let derivatives = |fmu: &Fmu3, dx: &mut [f64; 6]| unsafe {
+    let derivatives = |fmu: &Fmu3, dx: &mut [f64; 6]| {
         x::fmi3GetContinuousStateDerivatives(fmu.c, dx.as_mut_ptr(), 6)
     };
     let spinning = [0.0, 0.0, 0.0, 0.9 * omega_1, 0.0, 0.0];
@@ -219,11 +211,8 @@ fn model_exchange_reports_soft_breaches_and_refuses_hard_ones() {
     let mut t = 0.0;
     let mut go = |x_: &[f64; 6]| {
         t += 1e-3;
-        assert_eq!(unsafe { x::fmi3SetTime(fmu.c, t) }, OK);
-        assert_eq!(
-            unsafe { x::fmi3SetContinuousStates(fmu.c, x_.as_ptr(), 6) },
-            OK
-        );
+        assert_eq!(x::fmi3SetTime(fmu.c, t), OK);
+        assert_eq!(x::fmi3SetContinuousStates(fmu.c, x_.as_ptr(), 6), OK);
     };
     for x_ in [spinning, spinning, rest, spinning, bent] {
         go(&x_);

@@ -1,10 +1,8 @@
 //! The ArmController FMU called in-process: design figures, direct feedthrough, bad designs.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::interface::arm_controller::{vr, INTERFACE};
 use flexarm_fmu::interface::{flexible_arm, Causality, Start};
+use flexarm_fmu::test_kit::fmi2::*;
 
 fn controller(setup: impl Fn(&Fmu)) -> Fmu {
     let fmu = Fmu::instantiate(INTERFACE.guid).expect("the controller instantiates");

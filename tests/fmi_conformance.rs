@@ -1,10 +1,8 @@
 //! FMI 2.0 conformance, table-driven: every function in every state of the co-simulation state
 //! machine, argument checks, logging categories, numerical faults and panics.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
+use flexarm_fmu::test_kit::fmi2::*;
 use libc::{c_char, c_int, c_void};
 use std::ptr::{null, null_mut};
 
@@ -511,14 +509,7 @@ fn a_numerical_fault_is_a_discard_with_the_last_successful_time() {
     let mut terminated = 0;
     assert_eq!(fmi2GetBooleanStatus(fmu.c, 3, &mut terminated), OK);
     assert_eq!(terminated, 1);
-    let state = fmu.reals(&[
-        vr::THETA,
-        vr::DELTA_1,
-        vr::DELTA_2,
-        vr::THETA_DOT,
-        vr::DELTA_DOT_1,
-        vr::DELTA_DOT_2,
-    ]);
+    let state = fmu.reals(&flexible_arm::STATES);
     assert!(state.iter().all(|v| v.is_finite()), "{state:?}");
     // From StepFailed: terminate, or restore a state and go on.
     assert_eq!(fmi2Terminate(fmu.c), OK);

@@ -3,10 +3,8 @@
 //! (columns Instantiated, InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error,
 //! Fatal; the numbered cells hold for the variables used).
 
-mod common;
-
-use common::*;
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
+use flexarm_fmu::test_kit::fmi2::*;
 use libc::{c_char, c_int, c_void};
 use std::ptr::{null, null_mut};
 

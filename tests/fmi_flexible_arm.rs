@@ -1,10 +1,8 @@
 //! The FlexibleArm FMU called in-process through its exported C functions.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::interface::flexible_arm::{vr, INTERFACE};
 use flexarm_fmu::interface::{BaseType, Causality, VarType, Variability};
+use flexarm_fmu::test_kit::fmi2::*;
 use std::ptr::null_mut;
 
 fn plant() -> Fmu {

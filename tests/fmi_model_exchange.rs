@@ -4,12 +4,10 @@
 //! eigenvalues against the natural frequencies, and ModelStructure's dependencies against the
 //! Jacobian's sparsity.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::arm::{ArmMatrices, ArmParams};
 use flexarm_fmu::control::eig::eigenvalues;
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
+use flexarm_fmu::test_kit::fmi2::*;
 use flexible_arm::vr;
 use nalgebra::DMatrix;
 

@@ -3,11 +3,9 @@
 //! setting anything again (the torque input held from the state), down to the validity breaches
 //! reported and the step that is refused.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::interface::flexible_arm::{vr, INTERFACE};
 use flexarm_fmu::interface::{BaseType, Interface};
+use flexarm_fmu::test_kit::fmi2::*;
 use std::ptr::null_mut;
 
 /// Every Real, Integer and Boolean variable: (name, status, value bits).

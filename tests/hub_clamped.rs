@@ -3,22 +3,12 @@
 //! under its own weight and a tip mass, the clamp's torque (the weight's moment about the hub),
 //! and the exact clamped frequencies (`arm::frequency`); the Jacobian against central differences.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::arm::frequency::exact_clamped_frequencies;
 use flexarm_fmu::arm::ArmParams;
 use flexarm_fmu::interface::flexible_arm::vr;
 use flexarm_fmu::interface::{Interface, FLEXIBLE_ARM_MODES};
-
-fn vr_of(interface: &Interface, name: &str) -> u32 {
-    interface
-        .variables
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap_or_else(|| panic!("no {name}"))
-        .vr
-}
+use flexarm_fmu::test_kit::fmi2::*;
+use flexarm_fmu::test_kit::vrs::vr_of;
 
 /// A clamped plant of `n` modes, payload mode shapes, the given Real parameters set.
 fn clamped(n: usize, me: bool, reals: &[(&str, f64)]) -> (Fmu, &'static Interface) {

@@ -7,13 +7,11 @@
 //! derivatives the FMUs do not give, so the test compares values: a change above rounding
 //! (`CHANGE`) counts.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::interface::{
     arm_controller, flexible_arm, Causality, Interface, Start, VarType, ARM_CONTROLLER_MODES,
     FLEXIBLE_ARM_MODES,
 };
+use flexarm_fmu::test_kit::fmi2::*;
 use libc::c_int;
 use std::collections::{BTreeMap, BTreeSet};
 

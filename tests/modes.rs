@@ -6,25 +6,17 @@
 //! two-mode variant is the default FMU bit for bit, and the composite law closes the loop with
 //! any N.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::arm::frequency::{clamped_free_roots, exact_free_frequencies};
 use flexarm_fmu::arm::{ArmMatrices, ArmParams};
 use flexarm_fmu::control::eig::eigenvalues;
 use flexarm_fmu::interface::{
     arm_controller, flexible_arm, indexed, Interface, ARM_CONTROLLER_MODES, FLEXIBLE_ARM_MODES,
 };
+use flexarm_fmu::test_kit::fmi2::*;
+use flexarm_fmu::test_kit::vrs::{measured, vr_of};
 use flexible_arm::vr;
 use nalgebra::DMatrix;
 use std::collections::BTreeSet;
-
-fn vr_of(interface: &Interface, name: &str) -> u32 {
-    interface
-        .by_name(name)
-        .unwrap_or_else(|| panic!("{}: no {name}", interface.model_identifier))
-        .vr
-}
 
 /// A mode family's name, `delta[#]` for `delta[2]` and `der(delta_dot[#])` for
 /// `der(delta_dot[1])`; None for a scalar.
@@ -315,19 +307,14 @@ fn the_composite_law_closes_the_loop_with_any_number_of_modes() {
             .map(|j| controller.get_real(vr_of(c_if, &format!("k_pf[{j}]"))))
             .collect();
         assert!(k_pf.iter().all(|k| k.is_finite()), "{k_pf:?}");
-        let names: Vec<String> = ["theta".to_string(), "theta_dot".to_string()]
-            .into_iter()
-            .chain((1..=n).map(|j| format!("delta[{j}]")))
-            .chain((1..=n).map(|j| format!("delta_dot[{j}]")))
-            .collect();
+        let (outs, ins) = measured(p_if, c_if);
         let pole = controller.get_real(arm_controller::vr::FAST_POLE_MAX);
         let per_ms = (1e-3 * pole / 0.5).ceil().max(1.0) as usize;
         let h = 1e-3 / per_ms as f64;
         let mut peak_high = 0.0f64;
         for k in 0..5000 * per_ms {
-            for name in &names {
-                let v = plant.get_real(vr_of(p_if, name));
-                assert_eq!(controller.set_real(vr_of(c_if, name), v), OK);
+            for (&from, &to) in outs.iter().zip(&ins) {
+                assert_eq!(controller.set_real(to, plant.get_real(from)), OK);
             }
             let torque = controller.get_real(arm_controller::vr::TORQUE);
             assert_eq!(plant.set_real(vr::TORQUE, torque), OK);

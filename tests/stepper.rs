@@ -3,14 +3,13 @@
 //! step counts of reference runs; and the cheap pair for tiny communication steps, chosen by its
 //! own error estimate, keeps the closed loop within the tolerance of a tight reference.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::arm::{ArmDynamics, ArmParams, ModelVariant};
 use flexarm_fmu::integrator::{Dopri5, OdeSystem, Tolerance};
 use flexarm_fmu::interface::{
-    arm_controller, flexible_arm, Interface, ARM_CONTROLLER_MODES, FLEXIBLE_ARM_MODES,
+    arm_controller, flexible_arm, ARM_CONTROLLER_MODES, FLEXIBLE_ARM_MODES,
 };
+use flexarm_fmu::test_kit::fmi2::*;
+use flexarm_fmu::test_kit::vrs::measured;
 use flexible_arm::vr;
 
 /// A hub PD law towards pi/2 from the state (theta, ..., theta_dot, ...): a closed loop without
@@ -22,10 +21,6 @@ fn pd_torque(x: &[f64]) -> f64 {
 
 fn variant(model: i32) -> ModelVariant {
     ModelVariant::from_fmi(model).unwrap()
-}
-
-fn vr_of(interface: &Interface, name: &str) -> u32 {
-    interface.by_name(name).unwrap().vr
 }
 
 /// The plant FMU (two modes) set up with this model, J_h and tolerance, initialized.
@@ -198,13 +193,7 @@ fn closed_loop(
     assert_eq!(fmi2EnterInitializationMode(plant.c), OK);
     assert_eq!(fmi2ExitInitializationMode(plant.c), OK);
     controller.initialize();
-    let names: Vec<String> = ["theta".to_string(), "theta_dot".to_string()]
-        .into_iter()
-        .chain((1..=n).map(|j| format!("delta[{j}]")))
-        .chain((1..=n).map(|j| format!("delta_dot[{j}]")))
-        .collect();
-    let outs: Vec<u32> = names.iter().map(|s| vr_of(p_if, s)).collect();
-    let ins: Vec<u32> = names.iter().map(|s| vr_of(c_if, s)).collect();
+    let (outs, ins) = measured(p_if, c_if);
     let steps = (t_end / h).round() as usize;
     let every = (steps / 200).max(1);
     let mut samples = Vec::new();

@@ -8,10 +8,8 @@
 //! refused step in Co-Simulation, fmi2GetDerivatives and fmi2CompletedIntegratorStep in Model
 //! Exchange, and the instance left usable.
 
-mod common;
-
-use common::*;
 use flexarm_fmu::interface::flexible_arm::{vr, INTERFACE};
+use flexarm_fmu::test_kit::fmi2::*;
 
 struct Outcome {
     first_warning: Option<f64>,

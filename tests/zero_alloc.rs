@@ -5,15 +5,14 @@
 //! functions, and while the safe controller core evaluates its laws and gradient with every
 //! plant option, for up to 8 modes.
 
-mod common;
-#[path = "common/fmi3.rs"]
-mod fmi3h;
+use flexarm_fmu::test_kit::vrs::{CONTROLLER_MEASURED, PLANT_MEASURED};
+use flexarm_fmu::test_kit::{fmi2, fmi3};
 
-use common::{fmi2DoStep, fmi2EnterInitializationMode, fmi2GetReal, fmi2SetReal};
-use common::{Fmu, OK};
 use flexarm_fmu::arm::{ArmMatrices, ArmParams, PhysicsOptions};
 use flexarm_fmu::control::composite::{split_inputs, CompositeDesign, ControlParams};
 use flexarm_fmu::interface::{arm_controller, flexible_arm};
+use fmi2::{fmi2DoStep, fmi2EnterInitializationMode, fmi2GetReal, fmi2SetReal};
+use fmi2::{Fmu, OK};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -33,6 +32,8 @@ fn note() {
     });
 }
 
+// A counting allocator is the one way to see allocations; it forwards to the system's.
+#[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         note();
@@ -66,22 +67,6 @@ fn the_counter_sees_an_allocation() {
     assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
 }
 
-const PLANT_OUT: [u32; 6] = [
-    flexible_arm::vr::THETA,
-    flexible_arm::vr::THETA_DOT,
-    flexible_arm::vr::DELTA_1,
-    flexible_arm::vr::DELTA_2,
-    flexible_arm::vr::DELTA_DOT_1,
-    flexible_arm::vr::DELTA_DOT_2,
-];
-const CONTROLLER_IN: [u32; 6] = [
-    arm_controller::vr::THETA,
-    arm_controller::vr::THETA_DOT,
-    arm_controller::vr::DELTA_1,
-    arm_controller::vr::DELTA_2,
-    arm_controller::vr::DELTA_DOT_1,
-    arm_controller::vr::DELTA_DOT_2,
-];
 /// Every other Real the plant computes, read one at a time as well.
 const PLANT_OTHER: [u32; 6] = [
     flexible_arm::vr::TIP_X,
@@ -112,7 +97,7 @@ fn closed_loop_allocations(j_h: f64, law: i32, h: f64, steps: usize, options: bo
         ] {
             assert_eq!(fmu.set_real(g, 9.81), OK);
             assert_eq!(fmu.set_real(zeta, 0.02), OK);
-            assert_eq!(common::fmi2SetBoolean(fmu.c, &stiffening, 1, &1), OK);
+            assert_eq!(fmi2::fmi2SetBoolean(fmu.c, &stiffening, 1, &1), OK);
         }
     }
     assert_eq!(controller.set_integer(arm_controller::vr::LAW, law), OK);
@@ -124,11 +109,11 @@ fn closed_loop_allocations(j_h: f64, law: i32, h: f64, steps: usize, options: bo
     let mut t = 0.0;
     let mut step = |t: &mut f64| {
         assert_eq!(
-            fmi2GetReal(plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+            fmi2GetReal(plant.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr()),
             OK
         );
         assert_eq!(
-            fmi2SetReal(controller.c, CONTROLLER_IN.as_ptr(), 6, y.as_ptr()),
+            fmi2SetReal(controller.c, CONTROLLER_MEASURED.as_ptr(), 6, y.as_ptr()),
             OK
         );
         assert_eq!(
@@ -188,7 +173,7 @@ fn reading_outputs_in_initialization_mode_allocates_nothing() {
     let mut y = [0.0; 6];
     let n = allocations(|| {
         assert_eq!(
-            fmi2GetReal(plant.c, PLANT_OUT.as_ptr(), 6, y.as_mut_ptr()),
+            fmi2GetReal(plant.c, PLANT_MEASURED.as_ptr(), 6, y.as_mut_ptr()),
             OK
         );
     });
@@ -200,11 +185,11 @@ fn reading_outputs_in_initialization_mode_allocates_nothing() {
 /// fmi2CompletedIntegratorStep) allocates nothing after initialization.
 #[test]
 fn model_exchange_evaluations_allocate_nothing() {
-    use common::{
+    use flexible_arm::{vr, DERIVATIVES, STATES};
+    use fmi2::{
         fmi2CompletedIntegratorStep, fmi2GetDerivatives, fmi2GetDirectionalDerivative,
         fmi2SetContinuousStates, fmi2SetTime,
     };
-    use flexible_arm::{vr, DERIVATIVES, STATES};
     for model in [1, 2] {
         let plant = Fmu::instantiate_me(flexible_arm::INTERFACE.guid).unwrap();
         assert_eq!(plant.set_integer(vr::MODEL, model), OK);
@@ -316,8 +301,8 @@ fn laws_and_gradients_with_all_options_do_not_allocate() {
 /// allocations after the first steps.
 fn fmi3_allocations(n: u64) -> (u64, u64) {
     use flexarm_fmu::fmi3::interface::{ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3};
-    use fmi3h::{x, Fmu3, Iface};
-    let quiet = |fmu: &Fmu3| unsafe { x::fmi3SetDebugLogging(fmu.c, 0, 0, std::ptr::null()) };
+    use fmi3::{x, Fmu3, Iface};
+    let quiet = |fmu: &Fmu3| x::fmi3SetDebugLogging(fmu.c, 0, 0, std::ptr::null());
     let plant = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
     let controller = Fmu3::new(&ARM_CONTROLLER_FMI3, Iface::CS);
     assert_eq!(quiet(&plant), OK);
@@ -334,7 +319,7 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
     let mut y = vec![0.0; nv];
     let mut torque = 0.0;
     let h = 1e-3;
-    let mut step = |i: usize| unsafe {
+    let mut step = |i: usize| {
         let t = i as f64 * h;
         assert_eq!(
             x::fmi3GetFloat64(plant.c, out.as_ptr(), 4, y.as_mut_ptr(), nv),
@@ -360,7 +345,7 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
     assert_eq!(quiet(&me), OK);
     assert_eq!(me.set_n_modes(n), OK);
     me.initialize();
-    unsafe { assert_eq!(x::fmi3EnterContinuousTimeMode(me.c), OK) };
+    assert_eq!(x::fmi3EnterContinuousTimeMode(me.c), OK);
     let mut xs = vec![0.0; nv];
     let mut dx = vec![0.0; nv];
     let (mut enter, mut terminate) = (0u8, 0u8);
@@ -379,7 +364,7 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
     let mut seed = vec![0.0; nv + 1];
     let mut column = vec![0.0; nv];
     let mut row = vec![0.0; nv + 1];
-    let mut evaluate = |i: usize| unsafe {
+    let mut evaluate = |i: usize| {
         xs[0] = 1e-3 * i as f64;
         assert_eq!(x::fmi3SetTime(me.c, 1e-3 * i as f64), OK);
         assert_eq!(x::fmi3SetContinuousStates(me.c, xs.as_ptr(), nv), OK);

@@ -3,7 +3,7 @@
 //!
 //! `run(data)` decodes the bytes into a sequence of FMI 2.0 calls on up to three instances of
 //! the FMUs, Model Exchange and Co-Simulation, and makes them through the exported C functions
-//! (by the safe wrappers of tests/common/fmi.rs), in-process, the way an importer would. Every
+//! (by the safe wrappers of the test kit, `flexarm_fmu::test_kit::fmi2`), in-process, the way an importer would. Every
 //! pointer passed keeps the C contract (arrays are at least `n` long or NULL, components are
 //! live ones or NULL); everything else — call order, interface (ME calls on CS instances and the
 //! reverse), value references, values, times, vector lengths nx, directional-derivative seeds,
@@ -40,19 +40,13 @@
     clippy::manual_range_patterns
 )]
 
-// The safe wrappers (not all of whose re-exports the harness needs; the fuzz crate has no
-// feature `test-hooks`).
-#[allow(unused_imports, unexpected_cfgs)]
-#[path = "../../tests/common/fmi.rs"]
-mod fmi;
-
 use flexarm_fmu::interface::{
     arm_controller, flexible_arm, BaseType, Causality, Interface, ARM_CONTROLLER_MODES,
     FLEXIBLE_ARM_MODES,
 };
-use fmi::*;
+use flexarm_fmu::test_kit::fmi2::*;
 use libc::{c_char, c_int, c_void};
-use std::ffi::{CStr, CString};
+use std::ffi::CString;
 use std::ptr::{null, null_mut};
 
 pub const MAX_OPS: usize = 160;
@@ -430,13 +424,10 @@ impl World {
             28 => self.unsupported(b, i),
             29 => self.status(b, i),
             30 => {
+                assert_eq!(fmu_string(fmi2GetVersion()).as_deref(), Some(&b"2.0"[..]));
                 assert_eq!(
-                    unsafe { CStr::from_ptr(fmi2GetVersion()) }.to_bytes(),
-                    b"2.0"
-                );
-                assert_eq!(
-                    unsafe { CStr::from_ptr(fmi2GetTypesPlatform()) }.to_bytes(),
-                    b"default"
+                    fmu_string(fmi2GetTypesPlatform()).as_deref(),
+                    Some(&b"default"[..])
                 );
             }
             31 => {

@@ -11,7 +11,6 @@
 
 pub mod co_simulation;
 pub mod model_exchange;
-pub mod recorder;
 
 pub use co_simulation::*;
 pub use model_exchange::*;
@@ -57,7 +56,7 @@ unsafe impl Send for CLogger {}
 impl CLogger {
     /// The message is passed as the format itself, every '%' doubled, and no variable
     /// arguments: so a logger reads it the same whether or not it is variadic, on every C
-    /// calling convention (fixed arguments travel alike in both), and `recorder` needs none.
+    /// calling convention (fixed arguments travel alike in both), even one defined without them.
     fn call(&self, status: Status, category: &str, message: &str) {
         let category = CString::new(category).unwrap_or_default();
         let format =

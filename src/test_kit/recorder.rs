@@ -1,9 +1,9 @@
-//! A logger that records what the FMUs say, for Rust programs that drive them in-process
+//! A logger that records what the FMI 2.0 FMUs say, for Rust programs that drive them in-process
 //! through the exported functions: this crate's tests, benchmarks, fuzzing and examples.
 //!
 //! It is not variadic (stable Rust cannot define a C-variadic function), and needs not be: the
 //! FMUs of this library pass each message as the format itself, '%' doubled, with no variable
-//! arguments (see `CLogger::call`), and the fixed arguments of a variadic call are passed as in a
+//! arguments (see `CLogger::call` in `fmi2::exports`), and the fixed arguments of a variadic call are passed as in a
 //! plain one on every C calling convention. It reads only such messages.
 //!
 //! It also checks the logger's contract and records each breach in `violations()` (a harness
@@ -11,7 +11,7 @@
 //! directive other than "%%". A call whose environment is NULL or not a Recorder cannot be
 //! recorded anywhere; it is counted in `stray_calls()`.
 
-use super::{CallbackFunctions, Fmi2Status, Fmi2String, LoggerFn};
+use crate::fmi2::exports::{CallbackFunctions, Fmi2Status, Fmi2String, LoggerFn};
 use libc::c_void;
 use std::ffi::CStr;
 use std::sync::atomic::{AtomicUsize, Ordering};
