@@ -49,7 +49,7 @@ fn hold(model: i32, theta_ref: f64, g_plant: f64, g_controller: f64, seconds: f6
 /// In a vertical plane the compensated law holds the arm at the reference, on the paper's
 /// equations and on the full ones alike, the controller designing on the plant's `model`. A
 /// controller on the paper's diagonal K under the full plant misses by the offset that K's
-/// coupling leaves (3.392e-4 rad above 0.5 rad, derived in src/control/options_tests.rs).
+/// coupling leaves (3.392e-4 rad above 0.5 rad, derived in src/control/composite/tests/options.rs).
 /// Without compensation the weight pulls the arm 0.138 rad down.
 #[test]
 fn the_compensated_law_holds_the_arm_against_gravity() {

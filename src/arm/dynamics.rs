@@ -434,14 +434,18 @@ impl ArmDynamics {
     }
 }
 
-/// The rhs of the default equations, as the paper's equations alone compute them.
-#[cfg(test)]
-mod golden {
-    use super::*;
+/// The largest number of modes: the right-hand side keeps its forces in a stack array this long.
+pub const MAX_MODES: usize = 15;
 
-    /// rhs bits recorded from the equations without any option code, for n = 2 (the
-    /// fast path) and n = 3, both variants (the full one with M(delta)^-1 assembled before it
-    /// meets r): default options must reproduce them exactly.
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DVector;
+
+    /// The rhs of the default equations, as the paper's equations alone compute them: rhs bits
+    /// recorded from the equations without any option code, for n = 2 (the fast path) and n = 3,
+    /// both variants (the full one with M(delta)^-1 assembled before it meets r): default options
+    /// must reproduce them exactly.
     #[test]
     fn default_options_leave_rhs_bit_for_bit_unchanged() {
         let golden: [(usize, ModelVariant, &[u64]); 4] = [
@@ -522,17 +526,9 @@ mod golden {
             }
         }
     }
-}
 
-/// The largest number of modes: the right-hand side keeps its forces in a stack array this long.
-pub const MAX_MODES: usize = 15;
-
-/// The sized copies of the validity record's energy and spurious power are the generic sums,
-/// bit for bit (written here as the generic code computes them).
-#[cfg(test)]
-mod sized_copies {
-    use super::*;
-
+    /// The sized copies of the validity record's energy and spurious power are the generic sums,
+    /// bit for bit (written here as the generic code computes them).
     #[test]
     fn energy_and_spurious_power_equal_the_generic_sums_bit_for_bit() {
         let a = [1.42, 4.11, 7.2];
@@ -574,12 +570,6 @@ mod sized_copies {
             }
         }
     }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use nalgebra::DVector;
 
     fn state(n: usize, seed: f64) -> Vec<f64> {
         (0..2 * (n + 1))

@@ -411,5 +411,4 @@ fn refine(a: &DMatrix<f64>, s: &DMatrix<f64>, q: &DMatrix<f64>, p: &mut DMatrix<
 }
 
 #[cfg(test)]
-#[path = "care_tests.rs"]
 mod tests;

@@ -646,13 +646,4 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 #[cfg(test)]
-#[path = "composite_tests.rs"]
 mod tests;
-
-#[cfg(test)]
-#[path = "options_tests.rs"]
-mod options_tests;
-
-#[cfg(test)]
-#[path = "default_bits_tests.rs"]
-mod default_bits_tests;

@@ -319,3 +319,7 @@ fn an_uncontrollable_beam_is_refused() {
     assert!(matches!(err, DesignError::FastNotStabilizable(_)), "{err}");
     assert!(err.to_string().contains("not stabilizable"), "{err}");
 }
+
+// The physics options against the design; the default design against its recorded bits.
+mod default_bits;
+mod options;

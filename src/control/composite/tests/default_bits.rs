@@ -1,7 +1,7 @@
 //! `new` and `with_options` with default options against golden bits of the paper's design
 //! computed without any option code: the options, off, must change no bit.
 
-use super::*;
+use super::super::*;
 use crate::arm::ArmParams;
 
 /// The inputs of the golden record (the reference, the hub state, deflections of 1 cm scale).

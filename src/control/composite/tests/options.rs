@@ -3,7 +3,7 @@
 //! integrator), a second eigenvalue computation, central differences, and bits recorded before
 //! the options existed.
 
-use super::*;
+use super::super::*;
 use crate::arm::{ArmDynamics, ArmParams, ModelVariant};
 use crate::control::eig::eigenvalues;
 use crate::integrator::{Dopri5, OdeSystem, Tolerance};
