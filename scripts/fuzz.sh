@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Coverage-guided fuzzing of the exported FMI 2.0 C functions (both FMUs, Model Exchange and
-# Co-Simulation instances, in-process) with cargo-fuzz / libFuzzer. The harness is fuzz/fuzz_targets/harness.rs; the same harness replays
+# Co-Simulation instances, in-process) with cargo-fuzz / libFuzzer. The harness is src/test_kit/fuzz/fmi2/; the same harness replays
 # the committed seed corpus fuzz/corpus/fmi2_calls/ in the normal `cargo test` (tests/fuzz_replay.rs).
 #
 # Usage: scripts/fuzz.sh [SECONDS] [extra libFuzzer flags...]     (default 60 s)

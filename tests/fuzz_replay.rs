@@ -6,9 +6,7 @@
 //! To replay one file (e.g. a crash artifact) with a trace of every call and status:
 //!   FUZZ_REPLAY_TRACE=fuzz/artifacts/fmi2_calls/crash-... cargo test --test fuzz_replay -- --nocapture
 
-#[path = "../fuzz/fuzz_targets/harness.rs"]
-mod harness;
-
+use flexarm_fmu::test_kit::fuzz::fmi2 as harness;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

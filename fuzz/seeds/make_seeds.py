@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes the hand-made seeds of fuzz/corpus/fmi2_calls/ (seed-*): typical and edge call
-sequences in the byte encoding of fuzz_targets/harness.rs (op byte % OPS = 50, slot byte, then
+sequences in the byte encoding of src/test_kit/fuzz/fmi2/ (op byte % OPS = 50, slot byte, then
 the op's own bytes), Co-Simulation (fmuType byte 5) and Model Exchange (fmuType byte 10). The
 rest of the corpus is what libFuzzer found, picked with select_corpus.py."""
 import os, struct
@@ -171,7 +171,7 @@ write("me-reset-terminate", me_inst() + me_init() + me_steps + bytes([25, 0]) + 
 write("me-event-mode", me_inst() + me_init() + me_step() + enter_event_mode() + set_real_one()
       + get_vector(GET_DERIVATIVES) + dd_all() + new_discrete_states() + enter_ct_mode() + me_step())
 
-# Reproducers (harness.rs, MASK_KNOWN_FINDINGS): Model Exchange results that overflow must not be fmi2OK.
+# Reproducers (src/test_kit/fuzz/fmi2/mod.rs, MASK_KNOWN_FINDINGS): Model Exchange results that overflow must not be fmi2OK.
 HUGE = (7, 0, 0, 0, 0, 0, 0, 0xe0, 0x7f)  # 8.99e307
 MAX = (7, 7, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xef, 0x7f)  # a seed of 1.8e308
 
