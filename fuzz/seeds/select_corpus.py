@@ -4,14 +4,14 @@ cover of libFuzzer's features, using the per-file FT lines of a merge control fi
 -set_cover_merge=1 (which lists every feature of every file, not only the new ones).
 
   cd fuzz
-  RUSTC_BOOTSTRAP=1 cargo fuzz build fmi2_calls
+  RUSTC_BOOTSTRAP=1 cargo fuzz build fmi2_calls          # or fmi3_calls
   target/x86_64-unknown-linux-gnu/release/fmi2_calls -set_cover_merge=1 -merge_control_file=/tmp/mcf \
       /tmp/empty-dir target/corpus-work/fmi2_calls corpus/fmi2_calls
   python3 seeds/select_corpus.py /tmp/mcf corpus/fmi2_calls 40
 
-Hand-made seeds (corpus/fmi2_calls/seed-*) and the reproducers of fixed defects (repro-*) are always
-kept; the rest of the target directory is replaced by the picked files, named by their SHA-1
-like libFuzzer's."""
+Hand-made seeds (corpus/<target>/seed-*, from make_seeds.py and make_fmi3_seeds.py) and the
+reproducers of fixed defects (repro-*) are always kept; the rest of the target directory is
+replaced by the picked files, named by their SHA-1 like libFuzzer's."""
 import hashlib, os, sys
 
 control, target = sys.argv[1], sys.argv[2]

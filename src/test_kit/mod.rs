@@ -7,8 +7,8 @@
 //! - `recorder`: that logger, which also checks the logger's contract;
 //! - `fmi3`: `Fmu3`, the same for the FMI 3.0 exports;
 //! - `vrs`: the value-reference lists the tests share (the measurement coupling of the loop);
-//! - `fuzz`: the fuzz harness, which the libFuzzer target of `fuzz/` and the replay test
-//!   `tests/fuzz_replay.rs` run.
+//! - `fuzz`: the fuzz harnesses of both standards, which the libFuzzer targets of `fuzz/` and
+//!   the replay test `tests/fuzz_replay.rs` run.
 //!
 //! Like the exports it calls, the kit is a C boundary: it is the one module besides
 //! `fmi2::exports` and `fmi3::exports` allowed `unsafe` (see lib.rs).
