@@ -625,6 +625,46 @@ fn each_variable_is_settable_exactly_where_the_standard_says() {
         .contains("Configuration Mode sets only those"));
 }
 
+/// fmi3GetOutputDerivatives counts nValues as fmi3GetFloat64 does: with no reference there is
+/// no value, and nValues = 1 is an error naming it, not fmi3OK with the value unwritten;
+/// any order of a real output is above maxOutputDerivativeOrder = 0.
+#[test]
+fn output_derivatives_count_the_values_and_have_no_order() {
+    let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
+    fmu.initialize();
+    let mut out = [f64::NAN; 2];
+    assert_eq!(
+        x::fmi3GetOutputDerivatives(fmu.c, null(), 0, null(), out.as_mut_ptr(), 1),
+        ERROR
+    );
+    assert!(
+        fmu.last()
+            .contains("nValues = 1, the 0 value references hold 0 values"),
+        "{}",
+        fmu.last()
+    );
+    assert_eq!(
+        x::fmi3GetOutputDerivatives(fmu.c, null(), 0, null(), out.as_mut_ptr(), 0),
+        OK
+    );
+    let tip = fmu.vr("tip_y");
+    assert_eq!(
+        x::fmi3GetOutputDerivatives(fmu.c, &tip, 1, &1, out.as_mut_ptr(), 2),
+        ERROR
+    );
+    assert!(fmu.last().contains("nValues = 2"), "{}", fmu.last());
+    assert_eq!(
+        x::fmi3GetOutputDerivatives(fmu.c, &tip, 1, &1, out.as_mut_ptr(), 1),
+        ERROR
+    );
+    assert!(
+        fmu.last().contains("maxOutputDerivativeOrder = 0"),
+        "{}",
+        fmu.last()
+    );
+    assert!(out.iter().all(|v| v.is_nan()), "nothing written: {out:?}");
+}
+
 #[test]
 fn values_are_counted_element_by_element_and_checked_before_any_is_set() {
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);

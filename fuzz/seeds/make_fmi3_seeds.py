@@ -75,6 +75,11 @@ def write(name, data):
         f.write(data)
 
 
+def write_reproducer(name, data):
+    with open(os.path.join(OUT, "repro-" + name), "wb") as f:
+        f.write(data)
+
+
 def main():
     os.makedirs(OUT, exist_ok=True)
     for model, name in ((PLANT, "plant"), (CTRL, "controller")):
@@ -112,6 +117,9 @@ def main():
     write("other-types", inst() + initialize()
           + b"".join(bytes([18, 0, 1, 0, 5, 4, k]) for k in range(10))
           + b"".join(bytes([17, 0, 1, 0, 5, 4, k, 1]) for k in range(4)) + bytes([39, 0]))
+    # fmi3GetOutputDerivatives with no value reference and nValues = 1 must be fmi3Error (nValues
+    # is the values the references hold), not fmi3OK with the value unwritten.
+    write_reproducer("output-derivatives-n-values", inst() + initialize() + bytes([21, 0, 0, 0, 1]))
     write("me-nan-states", inst(kind=ME) + initialize()
           + bytes([26, 0, 4] + [4, 4] * 6) + bytes([27, 0, 0, 4, 1]) + bytes([27, 0, 1, 4, 1])
           + bytes([27, 0, 2, 4, 1]) + bytes([27, 0, 3, 4, 1]) + bytes([26, 0, 1] + [0] * 7))

@@ -1269,12 +1269,12 @@ pub unsafe extern "C" fn fmi3GetOutputDerivatives(
     nvr: size_t,
     orders: *const i32,
     _values: *mut f64,
-    _n: size_t,
+    n: size_t,
 ) -> Fmi3Status {
     let f = Func::GetOutputDerivatives;
     unsafe {
         call(c, f, |inst| match (slice(vrs, nvr), slice(orders, nvr)) {
-            (Some(v), Some(o)) => inst.get_output_derivatives(v, o),
+            (Some(v), Some(o)) => inst.get_output_derivatives(v, o, n),
             _ => null_argument(inst, f, "valueReferences or orders"),
         })
     }

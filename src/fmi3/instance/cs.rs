@@ -7,7 +7,7 @@
 //! (Intermediate Update Mode, 4.2.2), and may neither get nor set a variable in it.
 
 use super::{Instance, Status};
-use crate::fmi3::state::Func;
+use crate::fmi3::state::{Func, VType};
 use crate::fmi_common::cosim::{step_end, step_observed, Outcome};
 use crate::fmi_common::validity::soft_names;
 
@@ -106,13 +106,23 @@ impl Instance {
         }
     }
 
-    /// fmi3GetOutputDerivatives: maxOutputDerivativeOrder is 0, so no order is available.
-    pub fn get_output_derivatives(&mut self, vrs: &[u32], orders: &[i32]) -> Status {
+    /// fmi3GetOutputDerivatives: maxOutputDerivativeOrder is 0, so no order is available. The
+    /// references and nValues are checked first, as for fmi3GetFloat64 (nValues is the number of
+    /// values they hold), so that a call the FMU answers with fmi3OK has nothing to write.
+    pub fn get_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        n_values: usize,
+    ) -> Status {
         let f = Func::GetOutputDerivatives;
         for &vr in vrs {
             if let Err(s) = self.variable(f, vr) {
                 return s;
             }
+        }
+        if let Err(s) = self.check_count(f, VType::Float64, vrs, n_values) {
+            return s;
         }
         match orders.first() {
             None => Status::Ok,
