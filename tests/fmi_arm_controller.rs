@@ -3,6 +3,7 @@
 use flexarm_fmu::interface::arm_controller::{vr, INTERFACE};
 use flexarm_fmu::interface::{flexible_arm, Causality, Start};
 use flexarm_fmu::test_kit::fmi2::*;
+use flexarm_fmu::test_kit::vrs::measured_names;
 
 fn controller(setup: impl Fn(&Fmu)) -> Fmu {
     let fmu = Fmu::instantiate(INTERFACE.guid).expect("the controller instantiates");
@@ -163,14 +164,7 @@ fn the_interfaces_connect_by_name() {
             "the controller follows {name}"
         );
     }
-    for name in [
-        "theta",
-        "theta_dot",
-        "delta[1]",
-        "delta[2]",
-        "delta_dot[1]",
-        "delta_dot[2]",
-    ] {
+    for name in &measured_names(INTERFACE.modes) {
         assert_eq!(INTERFACE.by_name(name).unwrap().causality, Causality::Input);
         assert_eq!(
             flexible_arm::INTERFACE.by_name(name).unwrap().causality,

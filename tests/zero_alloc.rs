@@ -5,7 +5,7 @@
 //! functions, and while the safe controller core evaluates its laws and gradient with every
 //! plant option, for up to 8 modes.
 
-use flexarm_fmu::test_kit::vrs::{CONTROLLER_MEASURED, PLANT_MEASURED};
+use flexarm_fmu::test_kit::vrs::{CONTROLLER_MEASURED, MEASURED_FMI3, PLANT_MEASURED};
 use flexarm_fmu::test_kit::{fmi2, fmi3};
 
 use flexarm_fmu::arm::{ArmMatrices, ArmParams, PhysicsOptions};
@@ -311,9 +311,8 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
     assert_eq!(controller.set_n_modes(n), OK);
     plant.initialize();
     controller.initialize();
-    let names = ["theta", "theta_dot", "delta", "delta_dot"];
-    let out: Vec<u32> = names.iter().map(|m| plant.vr(m)).collect();
-    let inp: Vec<u32> = names.iter().map(|m| controller.vr(m)).collect();
+    let out: Vec<u32> = MEASURED_FMI3.iter().map(|m| plant.vr(m)).collect();
+    let inp: Vec<u32> = MEASURED_FMI3.iter().map(|m| controller.vr(m)).collect();
     let (tp, tc) = (plant.vr("torque"), controller.vr("torque"));
     let nv = 2 + 2 * n as usize;
     let mut y = vec![0.0; nv];
@@ -360,7 +359,7 @@ fn fmi3_allocations(n: u64) -> (u64, u64) {
     .iter()
     .map(|m| me.vr(m))
     .collect();
-    let knowns: Vec<u32> = names.iter().map(|m| me.vr(m)).chain([tp]).collect();
+    let knowns: Vec<u32> = MEASURED_FMI3.iter().map(|m| me.vr(m)).chain([tp]).collect();
     let mut seed = vec![0.0; nv + 1];
     let mut column = vec![0.0; nv];
     let mut row = vec![0.0; nv + 1];

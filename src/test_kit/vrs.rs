@@ -38,6 +38,10 @@ pub fn measured(plant: &Interface, controller: &Interface) -> (Vec<u32>, Vec<u32
     )
 }
 
+/// The measurement in the FMI 3.0 FMUs, by name: the same quantities, the modal ones as arrays of
+/// n_modes elements.
+pub const MEASURED_FMI3: [&str; 4] = ["theta", "theta_dot", "delta", "delta_dot"];
+
 /// `measured` of the two-mode FMUs, as constants (the allocation-free loops use them).
 pub const PLANT_MEASURED: [u32; 6] = [
     fa::vr::THETA,
@@ -92,5 +96,35 @@ mod tests {
                 "N = {n}: controller inputs outside the coupling: {inputs:?}"
             );
         }
+    }
+
+    /// The FMI 3.0 measurement: plant outputs and controller inputs, and, with the references,
+    /// every Float64 input of the controller.
+    #[test]
+    fn the_fmi3_coupling_is_every_measured_input_of_the_controller() {
+        use crate::fmi3::interface::{
+            Fmi3Causality, Fmi3Type, ARM_CONTROLLER_FMI3, FLEXIBLE_ARM_FMI3,
+        };
+        for name in MEASURED_FMI3 {
+            let p = FLEXIBLE_ARM_FMI3.by_name(name).unwrap();
+            let c = ARM_CONTROLLER_FMI3.by_name(name).unwrap();
+            assert_eq!(
+                (p.causality, c.causality),
+                (Fmi3Causality::Output, Fmi3Causality::Input),
+                "{name}"
+            );
+            assert_eq!(p.pattern.is_some(), c.pattern.is_some(), "{name}");
+        }
+        let others: Vec<&str> = ARM_CONTROLLER_FMI3
+            .variables
+            .iter()
+            .filter(|v| v.causality == Fmi3Causality::Input && v.ty == Fmi3Type::Float64)
+            .map(|v| v.name)
+            .filter(|name| !MEASURED_FMI3.contains(name))
+            .collect();
+        assert!(
+            others.iter().all(|name| name.contains("ref")),
+            "controller inputs outside the coupling: {others:?}"
+        );
     }
 }
