@@ -14,14 +14,10 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::Path;
 
-#[path = "modelDescription/description.rs"]
-mod description;
-
-#[path = "modelDescription/n_modes.rs"]
-mod n_modes;
-
-#[path = "modelDescription/fmi3.rs"]
-mod fmi3;
+// The folder of the XML templates holds their reader and generators (modelDescription/mod.rs).
+#[allow(non_snake_case)]
+mod modelDescription;
+use modelDescription::{description, fmi3, n_modes};
 
 const GUID_PLACEHOLDER: &str = "@GUID@";
 

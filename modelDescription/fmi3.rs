@@ -283,7 +283,7 @@ pub fn emit(model: &str, d: &Description, rust_name: &str) -> (String, String, S
         }
     }
     x.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
-    let token = super::guid_of(&x);
+    let token = crate::guid_of(&x);
     let text = x.replace(TOKEN_PLACEHOLDER, &token);
 
     // The Rust table.
