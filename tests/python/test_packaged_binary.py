@@ -1,9 +1,16 @@
 """The binaries the FMUs ship carry the FMI functions and nothing of the test kit.
 
-The packager (scripts/build-fmus.sh) builds the library without the `test-kit` feature (its
-recorder, loader and value-reference lists live in src/test_kit/) and without `test-hooks`.
-Each packaged binary must export exactly the functions of the FMI 2.0 and FMI 3.0 standards
-(their headers' names, listed here), and hold no symbol or message of the test kit."""
+What ships is the binary inside each FMU zip (fmus/*.fmu, fmus/fmi3/*.fmu), so that is what is
+read here: the packager (scripts/build-fmus.sh, packaging/src/main.rs) runs its own
+`cargo build -p flexarm-fmu --lib --release`, with no feature and, being a build, no
+dev-dependency (the test kit reaches the tests through the crate's dev-dependency on itself),
+and copies that target/release/libflexarm_fmu.so into binaries/. Each packaged binary must export
+exactly the functions of the FMI 2.0 and FMI 3.0 standards (their headers' names, listed here),
+and hold no symbol or message of the test kit (src/test_kit/: loaders, recorders, harnesses) or
+of the test hooks. A build with `--features test-kit,test-hooks` fails this check (it exports the
+hooks' flexarm_test_panic_on_next_call and flexarm_fmi3_test_panic_on_next_call); kit code that
+nothing exported reaches is dropped by the linker in any build, so the check is on what a binary
+exports and keeps."""
 import shutil
 import subprocess
 import zipfile
