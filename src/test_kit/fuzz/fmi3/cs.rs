@@ -86,22 +86,29 @@ impl World {
                 slot.time = tc + h;
             }
         } else if s == DISCARD {
-            self.discarded_step(i, tc, h, terminate, last);
+            self.discarded_step(i, (time, tc, h), terminate, last);
         }
     }
 
     /// fmi3DoStep's fmi3Discard (4.2.1): a step refused at a hard validity limit
-    /// (terminateSimulation) leaves the FMU at tc; one the integrator could not finish stops
-    /// inside the step. Either way lastSuccessfulTime is the FMU's time from then on.
-    fn discarded_step(&mut self, i: usize, tc: f64, h: f64, terminate: u8, last: f64) {
+    /// (terminateSimulation) leaves the FMU at the time it had (`time`, which the FMU found equal
+    /// to tc within its tolerance); one the integrator could not finish stops inside the step.
+    /// Either way lastSuccessfulTime is the FMU's time from then on.
+    fn discarded_step(
+        &mut self,
+        i: usize,
+        (time, tc, h): (f64, f64, f64),
+        terminate: u8,
+        last: f64,
+    ) {
         if terminate == 1 {
             assert!(
-                last == tc,
-                "FINDING: fmi3DoStep({tc:e}, {h:e}) refused with lastSuccessfulTime {last:e}, not tc"
+                last == time,
+                "FINDING: fmi3DoStep({tc:e}, {h:e}) refused with lastSuccessfulTime {last:e}, not the FMU's time {time:e}"
             );
         } else {
             assert!(
-                last >= tc && last <= tc + h,
+                last >= time.min(tc) && last <= tc + h,
                 "FINDING: fmi3DoStep({tc:e}, {h:e}) discarded with lastSuccessfulTime {last:e}"
             );
         }

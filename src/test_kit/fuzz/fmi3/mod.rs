@@ -21,8 +21,8 @@
 //!   fmi3GetEventIndicators, and fmi3GetDirectionalDerivative / fmi3GetAdjointDerivative for
 //!   seeds within +-1e6), and fmi3DoStep's lastSuccessfulTime after fmi3OK is tc + h;
 //! - fmi3DoStep's fmi3Discard: a step refused at a hard validity limit (terminateSimulation)
-//!   leaves the FMU at tc, lastSuccessfulTime = tc; any other stops within [tc, tc + h] at
-//!   lastSuccessfulTime; earlyReturn is never set;
+//!   leaves the FMU at its time (tc, within the FMU's tolerance), lastSuccessfulTime that time;
+//!   any other stops within the step at lastSuccessfulTime; earlyReturn is never set;
 //! - fmi3GetNumberOfContinuousStates after fmi3OK is 2 + 2 n_modes for the plant and 0 for the
 //!   controller; fmi3SetContinuousStates with a non-finite value is not fmi3OK, and after fmi3OK
 //!   fmi3GetContinuousStates gives back what was set; every fmi3Boolean output is 0 or 1;
