@@ -665,6 +665,36 @@ fn output_derivatives_count_the_values_and_have_no_order() {
     assert!(out.iter().all(|v| v.is_nan()), "nothing written: {out:?}");
 }
 
+/// The types no variable has (String, Binary, Float32, ...) count nValues too: with no
+/// reference, nValues = 1 is an error naming it, not fmi3OK with nothing written.
+#[test]
+fn the_types_without_variables_count_the_values() {
+    let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
+    let mut strings = [null::<libc::c_char>(); 1];
+    assert_eq!(
+        x::fmi3GetString(fmu.c, null(), 0, strings.as_mut_ptr(), 1),
+        ERROR
+    );
+    assert!(fmu.last().contains("nValues = 1"), "{}", fmu.last());
+    let mut floats = [f32::NAN; 1];
+    assert_eq!(
+        x::fmi3GetFloat32(fmu.c, null(), 0, floats.as_mut_ptr(), 1),
+        ERROR
+    );
+    let (mut sizes, mut bytes) = ([0usize; 1], [null::<u8>(); 1]);
+    assert_eq!(
+        x::fmi3GetBinary(fmu.c, null(), 0, sizes.as_mut_ptr(), bytes.as_mut_ptr(), 1),
+        ERROR
+    );
+    let text = c"arm";
+    assert_eq!(x::fmi3SetString(fmu.c, null(), 0, &text.as_ptr(), 1), ERROR);
+    assert_eq!(
+        x::fmi3GetString(fmu.c, null(), 0, strings.as_mut_ptr(), 0),
+        OK
+    );
+    assert!(strings[0].is_null() && floats[0].is_nan() && bytes[0].is_null());
+}
+
 #[test]
 fn values_are_counted_element_by_element_and_checked_before_any_is_set() {
     let fmu = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);

@@ -120,6 +120,9 @@ def main():
     # fmi3GetOutputDerivatives with no value reference and nValues = 1 must be fmi3Error (nValues
     # is the values the references hold), not fmi3OK with the value unwritten.
     write_reproducer("output-derivatives-n-values", inst() + initialize() + bytes([21, 0, 0, 0, 1]))
+    # The same for a type no variable has: fmi3GetString with no reference and nValues = 1 was
+    # fmi3OK with the string pointer unwritten.
+    write_reproducer("untyped-n-values", inst() + bytes([18, 0, 0, 1, 6]))
     write("me-nan-states", inst(kind=ME) + initialize()
           + bytes([26, 0, 4] + [4, 4] * 6) + bytes([27, 0, 0, 4, 1]) + bytes([27, 0, 1, 4, 1])
           + bytes([27, 0, 2, 4, 1]) + bytes([27, 0, 3, 4, 1]) + bytes([26, 0, 1] + [0] * 7))

@@ -681,8 +681,8 @@ macro_rules! untyped {
             n: size_t,
         ) -> Fmi3Status {
             unsafe {
-                get_typed(c, $vt, vrs, nvr, values, n, |i, v, _| {
-                    i.check_untyped(Func::Get($vt), $vt, v)
+                get_typed(c, $vt, vrs, nvr, values, n, |i, v, o| {
+                    i.check_untyped(Func::Get($vt), $vt, v, o.len())
                 })
             }
         }
@@ -696,8 +696,8 @@ macro_rules! untyped {
             n: size_t,
         ) -> Fmi3Status {
             unsafe {
-                set_typed(c, $vt, vrs, nvr, values, n, |i, v, _| {
-                    i.check_untyped(Func::Set($vt), $vt, v)
+                set_typed(c, $vt, vrs, nvr, values, n, |i, v, x| {
+                    i.check_untyped(Func::Set($vt), $vt, v, x.len())
                 })
             }
         }
@@ -723,8 +723,8 @@ pub unsafe extern "C" fn fmi3GetBinary(
     n: size_t,
 ) -> Fmi3Status {
     unsafe {
-        get_typed(c, VType::Binary, vrs, nvr, values, n, |i, v, _| {
-            i.check_untyped(Func::Get(VType::Binary), VType::Binary, v)
+        get_typed(c, VType::Binary, vrs, nvr, values, n, |i, v, o| {
+            i.check_untyped(Func::Get(VType::Binary), VType::Binary, v, o.len())
         })
     }
 }
@@ -739,8 +739,8 @@ pub unsafe extern "C" fn fmi3SetBinary(
     n: size_t,
 ) -> Fmi3Status {
     unsafe {
-        set_typed(c, VType::Binary, vrs, nvr, values, n, |i, v, _| {
-            i.check_untyped(Func::Set(VType::Binary), VType::Binary, v)
+        set_typed(c, VType::Binary, vrs, nvr, values, n, |i, v, x| {
+            i.check_untyped(Func::Set(VType::Binary), VType::Binary, v, x.len())
         })
     }
 }

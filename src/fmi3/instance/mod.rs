@@ -981,13 +981,13 @@ impl Instance {
     }
 
     /// The types no variable has: references are still checked, and only an empty call is OK.
-    pub fn check_untyped(&mut self, f: Func, t: VType, vrs: &[u32]) -> Status {
-        for &vr in vrs {
-            if let Err(s) = self.typed(f, t, vr) {
-                return s;
-            }
+    /// A get or set of a type no variable has: the references and nValues are checked as for
+    /// the types the FMUs use, so that fmi3OK (no reference, nValues = 0) has nothing to move.
+    pub fn check_untyped(&mut self, f: Func, t: VType, vrs: &[u32], n_values: usize) -> Status {
+        match self.check_count(f, t, vrs, n_values) {
+            Ok(()) => Status::Ok,
+            Err(s) => s,
         }
-        Status::Ok
     }
 
     pub fn unsupported(&mut self, f: Func, why: &str) -> Status {
