@@ -16,7 +16,7 @@ pub use derivatives::{Dependency, DEPENDENT};
 pub use me::DiscreteUpdate;
 
 use super::interface::{Fmi3Causality, Fmi3Interface, Fmi3Type, Fmi3Variable};
-use super::state::{Func, Kind, State, VType};
+use super::state::{Func, Kind, State, VType, ALL_STATES};
 use crate::block::{Block, Breaches, Rejection};
 use crate::fmi_common::fmu_state::Handles;
 use crate::fmi_common::{validity, Clock};
@@ -69,6 +69,13 @@ struct Core {
     pub roles: Vec<Vec<Role>>,
     /// The variant's value reference -> (FMI 3.0 variable index, element index from 0).
     pub owner: HashMap<u32, (usize, usize)>,
+    /// Per FMI 3.0 variable: what every get and set asks of it, in one load.
+    slots: Vec<Slot>,
+    /// The slots by value reference, for the references under `VrTable::DENSE_LIMIT` (an
+    /// entry of no variable has no type); a larger one is found through `Instance::by_vr`.
+    dense: Vec<Slot>,
+    /// `elements` and `roles` flattened, each variable's run at its slot's `start`.
+    flat: Vec<(u32, Role)>,
     pub dx: Vec<f64>,
     pub seed_x: Vec<f64>,
     pub seed_u: Vec<f64>,
@@ -104,7 +111,7 @@ impl Core {
         block: Box<dyn Block>,
     ) -> Core {
         let mut elements = Vec::with_capacity(iface.variables.len());
-        let mut roles = Vec::with_capacity(iface.variables.len());
+        let mut roles: Vec<Vec<Role>> = Vec::with_capacity(iface.variables.len());
         let mut owner = HashMap::new();
         for (k, v) in iface.variables.iter().enumerate() {
             let refs: Vec<u32> = match (v.causality, v.pattern) {
@@ -144,6 +151,46 @@ impl Core {
             }
             elements.push(refs);
         }
+        let mut slots = Vec::with_capacity(iface.variables.len());
+        let mut flat = Vec::new();
+        for (k, v) in iface.variables.iter().enumerate() {
+            let mask = |ok: fn(&Fmi3Variable, State) -> bool| {
+                ALL_STATES
+                    .iter()
+                    .filter(|&&s| ok(v, s))
+                    .fold(0u8, |m, &s| m | state_bit(s))
+            };
+            // Consecutive states, read as one run of x.
+            let states = match roles[k].first() {
+                Some(&Role::State(j))
+                    if (0..roles[k].len()).all(|e| roles[k][e] == Role::State(j + e)) =>
+                {
+                    j as u32
+                }
+                _ => Slot::NO_STATES,
+            };
+            let len = elements[k].len() as u32;
+            slots.push(Slot {
+                code: len << 8 | Slot::type_code(vtype_of(v.ty)),
+                k: k as u32,
+                start: flat.len() as u32,
+                states,
+                settable: mask(settable_in),
+                readable: mask(readable_in),
+            });
+            flat.extend(elements[k].iter().copied().zip(roles[k].iter().copied()));
+        }
+        let mut dense = Vec::new();
+        for (k, v) in iface.variables.iter().enumerate() {
+            if v.vr < VrTable::DENSE_LIMIT {
+                let i = v.vr as usize;
+                if dense.len() <= i {
+                    dense.resize(i + 1, Slot::NONE);
+                }
+                // A later variable of the same reference wins, as in `VrTable`.
+                dense[i] = slots[k];
+            }
+        }
         let nx = variant.states.len();
         let mut x = vec![0.0; nx];
         block.start_states(&mut x);
@@ -157,6 +204,9 @@ impl Core {
             elements,
             roles,
             owner,
+            slots,
+            dense,
+            flat,
             dx: vec![0.0; nx],
             seed_x: vec![0.0; nx],
             seed_u: vec![0.0; variant.inputs.len()],
@@ -266,6 +316,93 @@ impl std::ops::Index<&u32> for VrTable {
     fn index(&self, vr: &u32) -> &usize {
         self.get(vr).expect("a value reference checked before")
     }
+}
+
+/// One FMI 3.0 variable as the get and set paths see it: its type, its elements' run in
+/// `Core::flat`, and the states (bit `state_bit`) in which it may be set and has a value.
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    /// `type_code` of its type in the low byte (0: no variable has this reference), the number
+    /// of its elements above.
+    code: u32,
+    /// The variable's index in the description.
+    k: u32,
+    start: u32,
+    /// Elements that are the states x[j], x[j + 1], ...: j (else `NO_STATES`).
+    states: u32,
+    settable: u8,
+    readable: u8,
+}
+
+impl Slot {
+    const NO_STATES: u32 = u32::MAX;
+    const NONE: Slot = Slot {
+        code: 0,
+        k: 0,
+        start: 0,
+        states: Slot::NO_STATES,
+        settable: 0,
+        readable: 0,
+    };
+
+    #[inline(always)]
+    fn type_code(t: VType) -> u32 {
+        t as u32 + 1
+    }
+
+    #[inline(always)]
+    fn len(&self) -> usize {
+        (self.code >> 8) as usize
+    }
+}
+
+#[inline(always)]
+fn state_bit(s: State) -> u8 {
+    1 << s as u8
+}
+
+/// Whether `v` may be set in state `s` (the tables of 2.3); `Instance::may_set` says why not.
+fn settable_in(v: &Fmi3Variable, s: State) -> bool {
+    use Fmi3Causality as C;
+    let structural = v.causality == C::StructuralParameter;
+    let calculated = matches!(
+        v.causality,
+        C::Output | C::Local | C::CalculatedParameter | C::Independent
+    );
+    if calculated {
+        return false;
+    }
+    match s {
+        State::Instantiated => !structural && v.variability != Variability::Constant,
+        State::ConfigurationMode => structural,
+        State::InitializationMode => {
+            !structural
+                && (v.causality == C::Input
+                    || (v.variability != Variability::Constant && v.initial == Initial::Exact))
+        }
+        State::EventMode | State::StepMode => {
+            v.causality == C::Input
+                || (v.causality == C::Parameter && v.variability == Variability::Tunable)
+        }
+        State::ContinuousTimeMode => {
+            v.causality == C::Input && v.variability == Variability::Continuous
+        }
+        _ => false,
+    }
+}
+
+/// Before Initialization Mode only the values an importer can set have a value (their start
+/// values, 2.3 Instantiated: "Get variable start values").
+fn readable_in(v: &Fmi3Variable, s: State) -> bool {
+    let before = matches!(s, State::Instantiated | State::ConfigurationMode);
+    let has_start = matches!(
+        v.causality,
+        Fmi3Causality::Parameter
+            | Fmi3Causality::Input
+            | Fmi3Causality::StructuralParameter
+            | Fmi3Causality::Independent
+    );
+    !before || has_start
 }
 
 fn vtype_of(t: Fmi3Type) -> VType {
@@ -634,9 +771,41 @@ impl Instance {
         )
     }
 
+    /// The slot of `vr`, if a variable has that reference.
+    #[inline(always)]
+    fn find_slot(&self, vr: u32) -> Option<&Slot> {
+        match self.core.dense.get(vr as usize) {
+            Some(slot) if slot.code != 0 => Some(slot),
+            Some(_) => None,
+            None => self.find_slot_sparse(vr),
+        }
+    }
+
+    #[inline(never)]
+    fn find_slot_sparse(&self, vr: u32) -> Option<&Slot> {
+        self.by_vr.get(&vr).map(|&k| &self.core.slots[k])
+    }
+
+    /// Why `vr` names no variable of type `t`, reported.
+    #[cold]
+    #[inline(never)]
+    fn bad_reference(&mut self, f: Func, t: VType, vr: u32) -> Status {
+        match self.typed(f, t, vr) {
+            Err(s) => s,
+            Ok(_) => unreachable!("a slot's type is its variable's"),
+        }
+    }
+
+    /// The slot of a reference `check_count` has accepted.
+    #[inline(always)]
+    fn checked_slot(&self, vr: u32) -> &Slot {
+        self.find_slot(vr)
+            .expect("a value reference checked before")
+    }
+
     /// The number of values of variable k: its elements (n_modes for an array).
     fn size(&self, k: usize) -> usize {
-        self.core.elements[k].len()
+        self.core.slots[k].len()
     }
 
     /// nValues against the values the references hold (2.2.6: arrays are serialized).
@@ -648,10 +817,14 @@ impl Instance {
         vrs: &[u32],
         n_values: usize,
     ) -> Result<(), Status> {
+        let want = Slot::type_code(t);
         let mut total = 0;
         for &vr in vrs {
-            let (k, _) = self.typed(f, t, vr)?;
-            total += self.size(k);
+            let code = self.find_slot(vr).map_or(0, |slot| slot.code);
+            if code & 0xff != want {
+                return Err(self.bad_reference(f, t, vr));
+            }
+            total += (code >> 8) as usize;
         }
         if total != n_values {
             return Err(self.wrong_count(f, vrs.len(), total, n_values));
@@ -683,24 +856,7 @@ impl Instance {
             };
             return Err(format!("{} {what} and can never be set", v.name));
         }
-        let ok = match self.state {
-            State::Instantiated => !structural && v.variability != Variability::Constant,
-            State::ConfigurationMode => structural,
-            State::InitializationMode => {
-                !structural
-                    && (v.causality == C::Input
-                        || (v.variability != Variability::Constant && v.initial == Initial::Exact))
-            }
-            State::EventMode | State::StepMode => {
-                v.causality == C::Input
-                    || (v.causality == C::Parameter && v.variability == Variability::Tunable)
-            }
-            State::ContinuousTimeMode => {
-                v.causality == C::Input && v.variability == Variability::Continuous
-            }
-            _ => false,
-        };
-        if ok {
+        if settable_in(v, self.state) {
             return Ok(());
         }
         let state = self.state.name();
@@ -730,17 +886,36 @@ impl Instance {
         if let Err(s) = self.check_count(f, VType::Float64, vrs, out.len()) {
             return s;
         }
+        let bit = state_bit(self.state);
         let mut status = Status::Ok;
         let mut evaluated = false;
         let mut i = 0;
         for &vr in vrs {
-            let k = self.by_vr[&vr];
-            if let Err(why) = self.may_get(k) {
-                return self.fail(f, &why);
+            let slot = *self.checked_slot(vr);
+            let (k, len) = (slot.k as usize, slot.len());
+            if slot.readable & bit == 0 {
+                return self.no_value_yet(f, k);
             }
-            for e in 0..self.core.elements[k].len() {
-                let evr = self.core.elements[k][e];
-                let value = match self.core.roles[k][e] {
+            if slot.states != Slot::NO_STATES {
+                let j = slot.states as usize;
+                let mut finite = true;
+                // Element by element: the runs are one value or n_modes, shorter than a
+                // call of memcpy is worth.
+                for e in 0..len {
+                    let v = self.core.x[j + e];
+                    out[i + e] = v;
+                    finite &= v.is_finite();
+                }
+                if !finite {
+                    status = status.max(self.out_of_range_run(f, k, &out[i..i + len]));
+                }
+                i += len;
+                continue;
+            }
+            let start = slot.start as usize;
+            for e in 0..len {
+                let (evr, role) = self.core.flat[start + e];
+                let value = match role {
                     Role::Independent => Some(self.clock.time),
                     Role::State(j) => Some(self.core.x[j]),
                     Role::Derivative(j) if evaluated => Some(self.core.dx[j]),
@@ -758,10 +933,7 @@ impl Instance {
                     Some(v) if v.is_finite() => out[i] = v,
                     Some(v) => {
                         out[i] = v;
-                        let name = self.iface.variables[k].name;
-                        let t = self.clock.time;
-                        self.log(Status::Discard, &format!("{}: {name}[{}] = {v} at t = {t}: the state is outside the range the equations can be evaluated in", f.name(), e + 1));
-                        status = status.max(Status::Discard);
+                        status = status.max(self.out_of_range(f, k, e, v));
                     }
                     None => return self.unavailable(f, k, evr),
                 }
@@ -771,30 +943,37 @@ impl Instance {
         status
     }
 
-    /// Before Initialization Mode only the values an importer can set have a value (their
-    /// start values, 2.3 Instantiated: "Get variable start values").
-    #[inline]
-    fn may_get(&self, k: usize) -> Result<(), String> {
-        let v = &self.iface.variables[k];
-        let before = matches!(self.state, State::Instantiated | State::ConfigurationMode);
-        let has_start = matches!(
-            v.causality,
-            Fmi3Causality::Parameter | Fmi3Causality::Input | Fmi3Causality::StructuralParameter
-        ) || v.causality == Fmi3Causality::Independent;
-        if before && !has_start {
-            return Err(self.no_value_yet(v));
+    /// `out_of_range` for each value of a run of states that is not finite.
+    #[cold]
+    #[inline(never)]
+    fn out_of_range_run(&mut self, f: Func, k: usize, values: &[f64]) -> Status {
+        let mut status = Status::Ok;
+        for (e, &v) in values.iter().enumerate() {
+            if !v.is_finite() {
+                status = status.max(self.out_of_range(f, k, e, v));
+            }
         }
-        Ok(())
+        status
     }
 
     #[cold]
     #[inline(never)]
-    fn no_value_yet(&self, v: &Fmi3Variable) -> String {
-        format!(
+    fn out_of_range(&mut self, f: Func, k: usize, e: usize, v: f64) -> Status {
+        let name = self.iface.variables[k].name;
+        let t = self.clock.time;
+        self.log(Status::Discard, &format!("{}: {name}[{}] = {v} at t = {t}: the state is outside the range the equations can be evaluated in", f.name(), e + 1));
+        Status::Discard
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn no_value_yet(&mut self, f: Func, k: usize) -> Status {
+        let why = format!(
             "{} is calculated and has no value in {} (2.3: only start values before Initialization Mode)",
-            v.name,
+            self.iface.variables[k].name,
             self.state.name()
-        )
+        );
+        self.fail(f, &why)
     }
 
     fn unavailable(&mut self, f: Func, k: usize, evr: u32) -> Status {
@@ -831,23 +1010,26 @@ impl Instance {
         t: VType,
         vrs: &[u32],
         values: &[T],
-        check: fn(&dyn Block, u32, T) -> Result<(), Rejection>,
-        set: fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
+        check: impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
+        set: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
     ) -> Status {
         let f = Func::Set(t);
         if let Err(s) = self.check_count(f, t, vrs, values.len()) {
             return s;
         }
+        let bit = state_bit(self.state);
         for &vr in vrs {
-            let k = self.by_vr[&vr];
-            if let Err(why) = self.may_set(&self.iface.variables[k]) {
-                return self.fail(f, &why);
+            let slot = self.checked_slot(vr);
+            if slot.settable & bit == 0 {
+                let k = slot.k as usize;
+                return self.not_settable(f, k);
             }
         }
         let mut i = 0;
         for &vr in vrs {
-            let k = self.by_vr[&vr];
-            for &evr in &self.core.elements[k] {
+            let slot = self.checked_slot(vr);
+            let (start, len) = (slot.start as usize, slot.len());
+            for &(evr, _) in &self.core.flat[start..start + len] {
                 if let Err(Rejection::Error(msg)) = check(self.core.block.as_ref(), evr, values[i])
                 {
                     return self.fail(f, &msg);
@@ -858,9 +1040,10 @@ impl Instance {
         let mut worst = Status::Ok;
         let mut i = 0;
         for &vr in vrs {
-            let k = self.by_vr[&vr];
-            for e in 0..self.core.elements[k].len() {
-                let evr = self.core.elements[k][e];
+            let slot = *self.checked_slot(vr);
+            let (k, start, len) = (slot.k as usize, slot.start as usize, slot.len());
+            for e in start..start + len {
+                let evr = self.core.flat[e].0;
                 if let Err(r) = set(self.core.block.as_mut(), evr, values[i]) {
                     let s = self.rejected(f, self.iface.variables[k].name, r);
                     if s >= Status::Error {
@@ -877,6 +1060,17 @@ impl Instance {
             core.block.start_states(&mut core.x);
         }
         worst
+    }
+
+    /// Why variable k may not be set in this state, reported.
+    #[cold]
+    #[inline(never)]
+    fn not_settable(&mut self, f: Func, k: usize) -> Status {
+        let why = match self.may_set(&self.iface.variables[k]) {
+            Err(why) => why,
+            Ok(()) => unreachable!("the settable mask is may_set's rule"),
+        };
+        self.fail(f, &why)
     }
 
     pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> Status {
