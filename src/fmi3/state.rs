@@ -170,6 +170,7 @@ pub enum Func {
 }
 
 impl Func {
+    #[inline]
     pub fn name(self) -> &'static str {
         use Func::*;
         match self {

@@ -16,6 +16,7 @@ use super::interface::ALL;
 use super::state::{Func, Kind, State, VType};
 use crate::fmi_common::exports::{panic_text, slice, slice_mut, text};
 use libc::{c_char, c_int, c_void, size_t};
+use std::cell::{Cell, UnsafeCell};
 use std::ffi::CString;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -85,66 +86,39 @@ impl CIntermediateUpdate {
     }
 }
 
-/// The instances whose call is running on this thread, innermost last. A call of one of them
-/// from inside its own callbacks (the logger, the intermediate update) would alias the instance
-/// the running call holds; it is refused at the boundary without touching the instance, and the
-/// running call fails once the callback has returned. A fixed stack: no allocation per call.
-struct Running {
-    stack: [Fmi3Instance; 8],
-    depth: usize,
-    /// The first call refused on a running instance: (the instance, the function).
-    reentered: Option<(Fmi3Instance, &'static str)>,
+/// What the importer's fmi3Instance points to: the instance, and beside it whether a call of it
+/// is running. A call from inside the running call's callbacks (the logger, the intermediate
+/// update) would alias the instance that call holds; it is refused here, through the flag,
+/// without touching the instance, and the running call fails once the callback has returned.
+/// Cells: the importer calls an instance from one thread at a time (the standard's rule), and
+/// the flag is read through the handle, never through the instance a running call holds.
+struct Handle {
+    running: Cell<bool>,
+    /// The first function refused while a call ran.
+    reentered: Cell<Option<&'static str>>,
+    instance: UnsafeCell<Instance>,
 }
 
-thread_local! {
-    static RUNNING: std::cell::RefCell<Running> = const {
-        std::cell::RefCell::new(Running {
-            stack: [std::ptr::null_mut(); 8],
-            depth: 0,
-            reentered: None,
-        })
-    };
-}
-
-/// Some(()) and `c` pushed if no call of `c` is running on this thread (and the stack has
-/// room); None, with the refused call noted, otherwise.
-fn enter_running(c: Fmi3Instance, f: &'static str) -> Option<()> {
-    RUNNING.with(|r| {
-        let mut r = r.borrow_mut();
-        let depth = r.depth;
-        if r.stack[..depth].contains(&c) || depth == r.stack.len() {
-            if r.reentered.is_none() {
-                r.reentered = Some((c, f));
+impl Handle {
+    /// Whether no call of this instance is running; else the refused call `f` is noted.
+    #[inline]
+    fn enter(&self, f: &'static str) -> bool {
+        if self.running.get() {
+            if self.reentered.get().is_none() {
+                self.reentered.set(Some(f));
             }
-            return None;
+            return false;
         }
-        r.stack[depth] = c;
-        r.depth += 1;
-        Some(())
-    })
+        true
+    }
 }
 
-/// Pops `c`, the innermost running call.
-fn leave_running(c: Fmi3Instance) {
-    RUNNING.with(|r| {
-        let mut r = r.borrow_mut();
-        r.depth -= 1;
-        debug_assert_eq!(r.stack[r.depth], c);
-    })
-}
-
-/// The function refused on `c` while its call ran, if any (taken: noted once).
-fn take_reentered(c: Fmi3Instance) -> Option<&'static str> {
-    RUNNING.with(|r| {
-        let mut r = r.borrow_mut();
-        match r.reentered {
-            Some((i, f)) if i == c => {
-                r.reentered = None;
-                Some(f)
-            }
-            _ => None,
-        }
-    })
+/// # Safety
+/// `c` is NULL or a live instance of this library.
+unsafe fn handle<'a>(c: Fmi3Instance) -> Option<&'a Handle> {
+    // SAFETY: a non-NULL instance is one fmi3Instantiate... returned and fmi3FreeInstance has
+    // not released (the importer's obligation).
+    unsafe { (c as *const Handle).as_ref() }
 }
 
 impl CLogger {
@@ -164,27 +138,22 @@ impl CLogger {
     }
 }
 
-/// # Safety
-/// `c` is NULL or a live instance of this library.
-unsafe fn instance<'a>(c: Fmi3Instance) -> Option<&'a mut Instance> {
-    // SAFETY: a non-NULL instance is one fmi3Instantiate... returned and fmi3FreeInstance has
-    // not released (the importer's obligation).
-    unsafe { (c as *mut Instance).as_mut() }
-}
-
-/// Runs one FMI call on an instance: NULL check, the call-order check, panic capture.
+/// Runs one FMI call on an instance: NULL check, the running-call check, the call-order check,
+/// panic capture.
 ///
 /// # Safety
 /// `c` is NULL or a live instance of this library.
 unsafe fn call(c: Fmi3Instance, f: Func, body: impl FnOnce(&mut Instance) -> Status) -> Fmi3Status {
-    if c.is_null() || enter_running(c, f.name()).is_none() {
-        return Status::Error as Fmi3Status;
-    }
-    // SAFETY: the caller's promise; no other call of this instance is running on this thread.
-    let Some(inst) = (unsafe { instance(c) }) else {
-        leave_running(c);
+    // SAFETY: the caller's promise.
+    let Some(h) = (unsafe { handle(c) }) else {
         return Status::Error as Fmi3Status;
     };
+    if !h.enter(f.name()) {
+        return Status::Error as Fmi3Status;
+    }
+    h.running.set(true);
+    // SAFETY: no other call of this instance is running (the flag just checked).
+    let inst = unsafe { &mut *h.instance.get() };
     let result = catch_unwind(AssertUnwindSafe(|| {
         if let Err(s) = inst.enter(f) {
             return s;
@@ -194,15 +163,15 @@ unsafe fn call(c: Fmi3Instance, f: Func, body: impl FnOnce(&mut Instance) -> Sta
             panic!("test hook: a panic forced inside {}", f.name());
         }
         let mut status = body(inst);
-        if let Some(inner) = take_reentered(c) {
+        if let Some(inner) = h.reentered.take() {
             status = inst.fail(f, &format!("{inner} was called on this instance from inside a callback of {} (logMessage or intermediateUpdate) and was refused: in Intermediate Update Mode only variables with intermediateUpdate = true may be got or set (4.2.2), and this FMU has none; no other function may be called from a callback", f.name()));
         }
         inst.trace(f, status);
         status
     }));
     // A note left by a call that panicked is dropped with it.
-    let _ = take_reentered(c);
-    leave_running(c);
+    h.reentered.set(None);
+    h.running.set(false);
     match result {
         Ok(s) => s as Fmi3Status,
         Err(panic) => {
@@ -228,9 +197,9 @@ fn null_argument(inst: &mut Instance, f: Func, name: &str) -> Status {
 #[cfg(feature = "test-hooks")]
 #[no_mangle]
 pub unsafe extern "C" fn flexarm_fmi3_test_panic_on_next_call(c: Fmi3Instance) {
-    // SAFETY: the caller's promise.
-    if let Some(inst) = unsafe { instance(c) } {
-        inst.panic_on_next_call = true;
+    // SAFETY: the caller's promise; called between calls, as the tests do.
+    if let Some(h) = unsafe { handle(c) } {
+        unsafe { (*h.instance.get()).panic_on_next_call = true };
     }
 }
 
@@ -299,10 +268,14 @@ unsafe fn instantiate(
             logging_on != 0,
             update,
         );
-        Some(Box::new(instance))
+        Some(Box::new(Handle {
+            running: Cell::new(false),
+            reentered: Cell::new(None),
+            instance: UnsafeCell::new(instance),
+        }))
     }));
     match made {
-        Ok(Some(instance)) => Box::into_raw(instance) as Fmi3Instance,
+        Ok(Some(handle)) => Box::into_raw(handle) as Fmi3Instance,
         _ => std::ptr::null_mut(),
     }
 }
@@ -394,14 +367,15 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeInstance(c: Fmi3Instance) {
-    // Not from inside a callback of a call still running on it (see `Running`).
-    if c.is_null() || enter_running(c, "fmi3FreeInstance").is_none() {
-        return;
+    // Not from inside a callback of a call still running on it (see `Handle`).
+    // SAFETY: the caller's promise.
+    match unsafe { handle(c) } {
+        Some(h) if h.enter("fmi3FreeInstance") => {}
+        _ => return,
     }
-    leave_running(c);
     let _ = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: c came from Box::into_raw in instantiate and is freed only here, once.
-        drop(unsafe { Box::from_raw(c as *mut Instance) });
+        drop(unsafe { Box::from_raw(c as *mut Handle) });
     }));
 }
 

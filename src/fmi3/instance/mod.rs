@@ -882,6 +882,71 @@ impl Instance {
     /// fmi3GetFloat64: time from the clock, states from x, derivatives evaluated at x, the rest
     /// from the model at x.
     pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
+        if self.get_float64_fast(vrs, out) {
+            return Status::Ok;
+        }
+        self.get_float64_checked(vrs, out)
+    }
+
+    /// The call an importer makes every step, in one pass: true if every reference is a
+    /// Float64 variable with a value in this state, nValues is their count, and every value is
+    /// a state or the model's, and finite. Only `out` is written; any other call is
+    /// answered by `get_float64_checked` from the start, with its checks and messages in their
+    /// order (the model's getters are pure: read twice, a value is the same).
+    #[inline(always)]
+    fn get_float64_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
+        let want = Slot::type_code(VType::Float64);
+        let bit = state_bit(self.state);
+        let mut i = 0;
+        let mut finite = true;
+        for &vr in vrs {
+            let Some(&slot) = self.find_slot(vr) else {
+                return false;
+            };
+            let core = &mut self.core;
+            let len = slot.len();
+            if slot.code & 0xff != want || slot.readable & bit == 0 || out.len() - i < len {
+                return false;
+            }
+            if slot.states != Slot::NO_STATES {
+                let j = slot.states as usize;
+                if len == 1 {
+                    let v = core.x[j];
+                    out[i] = v;
+                    finite &= v.is_finite();
+                } else {
+                    for e in 0..len {
+                        let v = core.x[j + e];
+                        out[i + e] = v;
+                        finite &= v.is_finite();
+                    }
+                }
+            } else {
+                let start = slot.start as usize;
+                for e in 0..len {
+                    let (evr, role) = core.flat[start + e];
+                    let v = match role {
+                        Role::State(j) => core.x[j],
+                        Role::Block => match core.block.get_real(evr, &core.x) {
+                            Some(v) => v,
+                            None => return false,
+                        },
+                        // Time, n_modes and the derivatives (f evaluated once per call) are
+                        // left to the checked path.
+                        _ => return false,
+                    };
+                    out[i + e] = v;
+                    finite &= v.is_finite();
+                }
+            }
+            i += len;
+        }
+        i == out.len() && finite
+    }
+
+    /// fmi3GetFloat64 with every check in the standard's order and every message.
+    #[inline(never)]
+    fn get_float64_checked(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
         let f = Func::Get(VType::Float64);
         if let Err(s) = self.check_count(f, VType::Float64, vrs, out.len()) {
             return s;
@@ -1013,6 +1078,9 @@ impl Instance {
         check: impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
         set: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
     ) -> Status {
+        if self.set_accepted(t, vrs, values, &check) {
+            return self.set_checked(Func::Set(t), vrs, values, set);
+        }
         let f = Func::Set(t);
         if let Err(s) = self.check_count(f, t, vrs, values.len()) {
             return s;
@@ -1037,6 +1105,54 @@ impl Instance {
                 i += 1;
             }
         }
+        self.set_checked(f, vrs, values, set)
+    }
+
+    /// The checks of `set_values` in one pass, for the call an importer makes every step: true
+    /// if every reference is a variable of type `t` settable in this state, nValues is their
+    /// count, and the model accepts every value. Nothing is set or reported; on false the
+    /// checks run again one by one, with their messages in their order.
+    #[inline(always)]
+    fn set_accepted<T: Copy>(
+        &self,
+        t: VType,
+        vrs: &[u32],
+        values: &[T],
+        check: &impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
+    ) -> bool {
+        let want = Slot::type_code(t);
+        let bit = state_bit(self.state);
+        let mut i = 0;
+        for &vr in vrs {
+            let Some(slot) = self.find_slot(vr) else {
+                return false;
+            };
+            let len = slot.len();
+            if slot.code & 0xff != want || slot.settable & bit == 0 || values.len() - i < len {
+                return false;
+            }
+            let start = slot.start as usize;
+            for e in 0..len {
+                let evr = self.core.flat[start + e].0;
+                if check(self.core.block.as_ref(), evr, values[i + e]).is_err() {
+                    return false;
+                }
+            }
+            i += len;
+        }
+        i == values.len()
+    }
+
+    /// The values of a call whose references, count and values are checked, set in order; a
+    /// discarded value leaves the others set.
+    #[inline(always)]
+    fn set_checked<T: Copy>(
+        &mut self,
+        f: Func,
+        vrs: &[u32],
+        values: &[T],
+        set: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
+    ) -> Status {
         let mut worst = Status::Ok;
         let mut i = 0;
         for &vr in vrs {
