@@ -175,8 +175,8 @@ impl Core {
                 k: k as u32,
                 start: flat.len() as u32,
                 states,
-                settable: mask(settable_in),
-                readable: mask(readable_in),
+                settable: Slot::key(v.ty, mask(settable_in)),
+                readable: Slot::key(v.ty, mask(readable_in)),
             });
             flat.extend(elements[k].iter().copied().zip(roles[k].iter().copied()));
         }
@@ -330,8 +330,10 @@ struct Slot {
     start: u32,
     /// Elements that are the states x[j], x[j + 1], ...: j (else `NO_STATES`).
     states: u32,
-    settable: u8,
-    readable: u8,
+    /// `type_code` above the states it may be set in (`key`).
+    settable: u16,
+    /// `type_code` above the states it has a value in.
+    readable: u16,
 }
 
 impl Slot {
@@ -348,6 +350,17 @@ impl Slot {
     #[inline(always)]
     fn type_code(t: VType) -> u32 {
         t as u32 + 1
+    }
+
+    fn key(t: Fmi3Type, states: u8) -> u16 {
+        (Slot::type_code(vtype_of(t)) as u16) << 8 | states as u16
+    }
+
+    /// Whether a key says type `t` and holds state bit `bit`, in one comparison.
+    #[inline(always)]
+    fn admits(key: u16, t: VType, bit: u8) -> bool {
+        let want = (Slot::type_code(t) as u16) << 8 | bit as u16;
+        key & (0xff00 | bit as u16) == want
     }
 
     #[inline(always)]
@@ -781,6 +794,15 @@ impl Instance {
         }
     }
 
+    /// The slot of `vr`, one of no type if no variable has that reference.
+    #[inline(always)]
+    fn slot_or_none(&self, vr: u32) -> &Slot {
+        match self.core.dense.get(vr as usize) {
+            Some(slot) => slot,
+            None => self.find_slot_sparse(vr).unwrap_or(&Slot::NONE),
+        }
+    }
+
     #[inline(never)]
     fn find_slot_sparse(&self, vr: u32) -> Option<&Slot> {
         self.by_vr.get(&vr).map(|&k| &self.core.slots[k])
@@ -881,6 +903,8 @@ impl Instance {
 
     /// fmi3GetFloat64: time from the clock, states from x, derivatives evaluated at x, the rest
     /// from the model at x.
+    // Inlined into the boundary's function: the call an importer makes every step.
+    #[inline(always)]
     pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
         if self.get_float64_fast(vrs, out) {
             return Status::Ok;
@@ -895,36 +919,34 @@ impl Instance {
     /// order (the model's getters are pure: read twice, a value is the same).
     #[inline(always)]
     fn get_float64_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
-        let want = Slot::type_code(VType::Float64);
         let bit = state_bit(self.state);
-        let mut i = 0;
+        let mut rest = out;
         let mut finite = true;
         for &vr in vrs {
-            let Some(&slot) = self.find_slot(vr) else {
-                return false;
-            };
+            let slot = *self.slot_or_none(vr);
             let core = &mut self.core;
             let len = slot.len();
-            if slot.code & 0xff != want || slot.readable & bit == 0 || out.len() - i < len {
+            if !Slot::admits(slot.readable, VType::Float64, bit) || rest.len() < len {
                 return false;
             }
+            let (dst, tail) = std::mem::take(&mut rest).split_at_mut(len);
+            rest = tail;
             if slot.states != Slot::NO_STATES {
                 let j = slot.states as usize;
                 if len == 1 {
                     let v = core.x[j];
-                    out[i] = v;
+                    dst[0] = v;
                     finite &= v.is_finite();
                 } else {
-                    for e in 0..len {
+                    for (e, o) in dst.iter_mut().enumerate() {
                         let v = core.x[j + e];
-                        out[i + e] = v;
+                        *o = v;
                         finite &= v.is_finite();
                     }
                 }
             } else {
                 let start = slot.start as usize;
-                for e in 0..len {
-                    let (evr, role) = core.flat[start + e];
+                for (o, &(evr, role)) in dst.iter_mut().zip(&core.flat[start..start + len]) {
                     let v = match role {
                         Role::State(j) => core.x[j],
                         Role::Block => match core.block.get_real(evr, &core.x) {
@@ -935,13 +957,12 @@ impl Instance {
                         // left to the checked path.
                         _ => return false,
                     };
-                    out[i + e] = v;
+                    *o = v;
                     finite &= v.is_finite();
                 }
             }
-            i += len;
         }
-        i == out.len() && finite
+        rest.is_empty() && finite
     }
 
     /// fmi3GetFloat64 with every check in the standard's order and every message.
@@ -958,7 +979,7 @@ impl Instance {
         for &vr in vrs {
             let slot = *self.checked_slot(vr);
             let (k, len) = (slot.k as usize, slot.len());
-            if slot.readable & bit == 0 {
+            if slot.readable as u8 & bit == 0 {
                 return self.no_value_yet(f, k);
             }
             if slot.states != Slot::NO_STATES {
@@ -1088,7 +1109,7 @@ impl Instance {
         let bit = state_bit(self.state);
         for &vr in vrs {
             let slot = self.checked_slot(vr);
-            if slot.settable & bit == 0 {
+            if slot.settable as u8 & bit == 0 {
                 let k = slot.k as usize;
                 return self.not_settable(f, k);
             }
@@ -1120,27 +1141,24 @@ impl Instance {
         values: &[T],
         check: &impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
     ) -> bool {
-        let want = Slot::type_code(t);
         let bit = state_bit(self.state);
-        let mut i = 0;
+        let mut rest = values;
         for &vr in vrs {
-            let Some(slot) = self.find_slot(vr) else {
-                return false;
-            };
+            let slot = self.slot_or_none(vr);
             let len = slot.len();
-            if slot.code & 0xff != want || slot.settable & bit == 0 || values.len() - i < len {
+            if !Slot::admits(slot.settable, t, bit) || rest.len() < len {
                 return false;
             }
+            let (these, tail) = rest.split_at(len);
+            rest = tail;
             let start = slot.start as usize;
-            for e in 0..len {
-                let evr = self.core.flat[start + e].0;
-                if check(self.core.block.as_ref(), evr, values[i + e]).is_err() {
+            for (&value, &(evr, _)) in these.iter().zip(&self.core.flat[start..start + len]) {
+                if check(self.core.block.as_ref(), evr, value).is_err() {
                     return false;
                 }
             }
-            i += len;
         }
-        i == values.len()
+        rest.is_empty()
     }
 
     /// The values of a call whose references, count and values are checked, set in order; a
@@ -1189,6 +1207,7 @@ impl Instance {
         self.fail(f, &why)
     }
 
+    #[inline(always)]
     pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> Status {
         self.set_values(
             VType::Float64,
