@@ -72,6 +72,11 @@ pub trait Block: Send {
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection>;
     /// The range check of `set_real` alone, so that a call with a bad value sets none.
     fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection>;
+    /// `set_real` of a value `check_real` has just accepted (`Ok`): a layer that checked a
+    /// whole call's values first need not have each checked again as it is set.
+    fn set_checked_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
+        self.set_real(vr, value)
+    }
     /// Integer variables.
     fn get_integer(&mut self, vr: u32) -> Option<i32>;
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection>;
@@ -109,6 +114,12 @@ pub trait Block: Send {
     /// a model may keep a record over them (and must be cheap: no allocation).
     fn breaches(&mut self, _t: f64, _x: &[f64]) -> Breaches {
         Breaches::NONE
+    }
+
+    /// `breaches` at an accepted point the caller has found inside every hard limit (a step's
+    /// end the stepper kept): the same set and record, the hard rules not evaluated again.
+    fn breaches_inside_hard(&mut self, t: f64, x: &[f64]) -> Breaches {
+        self.breaches(t, x)
     }
 
     /// The hard rules alone, at any state (a trial state too): no record is touched.

@@ -134,6 +134,49 @@ fn a_non_finite_input_is_discarded() {
     assert_eq!(fmu.get_real(vr::TORQUE), before);
 }
 
+/// One fmi2SetReal of several inputs: a value the controller discards is kept at what it was
+/// and named, the finite ones beside it are set (before it and after it); a value out of a
+/// parameter's range in the call sets none of them.
+#[test]
+fn a_call_with_one_non_finite_input_sets_the_others() {
+    let fmu = controller(|_| {});
+    fmu.initialize();
+    let discard = c"logStatusDiscard";
+    assert_eq!(
+        fmi2SetDebugLogging(fmu.c, 1, 1, [discard.as_ptr()].as_ptr()),
+        OK
+    );
+    let vrs = [vr::THETA, vr::THETA_DOT, vr::DELTA_1];
+    let start = fmu.reals(&vrs);
+    let values = [0.25, f64::NAN, -0.5];
+    assert_eq!(
+        fmi2SetReal(fmu.c, vrs.as_ptr(), 3, values.as_ptr()),
+        DISCARD
+    );
+    assert!(
+        fmu.last_message()
+            .contains("theta_dot = NaN must be finite; kept"),
+        "{}",
+        fmu.last_message()
+    );
+    assert_eq!(fmu.reals(&vrs), [0.25, start[1], -0.5]);
+
+    let all_finite = [0.5, 1.5, 0.125];
+    assert_eq!(fmi2SetReal(fmu.c, vrs.as_ptr(), 3, all_finite.as_ptr()), OK);
+    assert_eq!(fmu.reals(&vrs), all_finite);
+
+    let fmu = controller(|_| {});
+    assert_eq!(fmu.setup(None, 0.0, None), OK);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    let with_bad_parameter = [vr::THETA, vr::J_H];
+    let theta = fmu.get_real(vr::THETA);
+    assert_eq!(
+        fmi2SetReal(fmu.c, with_bad_parameter.as_ptr(), 2, [0.75, -1.0].as_ptr()),
+        ERROR
+    );
+    assert_eq!(fmu.get_real(vr::THETA), theta);
+}
+
 /// The controller carries the plant's parameters with the same names and defaults, and reads
 /// the plant's outputs under their own names.
 #[test]

@@ -151,7 +151,13 @@ impl ArmDynamics {
     /// Kinetic plus elastic plus gravitational energy of the equations integrated (the full
     /// model's first integral without torque and damping).
     pub fn energy(&self, y: &[f64]) -> f64 {
-        self.energy_without_gravity(y) + self.gravity_potential(y)
+        self.energy_and_gravity(y).0
+    }
+
+    /// (`energy`, `gravity_potential`) at `y`, the potential evaluated once.
+    pub fn energy_and_gravity(&self, y: &[f64]) -> (f64, f64) {
+        let gravity = self.gravity_potential(y);
+        (self.energy_without_gravity(y) + gravity, gravity)
     }
 
     /// V_g = g (mg0 sin theta + cos theta G^T delta), with geometric stiffening also

@@ -190,6 +190,58 @@ impl ArmController {
         Ok((slow + fast, slow, fast))
     }
 
+    /// `set_checked_real` of a parameter: a tunable gain changed while running is designed at
+    /// once.
+    #[cold]
+    #[inline(never)]
+    fn set_parameter(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
+        let slot = self
+            .parameter(vr)
+            .ok_or_else(|| Rejection::Error(format!("value reference {vr} is not settable")))?;
+        let previous = std::mem::replace(slot, value);
+        self.designed = None;
+        // A tunable gain changed while running: the new design must hold, or nothing changes.
+        if self.initialized {
+            if let Err(why) = self.checked_design() {
+                *self.parameter(vr).expect("found above") = previous;
+                self.designed = None;
+                self.design().expect("the previous design held");
+                return Err(Rejection::Error(why));
+            }
+        }
+        Ok(())
+    }
+
+    /// `check_real` past its hot path: an input that is not finite, the parameters.
+    #[cold]
+    #[inline(never)]
+    fn check_real_rest(&self, vr: u32, value: f64) -> Result<(), Rejection> {
+        if let Some(i) = input_index(self.interface.inputs, vr) {
+            return Err(Rejection::Discard(format!(
+                "input {} = {value} must be finite; kept {}",
+                self.interface
+                    .find(BaseType::Real, vr)
+                    .map_or("?", |v| v.name),
+                self.inputs[i]
+            )));
+        }
+        let name = self
+            .interface
+            .find(BaseType::Real, vr)
+            .map_or("?", |v| v.name);
+        match vr {
+            // The gains' signs and the weights are the design's to judge (it names the rule).
+            vr::K_P | vr::K_V | vr::Q | vr::R if value.is_finite() => Ok(()),
+            vr::K_P | vr::K_V | vr::Q | vr::R => Err(Rejection::Error(format!(
+                "parameter {name} = {value} must be finite"
+            ))),
+            // The plant's parameters and options: the same ranges as the plant FMU's.
+            _ => Options::check_real(self.interface, vr, value).unwrap_or_else(|| {
+                ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0))
+            }),
+        }
+    }
+
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
         let g = &mut self.gains;
         match vr {
@@ -242,58 +294,29 @@ impl Block for ArmController {
         }
     }
 
+    #[inline]
     fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection> {
-        if let Some(i) = input_index(self.interface.inputs, vr) {
-            // The hot path (every input, every step): one comparison.
-            return match value.is_finite() {
-                true => Ok(()),
-                false => Err(Rejection::Discard(format!(
-                    "input {} = {value} must be finite; kept {}",
-                    self.interface
-                        .find(BaseType::Real, vr)
-                        .map_or("?", |v| v.name),
-                    self.inputs[i]
-                ))),
-            };
-        }
-        let name = self
-            .interface
-            .find(BaseType::Real, vr)
-            .map_or("?", |v| v.name);
-        match vr {
-            // The gains' signs and the weights are the design's to judge (it names the rule).
-            vr::K_P | vr::K_V | vr::Q | vr::R if value.is_finite() => Ok(()),
-            vr::K_P | vr::K_V | vr::Q | vr::R => Err(Rejection::Error(format!(
-                "parameter {name} = {value} must be finite"
-            ))),
-            // The plant's parameters and options: the same ranges as the plant FMU's.
-            _ => Options::check_real(self.interface, vr, value).unwrap_or_else(|| {
-                ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0))
-            }),
+        // The hot path (every input, every step): one comparison, the rest out of line.
+        match input_index(self.interface.inputs, vr) {
+            Some(_) if value.is_finite() => Ok(()),
+            _ => self.check_real_rest(vr, value),
         }
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
         self.check_real(vr, value)?;
-        if let Some(i) = input_index(self.interface.inputs, vr) {
-            self.inputs[i] = value;
-            return Ok(());
-        }
-        let slot = self
-            .parameter(vr)
-            .ok_or_else(|| Rejection::Error(format!("value reference {vr} is not settable")))?;
-        let previous = std::mem::replace(slot, value);
-        self.designed = None;
-        // A tunable gain changed while running: the new design must hold, or nothing changes.
-        if self.initialized {
-            if let Err(why) = self.checked_design() {
-                *self.parameter(vr).expect("found above") = previous;
-                self.designed = None;
-                self.design().expect("the previous design held");
-                return Err(Rejection::Error(why));
+        self.set_checked_real(vr, value)
+    }
+
+    #[inline]
+    fn set_checked_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
+        match input_index(self.interface.inputs, vr) {
+            Some(i) => {
+                self.inputs[i] = value;
+                Ok(())
             }
+            None => self.set_parameter(vr, value),
         }
-        Ok(())
     }
 
     fn get_integer(&mut self, vr: u32) -> Option<i32> {

@@ -80,6 +80,74 @@ impl FlexibleArm {
             .expect("the FMI layer prepares the model before evaluating it")
     }
 
+    /// `breaches` with the hard rules `hard` the state breaks already found.
+    #[inline]
+    fn breaches_given(&mut self, t: f64, x: &[f64], hard: Breaches) -> Breaches {
+        let (Some(d), Some((_, clamped, _))) = (self.dynamics.as_ref(), self.frequencies.as_ref())
+        else {
+            return hard;
+        };
+        // The paper's equations drop g1 and the delta-dependence of M: they create energy at the
+        // rate theta_dot^2 delta_dot' Mw delta (trapezoidal over the accepted points), which
+        // averages out with a heavy hub and runs away without one. Against the most the arm
+        // has held: a controller that brings it to rest takes its energy, not the created
+        // energy, away. The full model creates none: nothing to record.
+        let paper = self.options.model == ModelVariant::Paper;
+        if paper && hard.is_empty() {
+            let power = d.spurious_power(x);
+            if let Some((t0, p0)) = self.spurious_sample {
+                self.spurious_work += 0.5 * (p0 + power) * (t - t0);
+            }
+            self.spurious_sample = Some((t, power));
+            let (energy, gravity) = d.energy_and_gravity(x);
+            let energy = (energy - gravity).abs();
+            self.energy_max = self.energy_max.max(energy);
+        }
+        let w = d.tip_deflection(x).abs();
+        let spin = x[self.n() + 1].abs();
+        let unstiffened = !self.options.physics.geometric_stiffening;
+        hard.with(SMALL_DEFLECTION, w > SMALL_DEFLECTION_SHARE * self.params.l)
+            .with(
+                HUB_SPEED,
+                unstiffened && spin > HUB_SPEED_SHARE * clamped[0],
+            )
+            .with(
+                CREATED_ENERGY,
+                paper && self.spurious_work.abs() > SPURIOUS_SHARE * self.energy_max,
+            )
+    }
+
+    /// `check_real` past its hot path: a torque that is not finite, the parameters.
+    #[cold]
+    #[inline(never)]
+    fn check_real_rest(&self, vr: u32, value: f64) -> Result<(), Rejection> {
+        if vr == vr::TORQUE {
+            return Err(Rejection::Discard(format!(
+                "input torque = {value} must be finite; kept {}",
+                self.torque
+            )));
+        }
+        let name = self
+            .interface
+            .find(BaseType::Real, vr)
+            .map_or("?", |v| v.name);
+        let free = name.starts_with("delta_start[") || name.starts_with("delta_dot_start[");
+        if let Some(rule) = Options::check_real(self.interface, vr, value) {
+            return rule;
+        }
+        match vr {
+            _ if (free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START))
+                && value.is_finite() =>
+            {
+                Ok(())
+            }
+            _ if free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START) => Err(
+                Rejection::Error(format!("parameter {name} = {value} must be finite")),
+            ),
+            _ => ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0)),
+        }
+    }
+
     fn parameter(&mut self, vr: u32) -> Option<&mut f64> {
         let name = self.interface.find(BaseType::Real, vr)?.name;
         if Options::declares_real(self.interface, vr) {
@@ -214,39 +282,21 @@ impl Block for FlexibleArm {
         self.parameter(vr).map(|p| *p)
     }
 
+    #[inline]
     fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection> {
-        if vr == vr::TORQUE {
-            return match value.is_finite() {
-                true => Ok(()),
-                false => Err(Rejection::Discard(format!(
-                    "input torque = {value} must be finite; kept {}",
-                    self.torque
-                ))),
-            };
-        }
-        let name = self
-            .interface
-            .find(BaseType::Real, vr)
-            .map_or("?", |v| v.name);
-        let free = name.starts_with("delta_start[") || name.starts_with("delta_dot_start[");
-        if let Some(rule) = Options::check_real(self.interface, vr, value) {
-            return rule;
-        }
-        match vr {
-            _ if (free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START))
-                && value.is_finite() =>
-            {
-                Ok(())
-            }
-            _ if free || matches!(vr, vr::THETA_START | vr::THETA_DOT_START) => Err(
-                Rejection::Error(format!("parameter {name} = {value} must be finite")),
-            ),
-            _ => ArmParams::check_named(name, value).map_err(|e| Rejection::Error(e.0)),
+        // The hot path (the torque, every step): one comparison, the rest out of line.
+        match vr == vr::TORQUE && value.is_finite() {
+            true => Ok(()),
+            false => self.check_real_rest(vr, value),
         }
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
         self.check_real(vr, value)?;
+        self.set_checked_real(vr, value)
+    }
+
+    fn set_checked_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
         if vr == vr::TORQUE {
             self.torque = value;
             if let Some(d) = self.dynamics.as_mut() {
@@ -337,37 +387,11 @@ impl Block for FlexibleArm {
 
     fn breaches(&mut self, t: f64, x: &[f64]) -> Breaches {
         let hard = self.hard_breaches(x);
-        let (Some(d), Some((_, clamped, _))) = (self.dynamics.as_ref(), self.frequencies.as_ref())
-        else {
-            return hard;
-        };
-        // The paper's equations drop g1 and the delta-dependence of M: they create energy at the
-        // rate theta_dot^2 delta_dot' Mw delta (trapezoidal over the accepted points), which
-        // averages out with a heavy hub and runs away without one. Against the most the arm
-        // has held: a controller that brings it to rest takes its energy, not the created
-        // energy, away. The full model creates none: nothing to record.
-        let paper = self.options.model == ModelVariant::Paper;
-        if paper && hard.is_empty() {
-            let power = d.spurious_power(x);
-            if let Some((t0, p0)) = self.spurious_sample {
-                self.spurious_work += 0.5 * (p0 + power) * (t - t0);
-            }
-            self.spurious_sample = Some((t, power));
-            let energy = (d.energy(x) - d.gravity_potential(x)).abs();
-            self.energy_max = self.energy_max.max(energy);
-        }
-        let w = d.tip_deflection(x).abs();
-        let spin = x[self.n() + 1].abs();
-        let unstiffened = !self.options.physics.geometric_stiffening;
-        hard.with(SMALL_DEFLECTION, w > SMALL_DEFLECTION_SHARE * self.params.l)
-            .with(
-                HUB_SPEED,
-                unstiffened && spin > HUB_SPEED_SHARE * clamped[0],
-            )
-            .with(
-                CREATED_ENERGY,
-                paper && self.spurious_work.abs() > SPURIOUS_SHARE * self.energy_max,
-            )
+        self.breaches_given(t, x, hard)
+    }
+
+    fn breaches_inside_hard(&mut self, t: f64, x: &[f64]) -> Breaches {
+        self.breaches_given(t, x, Breaches::NONE)
     }
 
     fn hard_breaches(&self, x: &[f64]) -> Breaches {

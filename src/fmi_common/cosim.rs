@@ -28,31 +28,52 @@ impl OdeSystem for Equations<'_> {
 }
 
 /// The end time of a step from `tc` by `h` for an FMU at `time`, or the broken rule.
+#[inline]
 pub fn step_end(tc: f64, h: f64, time: f64, stop: Option<f64>) -> Result<f64, String> {
     if !(h.is_finite() && h > 0.0) {
-        return Err(format!(
-            "communicationStepSize = {h} must be finite and > 0"
-        ));
+        return Err(refusal(StepRule::Size, tc, h, time, stop));
     }
     if !tc.is_finite() || (tc - time).abs() > TIME_MATCH_TOLERANCE * time.abs().max(1.0) {
-        return Err(format!(
-            "currentCommunicationPoint = {tc} is not the FMU's time {time} (tc must be the time the last step ended at)"
-        ));
+        return Err(refusal(StepRule::Point, tc, h, time, stop));
     }
     let end = tc + h;
     if !(end.is_finite() && end > tc) {
-        return Err(format!(
-            "the step from tc = {tc} by h = {h} does not end at a finite later time"
-        ));
+        return Err(refusal(StepRule::Later, tc, h, time, stop));
     }
     if let Some(stop) = stop {
         if end > stop + TIME_MATCH_TOLERANCE * stop.abs().max(1.0) {
-            return Err(format!(
-                "the step to {end} passes stopTime = {stop} (computing past a defined stopTime is an error)"
-            ));
+            return Err(refusal(StepRule::Stop, tc, h, time, Some(stop)));
         }
     }
     Ok(end)
+}
+
+/// The rule of `step_end` a step breaks.
+enum StepRule {
+    Size,
+    Point,
+    Later,
+    Stop,
+}
+
+/// The message of a step `step_end` refuses, out of the path of every accepted step.
+#[cold]
+#[inline(never)]
+fn refusal(rule: StepRule, tc: f64, h: f64, time: f64, stop: Option<f64>) -> String {
+    match rule {
+        StepRule::Size => format!("communicationStepSize = {h} must be finite and > 0"),
+        StepRule::Point => format!(
+            "currentCommunicationPoint = {tc} is not the FMU's time {time} (tc must be the time the last step ended at)"
+        ),
+        StepRule::Later => format!(
+            "the step from tc = {tc} by h = {h} does not end at a finite later time"
+        ),
+        StepRule::Stop => format!(
+            "the step to {} passes stopTime = {} (computing past a defined stopTime is an error)",
+            tc + h,
+            stop.unwrap_or(f64::NAN)
+        ),
+    }
 }
 
 /// How one step ended.

@@ -5,17 +5,25 @@
 use crate::block::{Block, Breaches, Severity};
 
 /// The hard rules the state `x` breaks, each named and explained, or None inside them.
+#[inline]
 pub fn hard_breach_message(block: &dyn Block, x: &[f64]) -> Option<String> {
     let hard = block.hard_breaches(x);
-    if hard.is_empty() {
-        return None;
+    match hard.is_empty() {
+        true => None,
+        false => Some(hard_message(block, x, hard)),
     }
+}
+
+/// The message of `hard_breach_message`, out of the path of a state inside the limits.
+#[cold]
+#[inline(never)]
+fn hard_message(block: &dyn Block, x: &[f64], hard: Breaches) -> String {
     let rules = block.validity_rules();
     let each: Vec<String> = hard
         .iter()
         .map(|r| format!("{} ({})", rules[r].name, block.explain_breach(r, x)))
         .collect();
-    Some(format!("the hard validity limit {}", each.join("; ")))
+    format!("the hard validity limit {}", each.join("; "))
 }
 
 /// The soft rules the state has entered and the rules it has left at an accepted point, as
@@ -38,6 +46,19 @@ pub fn change(
     call: &str,
 ) -> Option<Change> {
     let now = block.breaches(t, x);
+    change_to(block, t, x, before, now, call)
+}
+
+/// `change` against the breach set `now` the caller has found at the point (`Block::breaches`
+/// or `Block::breaches_inside_hard`).
+pub fn change_to(
+    block: &dyn Block,
+    t: f64,
+    x: &[f64],
+    before: Breaches,
+    now: Breaches,
+    call: &str,
+) -> Option<Change> {
     if now == before {
         return None;
     }

@@ -227,10 +227,16 @@ impl Instance {
     /// fmi2Warning and the rule's name; the call itself goes on with fmi2OK, because several
     /// importers (OMSimulator, PyFMI) stop at a returned fmi2Warning. A rule that has been left
     /// is noted under logStatusWarning (status fmi2OK) when that category is on, and is reported
-    /// again when it is entered again. The hard rules are the caller's: it refuses the state.
+    /// again when it is entered again. The hard rules are the caller's: it refuses the state,
+    /// and calls this only at a state inside every hard limit.
     fn record_validity(&mut self, f: Func) {
         let (t, block) = (self.clock.time, self.block.as_mut());
-        let Some(change) = validity::change(block, t, &self.x, self.breached, f.name()) else {
+        let now = block.breaches_inside_hard(t, &self.x);
+        if now == self.breached {
+            return;
+        }
+        let Some(change) = validity::change_to(block, t, &self.x, self.breached, now, f.name())
+        else {
             return;
         };
         for message in &change.entered {

@@ -219,6 +219,7 @@ impl Instance {
             values,
             |m, vr, x| m.check_real(vr, x),
             |m, vr, x| m.set_real(vr, x),
+            |m, vr, x| m.set_checked_real(vr, x),
         )
     }
 
@@ -272,29 +273,41 @@ impl Instance {
     }
 
     /// fmi2SetReal/Integer: every reference and value is checked before any is set, so a call
-    /// that breaks a rule sets nothing; a value the model discards leaves the others set.
+    /// that breaks a rule sets nothing; a value the model discards leaves the others set. When
+    /// every value passed its check, each is set by `set_checked`, without the check again; else
+    /// by `set`, which checks again and says which it discards.
+    #[allow(clippy::too_many_arguments)]
     fn set_values<T: Copy>(
         &mut self,
         f: Func,
         base: BaseType,
         vrs: &[u32],
         values: &[T],
-        check: fn(&dyn Block, u32, T) -> Result<(), Rejection>,
-        set: fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
+        check: impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
+        set: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
+        set_checked: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
     ) -> Status {
         for &vr in vrs {
             if let Err(s) = self.check_set(f, base, vr) {
                 return s;
             }
         }
+        let mut all_accepted = true;
         for (&vr, &x) in vrs.iter().zip(values) {
-            if let Err(Rejection::Error(msg)) = check(self.block.as_ref(), vr, x) {
-                return self.fail(f, &msg);
+            match check(self.block.as_ref(), vr, x) {
+                Ok(()) => {}
+                Err(Rejection::Error(msg)) => return self.fail(f, &msg),
+                Err(Rejection::Discard(_)) => all_accepted = false,
             }
         }
         let mut worst = Status::Ok;
         for (&vr, &x) in vrs.iter().zip(values) {
-            if let Err(r) = set(self.block.as_mut(), vr, x) {
+            let block = self.block.as_mut();
+            let result = match all_accepted {
+                true => set_checked(block, vr, x),
+                false => set(block, vr, x),
+            };
+            if let Err(r) = result {
                 let v = self.interface.find(base, vr).expect("checked above");
                 let s = self.rejected(f, v, r);
                 if s >= Status::Error {
@@ -317,6 +330,7 @@ impl Instance {
             vrs,
             values,
             |m, vr, x| m.check_integer(vr, x),
+            |m, vr, x| m.set_integer(vr, x),
             |m, vr, x| m.set_integer(vr, x),
         )
     }
@@ -345,6 +359,7 @@ impl Instance {
             vrs,
             values,
             |_, _, _| Ok(()),
+            |m, vr, x| m.set_boolean(vr, x != 0),
             |m, vr, x| m.set_boolean(vr, x != 0),
         )
     }
