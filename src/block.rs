@@ -77,6 +77,12 @@ pub trait Block: Send {
     fn set_checked_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
         self.set_real(vr, value)
     }
+    /// One call's Real values when every one is an input and finite (the values every
+    /// communication step exchanges): all set, and true; otherwise none set, and false (the
+    /// layer then checks and sets each).
+    fn set_finite_inputs(&mut self, _vrs: &[u32], _values: &[f64]) -> bool {
+        false
+    }
     /// Integer variables.
     fn get_integer(&mut self, vr: u32) -> Option<i32>;
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), Rejection>;

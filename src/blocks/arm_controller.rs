@@ -308,6 +308,22 @@ impl Block for ArmController {
         self.set_checked_real(vr, value)
     }
 
+    fn set_finite_inputs(&mut self, vrs: &[u32], values: &[f64]) -> bool {
+        let inputs = self.interface.inputs;
+        let all = vrs
+            .iter()
+            .zip(values)
+            .all(|(&vr, v)| v.is_finite() && input_index(inputs, vr).is_some());
+        if all {
+            for (&vr, &v) in vrs.iter().zip(values) {
+                if let Some(i) = input_index(inputs, vr) {
+                    self.inputs[i] = v;
+                }
+            }
+        }
+        all
+    }
+
     #[inline]
     fn set_checked_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
         match input_index(self.interface.inputs, vr) {

@@ -296,6 +296,20 @@ impl Block for FlexibleArm {
         self.set_checked_real(vr, value)
     }
 
+    fn set_finite_inputs(&mut self, vrs: &[u32], values: &[f64]) -> bool {
+        let all = vrs
+            .iter()
+            .zip(values)
+            .all(|(&vr, v)| vr == vr::TORQUE && v.is_finite());
+        if let (true, Some(&torque)) = (all, values.last()) {
+            self.torque = torque;
+            if let Some(d) = self.dynamics.as_mut() {
+                d.torque = torque;
+            }
+        }
+        all
+    }
+
     fn set_checked_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
         if vr == vr::TORQUE {
             self.torque = value;

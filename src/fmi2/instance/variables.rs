@@ -220,6 +220,7 @@ impl Instance {
             |m, vr, x| m.check_real(vr, x),
             |m, vr, x| m.set_real(vr, x),
             |m, vr, x| m.set_checked_real(vr, x),
+            |m, vrs, xs| m.set_finite_inputs(vrs, xs),
         )
     }
 
@@ -273,9 +274,10 @@ impl Instance {
     }
 
     /// fmi2SetReal/Integer: every reference and value is checked before any is set, so a call
-    /// that breaks a rule sets nothing; a value the model discards leaves the others set. When
-    /// every value passed its check, each is set by `set_checked`, without the check again; else
-    /// by `set`, which checks again and says which it discards.
+    /// that breaks a rule sets nothing; a value the model discards leaves the others set. A
+    /// call `batch` takes whole (finite inputs) is set at once; else, when every value passed
+    /// its check, each is set by `set_checked`, without the check again; else by `set`, which
+    /// checks again and says which it discards.
     #[allow(clippy::too_many_arguments)]
     fn set_values<T: Copy>(
         &mut self,
@@ -286,12 +288,37 @@ impl Instance {
         check: impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
         set: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
         set_checked: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
+        batch: impl Fn(&mut dyn Block, &[u32], &[T]) -> bool,
     ) -> Status {
         for &vr in vrs {
             if let Err(s) = self.check_set(f, base, vr) {
                 return s;
             }
         }
+        let worst = match batch(self.block.as_mut(), vrs, values) {
+            true => Status::Ok,
+            false => self.set_each(f, base, vrs, values, check, set, set_checked),
+        };
+        let starting = matches!(self.state, State::Instantiated | State::InitializationMode);
+        if starting && worst < Status::Error {
+            // Until initialization ends, the states are the ones the parameters start from.
+            self.block.start_states(&mut self.x);
+        }
+        worst
+    }
+
+    /// `set_values` past the references' checks: each value checked, then each set.
+    #[allow(clippy::too_many_arguments)]
+    fn set_each<T: Copy>(
+        &mut self,
+        f: Func,
+        base: BaseType,
+        vrs: &[u32],
+        values: &[T],
+        check: impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
+        set: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
+        set_checked: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
+    ) -> Status {
         let mut all_accepted = true;
         for (&vr, &x) in vrs.iter().zip(values) {
             match check(self.block.as_ref(), vr, x) {
@@ -316,10 +343,6 @@ impl Instance {
                 worst = worst.max(s);
             }
         }
-        if matches!(self.state, State::Instantiated | State::InitializationMode) {
-            // Until initialization ends, the states are the ones the parameters start from.
-            self.block.start_states(&mut self.x);
-        }
         worst
     }
 
@@ -332,6 +355,7 @@ impl Instance {
             |m, vr, x| m.check_integer(vr, x),
             |m, vr, x| m.set_integer(vr, x),
             |m, vr, x| m.set_integer(vr, x),
+            |_, _, _| false,
         )
     }
 
@@ -361,6 +385,7 @@ impl Instance {
             |_, _, _| Ok(()),
             |m, vr, x| m.set_boolean(vr, x != 0),
             |m, vr, x| m.set_boolean(vr, x != 0),
+            |_, _, _| false,
         )
     }
 
