@@ -35,22 +35,10 @@ pub struct Change {
 }
 
 /// At an accepted point (a communication point, a completed integrator step) of the call named
-/// `call`: what changed against `before`, or None (nothing allocated) when nothing did. A rule
-/// is reported when it enters the set and again only after it has left it. The hard rules are
-/// the caller's: it refuses the state before it gets here.
-pub fn change(
-    block: &mut dyn Block,
-    t: f64,
-    x: &[f64],
-    before: Breaches,
-    call: &str,
-) -> Option<Change> {
-    let now = block.breaches(t, x);
-    change_to(block, t, x, before, now, call)
-}
-
-/// `change` against the breach set `now` the caller has found at the point (`Block::breaches`
-/// or `Block::breaches_inside_hard`).
+/// `call`: what changed from `before` to `now`, the breach set the caller has found at the point
+/// (`Block::breaches`, or `Block::breaches_inside_hard` where it has just refused a state past a
+/// hard limit), or None (nothing allocated) when nothing did. A rule is reported when it enters
+/// the set and again only after it has left it.
 pub fn change_to(
     block: &dyn Block,
     t: f64,

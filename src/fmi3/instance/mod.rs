@@ -723,7 +723,13 @@ impl Instance {
     /// logMessage then (2.3, fmi3Instantiate). The hard rules are the caller's.
     fn record_validity(&mut self, f: Func) {
         let (t, block) = (self.clock.time, self.core.block.as_mut());
-        let Some(change) = validity::change(block, t, &self.core.x, self.breached, f.name()) else {
+        let now = block.breaches_inside_hard(t, &self.core.x);
+        if now == self.breached {
+            return;
+        }
+        let Some(change) =
+            validity::change_to(block, t, &self.core.x, self.breached, now, f.name())
+        else {
             return;
         };
         for message in &change.entered {
