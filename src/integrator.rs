@@ -124,6 +124,14 @@ const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
 
+/// Errors at or below which an accepted step's growth factor 0.9 err^(-1/5) (Dormand-Prince)
+/// or 0.9 err^(-1/3) (the cheap pair) is at its cap of 5, so the root is not taken: a little
+/// under (0.9 / 5)^5 = 1.889568e-4 and (0.9 / 5)^3 = 5.832e-3, far enough for rounding not to
+/// matter (the factor there is above 5.005), so the factor is the same bits as the root's.
+/// Most steps far below the step the tolerance allows are there.
+const GROWTH_CAPPED: f64 = 1.88e-4;
+const CHEAP_GROWTH_CAPPED: f64 = 5.8e-3;
+
 /// The cheap pair is tried when the proposed step is at least this many spans of the call: the
 /// largest growth one accepted step allows, reached by Dormand-Prince only with an error estimate
 /// below 1.9e-4 of the tolerance.
@@ -236,7 +244,7 @@ impl Dopri5 {
                 y.copy_from_slice(&self.y_new[..n]);
                 self.cheap_accepted += 1;
                 // err^(-1/3) by cbrt: a third of powf's cost, which would be a tenth of the step.
-                let grow = if err == 0.0 {
+                let grow = if err <= CHEAP_GROWTH_CAPPED {
                     5.0
                 } else {
                     (0.9 / err.cbrt()).clamp(0.2, 5.0)
@@ -262,7 +270,7 @@ impl Dopri5 {
                 y.copy_from_slice(&self.y_new[..n]);
                 self.k.swap(0, 6); // first same as last
                 self.accepted += 1;
-                let grow = if err == 0.0 {
+                let grow = if err <= GROWTH_CAPPED {
                     5.0
                 } else {
                     (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
@@ -460,6 +468,25 @@ fn all_finite(v: &[f64]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Up to the caps the roots' growth factors are 5.0 exactly, so skipping them changes no
+    /// bit; just above they are not capped at all, so the caps are not far below the bound.
+    #[test]
+    fn the_growth_caps_lie_where_the_roots_give_five() {
+        let mut err = GROWTH_CAPPED;
+        while err > 1e-300 {
+            assert_eq!((0.9 * err.powf(-0.2)).clamp(0.2, 5.0), 5.0, "err = {err:e}");
+            assert_eq!((0.9 / err.cbrt()).clamp(0.2, 5.0), 5.0, "err = {err:e}");
+            err *= 0.97;
+        }
+        let mut err = CHEAP_GROWTH_CAPPED;
+        while err > GROWTH_CAPPED {
+            assert_eq!((0.9 / err.cbrt()).clamp(0.2, 5.0), 5.0, "err = {err:e}");
+            err *= 0.999;
+        }
+        assert!(0.9 * (GROWTH_CAPPED * 1.01).powf(-0.2) < 5.0);
+        assert!(0.9 / (CHEAP_GROWTH_CAPPED * 1.01).cbrt() < 5.0);
+    }
 
     /// y'' = -w^2 y as a first-order system.
     struct Oscillator(f64);
