@@ -440,7 +440,7 @@ def write(rows, baseline):
     for r in rows:
         if r["kind"] == "loop":
             ins = f"{r['instructions']:.0f}" if "instructions" in r else "-"
-            L.append(f"| {r['label']} | {r['steps']} | {r['median_ns']:.0f} ns | {r['best_ns']:.0f} ns | "
+            L.append(f"| {r['label']} | {r['steps']:,} | {r['median_ns']:.0f} ns | {r['best_ns']:.0f} ns | "
                      f"{r['median_ns'] * 2.5e6 * 1e-9:.3f} s | {ins} |")
     extra = native_rows()
     nat = extra.get("native")
