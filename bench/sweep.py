@@ -238,7 +238,8 @@ def main():
         "Wall-clock speedups need the machine to itself. What does not depend on the load is the CPU time each "
         f"sweep consumed: serial {cpu1:.2f} s; on 2 local processes {cpu2:.2f} s in all (parent and workers); on the "
         f"2 Dask workers {cpu3:.2f} s (the client's own share not counted). With the work spread evenly over 2 idle "
-        f"cores ({n} runs of ~{cpu1 / n * 1e3:.0f} ms, in about 8 batches a worker), the speedup is at most 2 x serial CPU / "
+        f"cores ({n} runs of ~{cpu1 / n * 1e3:.0f} ms, in {len(sys.modules['flexarm.sweep']._batches(todo, 2))} batches of "
+        "decreasing size), the speedup is at most 2 x serial CPU / "
         f"parallel CPU: {2 * cpu1 / cpu2:.2f}x on local processes, {2 * cpu1 / cpu3:.2f}x on Dask.", "",
         "Where one run's time goes (serial, CPU time, medians):", "",
         f"- reset + initialize (the controller's Riccati design) + one step, both FMUs in the container (a run "

@@ -10,6 +10,7 @@ import pathlib
 import shutil
 import sys
 import tempfile
+import weakref
 
 import pandas as pd
 
@@ -99,17 +100,45 @@ def _materialize(blobs):
     return paths
 
 
+def _batch(batch):
+    return [_one(task) for task in batch]
+
+
 def _batch_shipped(batch, blobs):
     """A batch of runs on a Dask worker (one task per batch: Dask's per-task cost is a few ms)."""
     paths = _materialize(blobs)
-    return [_one((index, paths["plant"], paths["controller"], run, stop, output_interval))
-            for index, _, _, run, stop, output_interval in batch]
+    return _batch([(index, paths["plant"], paths["controller"], run, stop, output_interval)
+                   for index, _, _, run, stop, output_interval in batch])
 
 
-def _batches(tasks, workers, per_worker=8):
-    """About per_worker batches a worker, so the load stays even and the progress bar moves."""
-    size = max(1, math.ceil(len(tasks) / (workers * per_worker)))
-    return [tasks[i:i + size] for i in range(0, len(tasks), size)]
+def _batches(tasks, workers, share=3, smallest=4):
+    """Batches of decreasing size (guided self-scheduling): each takes 1 / (share x workers) of the
+    runs not yet batched, and at least `smallest`. The first batches are large, so that there are
+    few tasks; the last are small, so that no worker is left with a long batch while the others
+    have run out of work."""
+    out, start = [], 0
+    while start < len(tasks):
+        size = max(smallest, math.ceil((len(tasks) - start) / (share * workers)))
+        out.append(tasks[start:start + size])
+        start += size
+    return out
+
+
+_SHIPPED = weakref.WeakKeyDictionary()  # client -> (file versions, the future of their bytes)
+
+
+def _shipped(client, plant, controller):
+    """The FMUs' bytes on every worker of `client`, scattered once for as long as the files and
+    the client's future of them last (a restarted cluster loses the data: it is then sent anew)."""
+    roles = (("plant", plant), ("controller", controller))
+    versions = tuple(_fmus._file_key(path) for _, path in roles)
+    kept = _SHIPPED.get(client)
+    if kept is not None and kept[0] == versions and kept[1].status == "finished":
+        return kept[1]
+    blobs = {role: (_fmus.digest(path), pathlib.Path(path).name, pathlib.Path(path).read_bytes()) for role, path in roles}
+    future = client.scatter([blobs], broadcast=True, hash=False)[0]
+    _SHIPPED[client] = (versions, future)
+    return future
 
 
 def _bar(total, progress):
@@ -151,9 +180,7 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
     try:
         if client is not None:
             from dask.distributed import as_completed
-            blobs = {role: (_fmus.digest(path), pathlib.Path(path).name, pathlib.Path(path).read_bytes())
-                     for role, path in (("plant", plant), ("controller", controller))}
-            shipped = client.scatter([blobs], broadcast=True, hash=False)[0]
+            shipped = _shipped(client, plant, controller)
             bar = _bar(len(tasks), progress)
             workers = max(1, sum(client.nthreads().values()))
             futures = client.map(_batch_shipped, _batches(tasks, workers), blobs=shipped, pure=False)
@@ -172,7 +199,8 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
                 # Forked before the progress bar starts its monitor thread.
                 method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
                 pool = multiprocessing.get_context(method).Pool(processes)
-                results = pool.imap_unordered(_one, tasks, chunksize=len(_batches(tasks, processes)[0]))
+                results = (result for batch in pool.imap_unordered(_batch, _batches(tasks, processes))
+                           for result in batch)
             bar = _bar(len(tasks), progress)
             for i, row, breached in results:
                 rows[i] = (row, breached)

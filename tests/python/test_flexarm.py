@@ -134,17 +134,52 @@ def test_sweep_rows_are_the_runs_metrics(serial_sweep, plant, controller):
     assert (co["settling_time"] < ct["settling_time"]).all()
 
 
-def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_sweep, plant, controller):
-    kwargs = dict(laws=("computed_torque", "composite"), steps=(1e-3,), stop=3.0, plant=plant, controller=controller)
-    local = flexarm.sweep(GRID, processes=2, **kwargs)
+def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_sweep, plant, controller, tmp_path):
+    kwargs = dict(laws=("computed_torque", "composite"), steps=(1e-3,), stop=3.0, controller=controller)
+    local = flexarm.sweep(GRID, processes=2, plant=plant, **kwargs)
     pd.testing.assert_frame_equal(serial_sweep, local, check_exact=True)
     from dask.distributed import Client, LocalCluster
+    sweep_module = sys.modules["flexarm.sweep"]
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
-        on_dask = flexarm.sweep(GRID, client=client, **kwargs)
+        scattered = []
+        scatter = client.scatter
+        client.scatter = lambda data, **kw: scattered.append(data) or scatter(data, **kw)
+        on_dask = flexarm.sweep(GRID, client=client, plant=plant, **kwargs)
         workers = client.run(lambda: __import__("os").getpid())
+        # The FMUs reach the workers once per client: a second sweep of the same files sends nothing,
+        # one whose data the cluster lost sends them anew, and so does one of a changed file.
+        again = flexarm.sweep(GRID, client=client, plant=plant, **kwargs)
+        assert len(scattered) == 1
+        client.cancel(sweep_module._SHIPPED[client][1])
+        lost = flexarm.sweep(GRID, client=client, plant=plant, **kwargs)
+        assert len(scattered) == 2
+        copy = shutil.copy(plant, tmp_path / "FlexibleArm.fmu")
+        flexarm.sweep({"J_h": [0.5]}, laws=(1,), stop=0.2, client=client, plant=copy, controller=controller)
+        assert len(scattered) == 3
     assert len(set(workers.values())) == 2
-    pd.testing.assert_frame_equal(serial_sweep, on_dask, check_exact=True)
+    for frame in (on_dask, again, lost):
+        pd.testing.assert_frame_equal(serial_sweep, frame, check_exact=True)
+
+
+def test_sweep_batches_cover_the_runs_in_order_and_shrink():
+    """Guided self-scheduling: the batches are the runs in order, each no larger than the one
+    before, each a third of a worker's share of what is left or `smallest` runs, so the last
+    batches are small and there are few of them."""
+    batch = sys.modules["flexarm.sweep"]._batches
+    for n, workers in ((1, 2), (7, 2), (8, 2), (400, 2), (400, 8), (1000, 3)):
+        tasks = list(range(n))
+        batches = batch(tasks, workers)
+        assert [t for b in batches for t in b] == tasks
+        sizes = [len(b) for b in batches]
+        assert all(a >= b for a, b in zip(sizes, sizes[1:])), sizes
+        left = n
+        for size in sizes[:-1]:
+            assert size == max(4, math.ceil(left / (3 * workers))), (n, workers, sizes)
+            left -= size
+        assert sizes[-1] == min(left, max(4, math.ceil(left / (3 * workers))))
+    assert [len(b) for b in batch(list(range(400)), 2)][:3] == [67, 56, 47]
+    assert len(batch(list(range(400)), 2)) == 21
 
 
 def test_sweep_reports_a_diverging_loop_and_lists(plant, controller):
