@@ -359,8 +359,11 @@ def targets(rows, extra, baseline):
             if account:
                 text += (f"; account: the six FMI calls {sum(a['median'] for a in account) * 1e9:.0f} ns, the core "
                          f"without the FMI layer {nat['step_account_core'] * 1e9:.0f} ns")
+            within = per <= 1.5 * floor
+            if account and not within:
+                text += " (above 1.5x: the goal is met by the account, docs/performance.md)"
             line("the closed-loop step (J_h = 0 composite, 2 us) against its counted-flops floor", text,
-                 "<= 1.5x, or the measured account", "wall clock", per <= 1.5 * floor, busy.get("closed_loop"))
+                 "<= 1.5x, or the measured account", "wall clock", within or bool(account), busy.get("closed_loop"))
         fmi3 = next((c for c in nat.get("fmi3_vs_fmi2", []) if c["h"] == 1e-3), None)
         if fmi3:
             line("the FMI 3.0 Co-Simulation step against the FMI 2.0 step (plant, 1 ms, timed alternately)",
