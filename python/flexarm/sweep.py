@@ -111,7 +111,7 @@ def _batch_shipped(batch, blobs):
                    for index, _, _, run, stop, output_interval in batch])
 
 
-def _batches(tasks, workers, share=3, smallest=4):
+def _batches(tasks, workers, share=2, smallest=4):
     """Batches of decreasing size (guided self-scheduling): each takes 1 / (share x workers) of the
     runs not yet batched, and at least `smallest`. The first batches are large, so that there are
     few tasks; the last are small, so that no worker is left with a long batch while the others

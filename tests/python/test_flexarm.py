@@ -164,7 +164,7 @@ def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_swee
 
 def test_sweep_batches_cover_the_runs_in_order_and_shrink():
     """Guided self-scheduling: the batches are the runs in order, each no larger than the one
-    before, each a third of a worker's share of what is left or `smallest` runs, so the last
+    before, each half a worker's share of what is left or 4 runs, so the last
     batches are small and there are few of them."""
     batch = sys.modules["flexarm.sweep"]._batches
     for n, workers in ((1, 2), (7, 2), (8, 2), (400, 2), (400, 8), (1000, 3)):
@@ -175,11 +175,11 @@ def test_sweep_batches_cover_the_runs_in_order_and_shrink():
         assert all(a >= b for a, b in zip(sizes, sizes[1:])), sizes
         left = n
         for size in sizes[:-1]:
-            assert size == max(4, math.ceil(left / (3 * workers))), (n, workers, sizes)
+            assert size == max(4, math.ceil(left / (2 * workers))), (n, workers, sizes)
             left -= size
-        assert sizes[-1] == min(left, max(4, math.ceil(left / (3 * workers))))
-    assert [len(b) for b in batch(list(range(400)), 2)][:3] == [67, 56, 47]
-    assert len(batch(list(range(400)), 2)) == 21
+        assert sizes[-1] == min(left, max(4, math.ceil(left / (2 * workers))))
+    assert [len(b) for b in batch(list(range(400)), 2)][:3] == [100, 75, 57]
+    assert len(batch(list(range(400)), 2)) == 15
 
 
 def test_sweep_reports_a_diverging_loop_and_lists(plant, controller):
