@@ -1019,3 +1019,121 @@ fn a_step_that_stops_short_is_discard_with_the_time_it_reached() {
     assert_eq!(fmu.set("torque", &[0.0]), OK);
     assert_eq!(fmu.step(last, 1e-3), OK, "{:?}", fmu.messages());
 }
+
+/// The inputs an importer sets every step, in each form a call can take them: one scalar,
+/// several scalars, one whole array (of one element too: its model reference is not the
+/// array's), scalars and an array together. Each value reaches the model (read back), and every
+/// rule still holds: nValues, the variable's type and causality, and a value that is not finite
+/// is discarded, named, with the others of the call set.
+#[test]
+fn inputs_set_in_every_form_reach_the_model_and_keep_their_rules() {
+    for n in [1, 3] {
+        let fmu = Fmu3::new(&ARM_CONTROLLER_FMI3, Iface::CS);
+        assert_eq!(fmu.set_n_modes(n as u64), OK);
+        fmu.initialize();
+        let set = |vrs: &[u32], values: &[f64]| {
+            x::fmi3SetFloat64(
+                fmu.c,
+                vrs.as_ptr(),
+                vrs.len(),
+                values.as_ptr(),
+                values.len(),
+            )
+        };
+        let (theta, theta_dot) = (fmu.vr("theta"), fmu.vr("theta_dot"));
+        let (delta, delta_dot) = (fmu.vr("delta"), fmu.vr("delta_dot"));
+        let run = |first: f64| -> Vec<f64> { (0..n).map(|j| first + 1e-3 * j as f64).collect() };
+        assert_eq!(set(&[theta], &[0.1]), OK);
+        assert_eq!(fmu.get("theta"), [0.1]);
+        assert_eq!(set(&[theta, theta_dot], &[0.2, -0.3]), OK);
+        assert_eq!(
+            (fmu.get("theta"), fmu.get("theta_dot")),
+            (vec![0.2], vec![-0.3])
+        );
+        assert_eq!(set(&[delta], &run(1e-2)), OK);
+        assert_eq!(fmu.get("delta"), run(1e-2));
+        assert_eq!(set(&[delta_dot], &run(-1e-2)), OK);
+        assert_eq!(fmu.get("delta_dot"), run(-1e-2));
+        let mixed = [vec![0.4], run(2e-2)].concat();
+        assert_eq!(set(&[theta, delta], &mixed), OK);
+        assert_eq!((fmu.get("theta"), fmu.get("delta")), (vec![0.4], run(2e-2)));
+        // A value that is not finite: discarded, named, the rest of the call set.
+        let mut bad = run(3e-2);
+        bad[n - 1] = f64::NAN;
+        assert_eq!(set(&[delta], &bad), DISCARD);
+        let kept = run(2e-2)[n - 1];
+        assert!(
+            fmu.last().contains(&format!(
+                "fmi3SetFloat64: delta: input delta[{n}] = NaN must be finite; kept {kept}"
+            )),
+            "{}",
+            fmu.last()
+        );
+        let mut now = run(3e-2);
+        now[n - 1] = kept;
+        assert_eq!(fmu.get("delta"), now);
+        assert_eq!(set(&[theta_dot, theta], &[f64::INFINITY, 0.5]), DISCARD);
+        assert_eq!(
+            (fmu.get("theta"), fmu.get("theta_dot")),
+            (vec![0.5], vec![-0.3])
+        );
+        // nValues: a scalar given two values, an array one too many.
+        assert_eq!(set(&[theta], &[0.6, 0.7]), ERROR);
+        assert!(
+            fmu.last()
+                .contains("nValues = 2, the 1 value references hold 1 values"),
+            "{}",
+            fmu.last()
+        );
+        let fmu = Fmu3::new(&ARM_CONTROLLER_FMI3, Iface::CS);
+        assert_eq!(fmu.set_n_modes(n as u64), OK);
+        fmu.initialize();
+        let values = vec![1e-3; n + 1];
+        assert_eq!(
+            x::fmi3SetFloat64(fmu.c, &delta, 1, values.as_ptr(), n + 1),
+            ERROR
+        );
+        assert!(
+            fmu.last().contains(&format!(
+                "nValues = {}, the 1 value references hold {n} values",
+                n + 1
+            )),
+            "{}",
+            fmu.last()
+        );
+    }
+    // An output, and an Int32 variable, are not set through fmi3SetFloat64.
+    let plant = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
+    plant.initialize();
+    assert_eq!(plant.set("torque", &[0.3]), OK);
+    assert_eq!(plant.get("torque"), [0.3]);
+    assert_eq!(plant.set("torque", &[f64::NAN]), DISCARD);
+    assert!(
+        plant
+            .last()
+            .contains("input torque = NaN must be finite; kept 0.3"),
+        "{}",
+        plant.last()
+    );
+    assert_eq!(plant.get("torque"), [0.3]);
+    assert_eq!(plant.set("tip_x", &[0.3]), ERROR);
+    assert!(
+        plant
+            .last()
+            .contains("tip_x is calculated by the FMU and can never be set"),
+        "{}",
+        plant.last()
+    );
+    let plant = Fmu3::new(&FLEXIBLE_ARM_FMI3, Iface::CS);
+    plant.initialize();
+    let model = plant.vr("model");
+    assert_eq!(
+        x::fmi3SetFloat64(plant.c, &model, 1, [1.0].as_ptr(), 1),
+        ERROR
+    );
+    assert!(
+        plant.last().contains("model (value reference"),
+        "{}",
+        plant.last()
+    );
+}

@@ -74,8 +74,10 @@ struct Core {
     /// The slots by value reference, for the references under `VrTable::DENSE_LIMIT` (an
     /// entry of no variable has no type); a larger one is found through `Instance::by_vr`.
     dense: Vec<Slot>,
-    /// `elements` and `roles` flattened, each variable's run at its slot's `start`.
-    flat: Vec<(u32, Role)>,
+    /// `elements` and `roles` flattened, each variable's run at its slot's `start`: apart, so
+    /// that a run of references is a slice the model's batch setter takes.
+    flat_vrs: Vec<u32>,
+    flat_roles: Vec<Role>,
     pub dx: Vec<f64>,
     pub seed_x: Vec<f64>,
     pub seed_u: Vec<f64>,
@@ -152,7 +154,7 @@ impl Core {
             elements.push(refs);
         }
         let mut slots = Vec::with_capacity(iface.variables.len());
-        let mut flat = Vec::new();
+        let (mut flat_vrs, mut flat_roles) = (Vec::new(), Vec::new());
         for (k, v) in iface.variables.iter().enumerate() {
             let mask = |ok: fn(&Fmi3Variable, State) -> bool| {
                 ALL_STATES
@@ -173,12 +175,14 @@ impl Core {
             slots.push(Slot {
                 code: len << 8 | Slot::type_code(vtype_of(v.ty)),
                 k: k as u32,
-                start: flat.len() as u32,
+                start: flat_vrs.len() as u32,
                 states,
+                own: elements[k] == [v.vr],
                 settable: Slot::key(v.ty, mask(settable_in)),
                 readable: Slot::key(v.ty, mask(readable_in)),
             });
-            flat.extend(elements[k].iter().copied().zip(roles[k].iter().copied()));
+            flat_vrs.extend_from_slice(&elements[k]);
+            flat_roles.extend_from_slice(&roles[k]);
         }
         let mut dense = Vec::new();
         for (k, v) in iface.variables.iter().enumerate() {
@@ -206,7 +210,8 @@ impl Core {
             owner,
             slots,
             dense,
-            flat,
+            flat_vrs,
+            flat_roles,
             dx: vec![0.0; nx],
             seed_x: vec![0.0; nx],
             seed_u: vec![0.0; variant.inputs.len()],
@@ -319,7 +324,8 @@ impl std::ops::Index<&u32> for VrTable {
 }
 
 /// One FMI 3.0 variable as the get and set paths see it: its type, its elements' run in
-/// `Core::flat`, and the states (bit `state_bit`) in which it may be set and has a value.
+/// `Core::flat_vrs` and `flat_roles`, and the states (bit `state_bit`) in which it may be set
+/// and has a value.
 #[derive(Debug, Clone, Copy)]
 struct Slot {
     /// `type_code` of its type in the low byte (0: no variable has this reference), the number
@@ -330,6 +336,9 @@ struct Slot {
     start: u32,
     /// Elements that are the states x[j], x[j + 1], ...: j (else `NO_STATES`).
     states: u32,
+    /// One element, whose value reference in the model is the variable's own (a scalar; not an
+    /// array of one element, whose element has the N-mode variant's reference).
+    own: bool,
     /// `type_code` above the states it may be set in (`key`).
     settable: u16,
     /// `type_code` above the states it has a value in.
@@ -343,6 +352,7 @@ impl Slot {
         k: 0,
         start: 0,
         states: Slot::NO_STATES,
+        own: false,
         settable: 0,
         readable: 0,
     };
@@ -952,7 +962,11 @@ impl Instance {
                 }
             } else {
                 let start = slot.start as usize;
-                for (o, &(evr, role)) in dst.iter_mut().zip(&core.flat[start..start + len]) {
+                let run = start..start + len;
+                for (o, (&evr, &role)) in dst
+                    .iter_mut()
+                    .zip(core.flat_vrs[run.clone()].iter().zip(&core.flat_roles[run]))
+                {
                     let v = match role {
                         Role::State(j) => core.x[j],
                         Role::Block => match core.block.get_real(evr, &core.x) {
@@ -1006,7 +1020,10 @@ impl Instance {
             }
             let start = slot.start as usize;
             for e in 0..len {
-                let (evr, role) = self.core.flat[start + e];
+                let (evr, role) = (
+                    self.core.flat_vrs[start + e],
+                    self.core.flat_roles[start + e],
+                );
                 let value = match role {
                     Role::Independent => Some(self.clock.time),
                     Role::State(j) => Some(self.core.x[j]),
@@ -1124,7 +1141,7 @@ impl Instance {
         for &vr in vrs {
             let slot = self.checked_slot(vr);
             let (start, len) = (slot.start as usize, slot.len());
-            for &(evr, _) in &self.core.flat[start..start + len] {
+            for &evr in &self.core.flat_vrs[start..start + len] {
                 if let Err(Rejection::Error(msg)) = check(self.core.block.as_ref(), evr, values[i])
                 {
                     return self.fail(f, &msg);
@@ -1158,13 +1175,43 @@ impl Instance {
             let (these, tail) = rest.split_at(len);
             rest = tail;
             let start = slot.start as usize;
-            for (&value, &(evr, _)) in these.iter().zip(&self.core.flat[start..start + len]) {
+            for (&value, &evr) in these.iter().zip(&self.core.flat_vrs[start..start + len]) {
                 if check(self.core.block.as_ref(), evr, value).is_err() {
                     return false;
                 }
             }
         }
         rest.is_empty()
+    }
+
+    /// The Float64 call an importer makes every step (its inputs), set the way the FMI 2.0 layer
+    /// sets it: true if every reference is a Float64 variable settable in this state, nValues
+    /// is their count, and the model took the values whole as finite inputs
+    /// (`Block::set_finite_inputs`, which sets all or none). The model's references of the
+    /// values are the call's own when every reference is a scalar, or the run of the one array
+    /// referenced; any other call sets nothing here and is left to `set_values`, with its checks
+    /// and messages in their order.
+    #[inline(always)]
+    fn set_finite_inputs(&mut self, vrs: &[u32], values: &[f64]) -> bool {
+        let bit = state_bit(self.state);
+        let (mut total, mut own) = (0, true);
+        let mut run = 0..0;
+        for &vr in vrs {
+            let slot = self.slot_or_none(vr);
+            if !Slot::admits(slot.settable, VType::Float64, bit) {
+                return false;
+            }
+            let (start, len) = (slot.start as usize, slot.len());
+            total += len;
+            own &= slot.own;
+            run = start..start + len;
+        }
+        let elements = match vrs.len() {
+            _ if own => vrs,
+            1 => &self.core.flat_vrs[run],
+            _ => return false,
+        };
+        total == values.len() && self.core.block.set_finite_inputs(elements, values)
     }
 
     /// The values of a call whose references, count and values are checked, set in order; a
@@ -1183,7 +1230,7 @@ impl Instance {
             let slot = *self.checked_slot(vr);
             let (k, start, len) = (slot.k as usize, slot.start as usize, slot.len());
             for e in start..start + len {
-                let evr = self.core.flat[e].0;
+                let evr = self.core.flat_vrs[e];
                 if let Err(r) = set(self.core.block.as_mut(), evr, values[i]) {
                     let s = self.rejected(f, self.iface.variables[k].name, r);
                     if s >= Status::Error {
@@ -1215,6 +1262,14 @@ impl Instance {
 
     #[inline(always)]
     pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        if self.set_finite_inputs(vrs, values) {
+            if matches!(self.state, State::Instantiated | State::InitializationMode) {
+                // Until initialization ends, the states are the ones the inputs start from.
+                let core = &mut self.core;
+                core.block.start_states(&mut core.x);
+            }
+            return Status::Ok;
+        }
         self.set_values(
             VType::Float64,
             vrs,
