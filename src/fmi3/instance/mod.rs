@@ -177,6 +177,7 @@ impl Core {
                 k: k as u32,
                 start: flat_vrs.len() as u32,
                 states,
+                blocks: roles[k].iter().all(|&r| r == Role::Block),
                 own: elements[k] == [v.vr],
                 settable: Slot::key(v.ty, mask(settable_in)),
                 readable: Slot::key(v.ty, mask(readable_in)),
@@ -336,6 +337,8 @@ struct Slot {
     start: u32,
     /// Elements that are the states x[j], x[j + 1], ...: j (else `NO_STATES`).
     states: u32,
+    /// Every element is the model's (`Role::Block`).
+    blocks: bool,
     /// One element, whose value reference in the model is the variable's own (a scalar; not an
     /// array of one element, whose element has the N-mode variant's reference).
     own: bool,
@@ -352,6 +355,7 @@ impl Slot {
         k: 0,
         start: 0,
         states: Slot::NO_STATES,
+        blocks: false,
         own: false,
         settable: 0,
         readable: 0,
@@ -937,7 +941,6 @@ impl Instance {
     fn get_float64_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> bool {
         let bit = state_bit(self.state);
         let mut rest = out;
-        let mut finite = true;
         for &vr in vrs {
             let slot = *self.slot_or_none(vr);
             let core = &mut self.core;
@@ -949,40 +952,32 @@ impl Instance {
             rest = tail;
             if slot.states != Slot::NO_STATES {
                 let j = slot.states as usize;
-                if len == 1 {
-                    let v = core.x[j];
-                    dst[0] = v;
-                    finite &= v.is_finite();
-                } else {
-                    for (e, o) in dst.iter_mut().enumerate() {
-                        let v = core.x[j + e];
-                        *o = v;
-                        finite &= v.is_finite();
+                let Some(run) = core.x.get(j..j + len) else {
+                    return false;
+                };
+                // A value that is not finite ends the pass (the checked path reports it); the
+                // exit also keeps the loop a loop, cheaper than the call of memcpy it would be.
+                for (o, &v) in dst.iter_mut().zip(run) {
+                    if !v.is_finite() {
+                        return false;
+                    }
+                    *o = v;
+                }
+            } else if slot.blocks {
+                let start = slot.start as usize;
+                for (o, &evr) in dst.iter_mut().zip(&core.flat_vrs[start..start + len]) {
+                    match core.block.get_real(evr, &core.x) {
+                        Some(v) if v.is_finite() => *o = v,
+                        _ => return false,
                     }
                 }
             } else {
-                let start = slot.start as usize;
-                let run = start..start + len;
-                for (o, (&evr, &role)) in dst
-                    .iter_mut()
-                    .zip(core.flat_vrs[run.clone()].iter().zip(&core.flat_roles[run]))
-                {
-                    let v = match role {
-                        Role::State(j) => core.x[j],
-                        Role::Block => match core.block.get_real(evr, &core.x) {
-                            Some(v) => v,
-                            None => return false,
-                        },
-                        // Time, n_modes and the derivatives (f evaluated once per call) are
-                        // left to the checked path.
-                        _ => return false,
-                    };
-                    *o = v;
-                    finite &= v.is_finite();
-                }
+                // Time, n_modes, the derivatives (f evaluated once per call) and runs of
+                // mixed roles are left to the checked path.
+                return false;
             }
         }
-        rest.is_empty() && finite
+        rest.is_empty()
     }
 
     /// fmi3GetFloat64 with every check in the standard's order and every message.
