@@ -163,7 +163,8 @@ unsafe fn call(c: Fmi3Instance, f: Func, body: impl FnOnce(&mut Instance) -> Sta
             panic!("test hook: a panic forced inside {}", f.name());
         }
         let mut status = body(inst);
-        if let Some(inner) = h.reentered.take() {
+        // Read, not taken: the note is cleared after the call in every case, a panic too.
+        if let Some(inner) = h.reentered.get() {
             status = inst.fail(f, &format!("{inner} was called on this instance from inside a callback of {} (logMessage or intermediateUpdate) and was refused: in Intermediate Update Mode only variables with intermediateUpdate = true may be got or set (4.2.2), and this FMU has none; no other function may be called from a callback", f.name()));
         }
         inst.trace(f, status);

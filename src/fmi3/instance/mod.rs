@@ -956,7 +956,15 @@ impl Instance {
                     return false;
                 };
                 // A value that is not finite ends the pass (the checked path reports it); the
-                // exit also keeps the loop a loop, cheaper than the call of memcpy it would be.
+                // exit also keeps the loop a loop, cheaper than the call of memcpy it would be,
+                // and a scalar is read without one.
+                if let ([o], [v]) = (&mut *dst, run) {
+                    if !v.is_finite() {
+                        return false;
+                    }
+                    *o = *v;
+                    continue;
+                }
                 for (o, &v) in dst.iter_mut().zip(run) {
                     if !v.is_finite() {
                         return false;
