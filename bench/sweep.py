@@ -22,7 +22,7 @@ import pandas as pd
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
 import flexarm
-from bench.load import busy_cores
+from bench.load import busy_cores, core_scaling, parallel_verdict
 
 QUICK = "--quick" in sys.argv
 GRID = {"J_h": list(np.linspace(0.25, 2.5, 5 if QUICK else 20)), "m_payload": [0.05, 0.1, 0.2, 0.4, 0.8][:4 if QUICK else 10]}
@@ -30,6 +30,7 @@ GRID["m_payload"] = [0.05, 0.1, 0.2, 0.4] if QUICK else list(np.linspace(0.05, 0
 STEP, STOP = 1e-3, 5.0
 REFERENCE = "python-sampling"  # bench.table.NAMED_REVISIONS
 THIRD = 0.37  # "about a third" of the reference's serial time, with a tenth of slack
+ROUNDS = 1 if QUICK else 3  # times each sweep is timed (the figures are medians)
 
 
 def load():
@@ -167,6 +168,7 @@ def main():
     n = len(todo)
     result = {"runs": n, "step": STEP, "stop": STOP, "cores": os.cpu_count(), "load_before": load()}
     busy = result["busy"] = {}  # cores busy with other work before each timed part (bench.load)
+    scaling = result["core_scaling"] = {}  # what two processes at once did before each parallel part
     reference = None if "--no-reference" in sys.argv else arg_value("--reference", REFERENCE)
     if reference:
         sha, path = reference_build(reference)
@@ -174,35 +176,52 @@ def main():
         result["reference"] = {"rev": reference, "sha": sha, "load_before": load()}
         result["reference"].update(reference_sweep(path))
     flexarm.loop(step=STEP)  # the container, built once before any timing (forked workers inherit it)
-    busy["serial"] = busy_cores()
-    c0 = time.process_time()
-    wall1, serial = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, processes=1, progress=False))
-    cpu1 = time.process_time() - c0
-    result["load_after_serial"] = load()
-    c0, k0 = time.process_time(), children_cpu()
-    # Every sweep linearizes its designs anew: the forked workers would inherit the serial
-    # sweep's kept operating points, and the Dask workers the first Dask sweep's.
-    flexarm.stability.clear_memo()
-    busy["local"] = busy_cores()
-    wall2, local = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, processes=2, progress=False))
-    cpu2 = time.process_time() - c0 + children_cpu() - k0
-    result["load_after_local"] = load()
+
+    def sweep(**where):
+        return flexarm.sweep(GRID, steps=(STEP,), stop=STOP, progress=False, **where)
+
+    # ROUNDS rounds, each the serial, local and Dask sweeps one after the other, so that each
+    # speedup is a ratio of times taken seconds apart (the median of the rounds'); every sweep
+    # linearizes its designs anew (forked workers would inherit the serial sweep's kept operating
+    # points, Dask workers their own). The cluster lives through the rounds: the local sweeps fork
+    # beside its idle threads, whose CPU counts against them.
     from dask.distributed import Client, LocalCluster
+    scaling["before"] = core_scaling()  # forked before the cluster's threads start
+    times = {part: {"wall": [], "cpu": []} for part in ("serial", "local", "dask")}
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
-        cold, dask1 = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, client=client, progress=False))
-        client.run(flexarm.stability.clear_memo)
-        busy["dask"] = busy_cores()
-        w0 = workers_cpu(client)
-        wall3, dask2 = timed(lambda: flexarm.sweep(GRID, steps=(STEP,), stop=STOP, client=client, progress=False))
-        cpu3 = workers_cpu(client) - w0
-    result["load_after_dask"] = load()
+        cold, dask1 = timed(lambda: sweep(client=client))
+        busy["serial"] = busy_cores()
+        for _ in range(ROUNDS):
+            flexarm.stability.clear_memo()
+            c0 = time.process_time()
+            wall, serial = timed(lambda: sweep(processes=1))
+            times["serial"]["wall"].append(wall)
+            times["serial"]["cpu"].append(time.process_time() - c0)
+            flexarm.stability.clear_memo()
+            c0, k0 = time.process_time(), children_cpu()
+            wall, local = timed(lambda: sweep(processes=2))
+            times["local"]["wall"].append(wall)
+            times["local"]["cpu"].append(time.process_time() - c0 + children_cpu() - k0)
+            client.run(flexarm.stability.clear_memo)
+            w0 = workers_cpu(client)
+            wall, dask2 = timed(lambda: sweep(client=client))
+            times["dask"]["wall"].append(wall)
+            times["dask"]["cpu"].append(workers_cpu(client) - w0)
+    scaling["after"] = core_scaling()
+    result["load_after_sweeps"] = load()
+    result["rounds"] = times
+    busy["local"] = busy["dask"] = busy["serial"]
+    (wall1, wall2, wall3), (cpu1, cpu2, cpu3) = ([statistics.median(times[p][kind]) for p in ("serial", "local", "dask")]
+                                                 for kind in ("wall", "cpu"))
+    speedup = {p: statistics.median(s / w for s, w in zip(times["serial"]["wall"], times[p]["wall"]))
+               for p in ("local", "dask")}
     for other in (local, dask1, dask2):
         pd.testing.assert_frame_equal(serial, other, check_exact=True)
     result.update(cpu_serial=cpu1, cpu_local_2=cpu2, cpu_dask_2_workers=cpu3,
                   projected_local=2 * cpu1 / cpu2, projected_dask=2 * cpu1 / cpu3)
     result.update(serial=wall1, local_2=wall2, dask_2_cold=cold, dask_2=wall3,
-                  speedup_local=wall1 / wall2, speedup_dask=wall1 / wall3, identical=True,
+                  speedup_local=speedup["local"], speedup_dask=speedup["dask"], identical=True,
                   ok_runs=int((serial["status"] == "ok").sum()))
     busy["breakdown"] = busy_cores()
     result["breakdown"] = breakdown(5 if QUICK else 20)
@@ -212,6 +231,7 @@ def main():
         pass
     b = result["breakdown"]
     per_run = wall1 / n
+    low = None if None in scaling.values() else min(scaling.values())
     lines = [
         "# Sweep benchmark (flexarm.sweep)", "",
         f"{n} closed-loop runs (J_h x m_payload x both laws, {STOP:g} s each at a {STEP * 1e3:g} ms step, outputs "
@@ -219,10 +239,16 @@ def main():
         f"Load average before: {result['load_before'][0]:.2f} (1 min); {result.get('uptime', '')}.", "",
         "| where | wall | speedup over serial | target |", "|---|---|---|---|",
         f"| serial (1 process) | {wall1:.2f} s | 1 | |",
-        f"| 2 local processes | {wall2:.2f} s | {wall1 / wall2:.2f}x | >= 1.85x: {'met' if wall1 / wall2 >= 1.85 else 'NOT met'} |",
-        f"| Dask LocalCluster, 2 worker processes (warm) | {wall3:.2f} s | {wall1 / wall3:.2f}x | >= 1.7x: {'met' if wall1 / wall3 >= 1.7 else 'NOT met'} |",
+        f"| 2 local processes | {wall2:.2f} s | {speedup['local']:.2f}x | >= 1.85x: {parallel_verdict(speedup['local'], 1.85, low)} |",
+        f"| Dask LocalCluster, 2 worker processes (warm) | {wall3:.2f} s | {speedup['dask']:.2f}x | >= 1.7x: {parallel_verdict(speedup['dask'], 1.7, low)} |",
         f"| the same, first sweep (workers build their container) | {cold:.2f} s | {wall1 / cold:.2f}x | |", "",
         "The three DataFrames are identical bit for bit (pandas assert_frame_equal, check_exact).", "",
+        ("The sweeps ran once each. " if ROUNDS == 1 else f"The sweeps ran in {ROUNDS} rounds of serial, local and "
+         "Dask, one after the other: the times are the medians, a speedup the median of the rounds' ratios. ")
+        + (f"Just before and just after the rounds, two processes started together did {scaling['before']:.2f}x and "
+           f"{scaling['after']:.2f}x the work of one alone in the same time (bench.load.core_scaling; 2 where the "
+           "machine has its two cores to itself): the most any parallel sweep could gain then."
+           if low is not None else ""), "",
     ]
     ref = result.get("reference")
     if ref:
@@ -258,8 +284,7 @@ def main():
         f"- the metrics and verdicts: {b['metrics'] * 1e3:.2f} ms, of which the sampled loop's spectral radius (both FMUs "
         f"instantiated, initialized and differentiated at the target) {b['metrics_spectral_radius'] * 1e3:.2f} ms",
         f"- the whole sweep per run, serial: {cpu1 / n * 1e3:.2f} ms CPU ({per_run * 1e3:.2f} ms wall)", "",
-        f"Load average after the serial, local and Dask sweeps: {result['load_after_serial'][0]:.2f}, "
-        f"{result['load_after_local'][0]:.2f}, {result['load_after_dask'][0]:.2f}: other work on the machine's cores "
+        f"Load average after the sweeps: {result['load_after_sweeps'][0]:.2f}: other work on the machine's cores "
         "takes from the parallel runs first, so speedups measured on a loaded machine are lower bounds.",
     ]
     (OUT / "sweep.json").write_text(json.dumps(result, indent=1))

@@ -25,7 +25,7 @@ import sys
 import tempfile
 import xml.etree.ElementTree as ET
 
-from bench.load import busy_cores
+from bench.load import SCALING, busy_cores, parallel_verdict
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
@@ -302,7 +302,9 @@ def targets(rows, extra, baseline):
     L = ["", "## Targets", "",
          "Each line names how many cores other work kept busy when its part started (a 1 s sample of /proc/stat). "
          "Instruction counts and CPU times do not depend on the load the way wall-clock times do; a wall-clock "
-         f"verdict needs at most {BUSY:g} cores busy.", "",
+         f"verdict needs at most {BUSY:g} cores busy, and a parallel speedup's that two processes started together "
+         f"did at least {SCALING:g}x one alone's work just before (bench.load.core_scaling: a host that shares the "
+         "cores leaves /proc/stat idle).", "",
          "| target | measured | goal | measure | verdict |", "|---|---|---|---|---|"]
 
     def line(name, value, goal, measure, met, busy):
@@ -334,12 +336,19 @@ def targets(rows, extra, baseline):
                  busy.get("reference"))
         else:
             missing("the sweep serial against the reference revision's", "bench/sweep.py ran with --no-reference")
-        line("the sweep on 2 local processes, wall-clock speedup over serial",
-             f"{sweep['speedup_local']:.2f}x (CPU-time bound {sweep['projected_local']:.2f}x)", ">= 1.85x",
-             "wall clock", sweep["speedup_local"] >= 1.85, busy.get("local"))
-        line("the sweep on a Dask LocalCluster of 2 workers (warm), wall-clock speedup over serial",
-             f"{sweep['speedup_dask']:.2f}x (CPU-time bound {sweep['projected_dask']:.2f}x)", ">= 1.7x",
-             "wall clock", sweep["speedup_dask"] >= 1.7, busy.get("dask"))
+        scaling = sweep.get("core_scaling", {})
+        for part, name, goal in (("local", "the sweep on 2 local processes", 1.85),
+                                 ("dask", "the sweep on a Dask LocalCluster of 2 workers (warm)", 1.7)):
+            pair = [scaling[k] for k in ("before", "after") if scaling.get(k) is not None]
+            value = f"{sweep['speedup_' + part]:.2f}x (CPU-time bound {sweep['projected_' + part]:.2f}x"
+            value += (f"; two processes at once did {' / '.join(f'{v:.2f}x' for v in pair)} one alone's work, "
+                      "before / after the sweeps)" if pair else ")")
+            if pair and min(pair) < SCALING:
+                L.append(f"| {name}, wall-clock speedup over serial | {value} | >= {goal:g}x | wall clock | "
+                         f"{parallel_verdict(sweep['speedup_' + part], goal, min(pair))} |")
+            else:
+                line(f"{name}, wall-clock speedup over serial", value, f">= {goal:g}x", "wall clock",
+                     sweep["speedup_" + part] >= goal, busy.get(part))
     else:
         for name in ("a closed-loop run against its native loop", "the sweep serial against the reference revision's",
                      "the sweep on 2 local processes", "the sweep on Dask, 2 workers"):
