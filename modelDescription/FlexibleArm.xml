@@ -160,7 +160,7 @@
     <!-- 47 --><ScalarVariable name="omega_free[2]" valueReference="125" causality="calculatedParameter" variability="fixed" initial="calculated" description="Second flexible natural frequency of the model with the hub free, about rest">
       <Real unit="rad/s"/></ScalarVariable>
     <!-- 48 --><ScalarVariable name="tip_deflection_limit" valueReference="126" causality="parameter" variability="fixed" description="Hard validity limit on the tip deflection, as a fraction of L: a state with |w(L)| > tip_deflection_limit L is refused (fmi2DoStep and fmi2GetDerivatives return fmi2Discard naming it); finite and > 0. The soft limit (a logged warning) is 0.1 L">
-      <Real start="0.5" min="0"/></ScalarVariable>
+      <Real start="0.5"/></ScalarVariable>
     <!-- 49 --><ScalarVariable name="hub_clamped" valueReference="127" causality="parameter" variability="fixed" description="The hub held at theta_start with theta_dot = 0 (the torque input is then taken by the clamp): the beam vibrates on a clamped root, at the omega_clamped[j]; hub_reaction_torque is the torque the clamp applies">
       <Boolean start="false"/></ScalarVariable>
     <!-- 50 --><ScalarVariable name="hub_reaction_torque" valueReference="21" causality="output" variability="continuous" initial="calculated" description="The torque the clamp applies to the hub with hub_clamped = true (beside the input torque, it holds theta_ddot = 0); 0 with the hub free">

@@ -512,4 +512,282 @@ mod tests {
             }
         }
     }
+
+    /// One variable as a modelDescription declares it: its name (FMI 2.0 `zeta[1]`, FMI 3.0
+    /// the array `zeta`) and its type element's start, min and max as written.
+    #[derive(Debug)]
+    struct Declared {
+        name: String,
+        start: Option<String>,
+        min: Option<String>,
+        max: Option<String>,
+    }
+
+    /// The elements of `xml` in document order, each its tag and its attributes (the values
+    /// unescaped); comments, declarations and end tags skipped. An attribute value may hold
+    /// `>` (the descriptions do), so the tag ends where a `>` falls outside quotes.
+    fn elements(xml: &str) -> Vec<(&str, Vec<(&str, String)>)> {
+        let mut out = Vec::new();
+        let mut rest = xml;
+        while let Some(at) = rest.find('<') {
+            rest = &rest[at + 1..];
+            if let Some(comment) = rest.strip_prefix("!--") {
+                rest = &comment[comment.find("-->").expect("a closed comment") + 3..];
+                continue;
+            }
+            if rest.starts_with(['/', '?', '!']) {
+                continue;
+            }
+            let tag_end = rest
+                .find(|c: char| c.is_whitespace() || c == '>' || c == '/')
+                .expect("a tag name");
+            let tag = &rest[..tag_end];
+            rest = &rest[tag_end..];
+            let mut attributes = Vec::new();
+            loop {
+                rest = rest.trim_start();
+                if rest.starts_with('>') || rest.starts_with("/>") {
+                    break;
+                }
+                let (key, after) = rest.split_once("=\"").expect("key=\"value\"");
+                let (value, after) = after.split_once('"').expect("a closed value");
+                let value = value
+                    .replace("&gt;", ">")
+                    .replace("&lt;", "<")
+                    .replace("&quot;", "\"")
+                    .replace("&amp;", "&");
+                attributes.push((key.trim(), value));
+                rest = after;
+            }
+            out.push((tag, attributes));
+        }
+        out
+    }
+
+    /// The variables `xml` declares: FMI 2.0's ScalarVariable with the type element inside it,
+    /// or FMI 3.0's typed element.
+    fn declared(xml: &str) -> Vec<Declared> {
+        let attr = |a: &[(&str, String)], key: &str| {
+            a.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone())
+        };
+        let mut out = Vec::new();
+        let mut scalar: Option<String> = None;
+        for (tag, a) in elements(xml) {
+            let typed = |name: String| Declared {
+                name,
+                start: attr(&a, "start"),
+                min: attr(&a, "min"),
+                max: attr(&a, "max"),
+            };
+            const TYPES: [&str; 8] = [
+                "Real",
+                "Integer",
+                "Boolean",
+                "String",
+                "Enumeration",
+                "Float64",
+                "Int32",
+                "UInt64",
+            ];
+            if tag == "ScalarVariable" {
+                scalar = attr(&a, "name");
+            } else if TYPES.contains(&tag) {
+                // FMI 3.0 names the typed element; FMI 2.0 its ScalarVariable (a type element
+                // outside one is a type definition's).
+                if let Some(name) = attr(&a, "name").or_else(|| scalar.take()) {
+                    out.push(typed(name));
+                }
+            }
+        }
+        out
+    }
+
+    /// What an option's start and bounds must meet, from its row: whether a value is accepted
+    /// and the values just outside a bound (Reals: the next float; Integers: the next integer).
+    fn meets(
+        d: &Declared,
+        accepts: &dyn Fn(f64) -> bool,
+        below: fn(f64) -> f64,
+        above: fn(f64) -> f64,
+    ) -> Vec<String> {
+        let mut broken = Vec::new();
+        let number = |s: &str| -> f64 {
+            s.trim()
+                .parse()
+                .unwrap_or_else(|e| panic!("{}: {s}: {e}", d.name))
+        };
+        for s in d.start.iter().flat_map(|s| s.split_whitespace()) {
+            if !accepts(number(s)) {
+                broken.push(format!("{}: start {s} is refused by the rule", d.name));
+            }
+        }
+        // FMI min and max are inclusive (value >= min, value <= max, in both standards): the
+        // bound itself is a value the FMU is declared to operate at. Where the rule bounds the
+        // values on that side (it refuses the most negative, or the largest, number), the
+        // declared bound is the rule's: the value just outside it is refused.
+        let sides = [
+            ("min", &d.min, below, -f64::MAX),
+            ("max", &d.max, above, f64::MAX),
+        ];
+        for (which, bound, outside, far) in sides {
+            let Some(bound) = bound.as_deref().map(number) else {
+                continue;
+            };
+            if !accepts(bound) {
+                broken.push(format!(
+                    "{}: {which} {bound} is refused by the rule",
+                    d.name
+                ));
+            }
+            if !accepts(far) && accepts(outside(bound)) {
+                broken.push(format!(
+                    "{}: {which} {bound} is not the rule's bound: {:e} is accepted",
+                    d.name,
+                    outside(bound)
+                ));
+            }
+        }
+        broken
+    }
+
+    /// Every start, min and max the descriptions declare for an option meets the rule of its
+    /// row, in every description the binary serves: both FMUs, FMI 2.0 (the packaged pair and
+    /// its 1-to-8-mode variants) and FMI 3.0 (at the start value of n_modes). The start is
+    /// accepted and is the value a fresh block of that description holds; a declared min or
+    /// max is accepted and, where the rule bounds that side, the value just outside it is
+    /// refused. An option has one default everywhere: shared options carry the same defaults
+    /// in both FMUs (the controller designs on the plant's), element j of `zeta` the same for
+    /// every mode count, and FMI 3.0 the FMI 2.0 one.
+    #[test]
+    fn every_declared_start_and_bound_of_an_option_meets_its_rule() {
+        use crate::blocks::{with_modes, Registered};
+        use crate::fmi3::interface::ALL as FMI3;
+        let mut descriptions: Vec<(String, &str, Registered)> = all()
+            .map(|r| {
+                let i = r.interface;
+                (
+                    format!("{} (FMI 2.0)", i.model_identifier),
+                    i.model_description,
+                    r,
+                )
+            })
+            .collect();
+        for i3 in FMI3 {
+            let n = i3.n_modes_start;
+            let variant = format!("{}_{n}modes", i3.model_identifier);
+            let r = with_modes(n)
+                .unwrap()
+                .into_iter()
+                .find(|r| r.interface.model_identifier == variant)
+                .expect("the FMI 2.0 variant the FMI 3.0 instance serves");
+            let name = format!("{} (FMI 3.0)", i3.model_identifier);
+            descriptions.push((name, i3.model_description, r));
+        }
+        let mut broken = Vec::new();
+        let mut defaults: std::collections::BTreeMap<(&str, usize), Vec<(String, String)>> =
+            Default::default();
+        let mut checked = std::collections::BTreeSet::new();
+        for (model, xml, r) in &descriptions {
+            let mut block = (r.create)(r.interface);
+            let x = vec![0.0; r.interface.states.len()];
+            for d in declared(xml) {
+                let head = indexed(&d.name).map_or(d.name.as_str(), |(h, _)| h);
+                let Some(row) = OPTIONS.iter().find(|o| o.name == head) else {
+                    continue;
+                };
+                checked.insert((row.name, model.contains("FMI 3.0")));
+                // FMI 2.0 declares one element `zeta[j]` a variable, FMI 3.0 the array `zeta`.
+                let (first, per_element) = match indexed(&d.name) {
+                    Some((_, j)) => (j, false),
+                    None => (0, matches!(row.slot, Slot::Real { per_mode: true, .. })),
+                };
+                let starts: Vec<&str> = d.start.iter().flat_map(|s| s.split_whitespace()).collect();
+                if starts.is_empty() {
+                    broken.push(format!("{model}: {} declares no start", d.name));
+                }
+                if per_element && starts.len() != r.interface.modes {
+                    broken.push(format!("{model}: {} has {} starts", d.name, starts.len()));
+                }
+                for (j, s) in (first..).zip(&starts) {
+                    let fmi2 = match (per_element, indexed(&d.name)) {
+                        (false, None) => d.name.clone(),
+                        _ => format!("{head}[{}]", j + 1),
+                    };
+                    let vr = r.interface.by_name(&fmi2).expect("the FMI 2.0 element").vr;
+                    let held = match row.slot {
+                        Slot::Real { .. } => block.get_real(vr, &x).map(|v| v.to_string()),
+                        Slot::Item { .. } => block.get_integer(vr).map(|v| v.to_string()),
+                        Slot::Flag { .. } => block.get_boolean(vr).map(|v| v.to_string()),
+                    };
+                    let start = match row.slot {
+                        Slot::Real { .. } => s.parse::<f64>().map(|v| v.to_string()).ok(),
+                        Slot::Item { .. } => s.parse::<i32>().map(|v| v.to_string()).ok(),
+                        Slot::Flag { .. } => match *s {
+                            "true" | "1" => Some("true".into()),
+                            "false" | "0" => Some("false".into()),
+                            _ => None,
+                        },
+                    };
+                    let Some(start) = start else {
+                        broken.push(format!("{model}: {} start {s} is not of its type", d.name));
+                        continue;
+                    };
+                    if held.as_deref() != Some(start.as_str()) {
+                        broken.push(format!(
+                            "{model}: {} declares start {start}, a fresh block holds {held:?}",
+                            d.name
+                        ));
+                    }
+                    defaults
+                        .entry((row.name, j))
+                        .or_default()
+                        .push((model.clone(), start));
+                }
+                let vr = r.interface.by_name(&match indexed(&d.name) {
+                    Some(_) => d.name.clone(),
+                    None if per_element => format!("{head}[1]"),
+                    None => d.name.clone(),
+                });
+                let vr = vr.expect("the FMI 2.0 variable").vr;
+                let next_down: fn(f64) -> f64 = f64::next_down;
+                let next_up: fn(f64) -> f64 = f64::next_up;
+                let mut found = match row.slot {
+                    Slot::Real { .. } => {
+                        meets(&d, &|v| block.check_real(vr, v).is_ok(), next_down, next_up)
+                    }
+                    Slot::Item { .. } => meets(
+                        &d,
+                        &|v| v.fract() == 0.0 && block.check_integer(vr, v as i32).is_ok(),
+                        |v| v - 1.0,
+                        |v| v + 1.0,
+                    ),
+                    Slot::Flag { .. } => match (&d.min, &d.max) {
+                        (None, None) => Vec::new(),
+                        _ => vec![format!("{}: a Boolean with a min or max", d.name)],
+                    },
+                };
+                broken.extend(found.drain(..).map(|b| format!("{model}: {b}")));
+            }
+        }
+        for ((name, j), seen) in &defaults {
+            let first = &seen[0].1;
+            if let Some((other, start)) = seen.iter().find(|(_, s)| s != first) {
+                broken.push(format!(
+                    "{name} (element {j}): start {first} in {}, {start} in {other}",
+                    seen[0].0
+                ));
+            }
+        }
+        // Every row met in some FMI 2.0 and some FMI 3.0 description: none left unchecked.
+        for row in &OPTIONS {
+            for fmi3 in [false, true] {
+                assert!(
+                    checked.contains(&(row.name, fmi3)),
+                    "{} not declared",
+                    row.name
+                );
+            }
+        }
+        assert!(broken.is_empty(), "{}", broken.join("\n"));
+    }
 }
