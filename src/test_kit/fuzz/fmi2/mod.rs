@@ -50,6 +50,7 @@ mod me;
 mod values;
 
 use super::bytes::Bytes;
+use super::Harness;
 use crate::interface::{
     arm_controller, flexible_arm, BaseType, Causality, Interface, ARM_CONTROLLER_MODES,
     FLEXIBLE_ARM_MODES,
@@ -183,6 +184,28 @@ impl World {
         self.slots[i].as_ref().map_or(null_mut(), |s| s.c)
     }
 
+    fn simple(&mut self, i: usize, what: &str, f: fn(Fmi2Component) -> Fmi2Status) {
+        let s = f(self.component(i));
+        self.check(i, what, s);
+    }
+
+    /// With the mask (MASK_KNOWN_FINDINGS): a finite value beyond +-1e6 becomes +-1e6.
+    fn steer(&self, v: f64) -> f64 {
+        if self.mask && v.is_finite() && v.abs() > 1e6 {
+            1e6f64.copysign(v)
+        } else {
+            v
+        }
+    }
+
+    fn check(&self, i: usize, what: &str, s: c_int) -> c_int {
+        check_status(self, self.slots[i].as_ref(), what, s)
+    }
+}
+
+impl Harness for World {
+    const FREE_STATE: (super::FreeState, &'static str) = (fmi2FreeFMUstate, "fmi2FreeFMUstate");
+
     fn one(&mut self, b: &mut Bytes) {
         let op = b.u8() % OPS;
         let i = self.pick_slot(b);
@@ -312,22 +335,11 @@ impl World {
         }
     }
 
-    fn simple(&mut self, i: usize, what: &str, f: fn(Fmi2Component) -> Fmi2Status) {
-        let s = f(self.component(i));
-        self.check(i, what, s);
-    }
-
-    /// With the mask (MASK_KNOWN_FINDINGS): a finite value beyond +-1e6 becomes +-1e6.
-    fn steer(&self, v: f64) -> f64 {
-        if self.mask && v.is_finite() && v.abs() > 1e6 {
-            1e6f64.copysign(v)
-        } else {
-            v
-        }
-    }
-
-    fn check(&self, i: usize, what: &str, s: c_int) -> c_int {
-        check_status(self, self.slots[i].as_ref(), what, s)
+    fn live(&mut self) -> impl Iterator<Item = (*mut c_void, &mut Vec<*mut c_void>)> {
+        self.slots
+            .iter_mut()
+            .flatten()
+            .map(|s| (s.c, &mut s.states))
     }
 }
 
@@ -343,8 +355,7 @@ pub fn run_with(data: &[u8], trace: bool) {
 
 /// As `run_with`; `mask = false` also makes the calls of the known findings.
 pub fn run_full(data: &[u8], trace: bool, mask: bool) {
-    let mut b = Bytes::new(data);
-    let mut w = World {
+    let w = World {
         slots: (0..MAX_INSTANCES).map(|_| None).collect(),
         stale: Vec::new(),
         blobs: Vec::new(),
@@ -352,25 +363,5 @@ pub fn run_full(data: &[u8], trace: bool, mask: bool) {
         trace,
         mask,
     };
-    let mut ops = 0;
-    while !b.done() && ops < MAX_OPS {
-        w.one(&mut b);
-        ops += 1;
-    }
-    // Free FMU states of some instances explicitly, leave the rest to fmi2FreeInstance.
-    for i in 0..MAX_INSTANCES {
-        if let Some(slot) = w.slots[i].as_mut() {
-            if slot.states.len() % 2 == 1 {
-                for mut h in std::mem::take(&mut slot.states) {
-                    let s = fmi2FreeFMUstate(slot.c, &mut h);
-                    assert!(
-                        (0..=3).contains(&s),
-                        "fmi2FreeFMUstate at the end returned {s}"
-                    );
-                }
-            }
-        }
-    }
-    w.after_op();
-    w.slots.clear(); // fmi2FreeInstance for each live instance
+    super::run_input(w, data, MAX_OPS);
 }

@@ -53,9 +53,10 @@ mod me;
 mod values;
 
 use super::bytes::Bytes;
+use super::Harness;
 use crate::fmi3::interface::{Fmi3Interface, ALL};
 use crate::test_kit::fmi3::{x, Log3, DISCARD, FATAL, OK};
-use libc::c_int;
+use libc::{c_int, c_void};
 use std::ptr::null_mut;
 
 pub const MAX_OPS: usize = 160;
@@ -195,6 +196,10 @@ impl World {
         }
         .min(MAX_VECTOR)
     }
+}
+
+impl Harness for World {
+    const FREE_STATE: (super::FreeState, &'static str) = (x::fmi3FreeFMUState, "fmi3FreeFMUState");
 
     fn one(&mut self, b: &mut Bytes) {
         let op = b.u8() % OPS;
@@ -291,6 +296,13 @@ impl World {
             "FINDING: the logger got a NULL or foreign instanceEnvironment"
         );
     }
+
+    fn live(&mut self) -> impl Iterator<Item = (*mut c_void, &mut Vec<*mut c_void>)> {
+        self.slots
+            .iter_mut()
+            .flatten()
+            .map(|s| (s.c, &mut s.states))
+    }
 }
 
 /// Runs one fuzz input. Panics (a finding) when an assertion above fails.
@@ -300,33 +312,12 @@ pub fn run(data: &[u8]) {
 
 /// As `run`, printing every operation and status to stderr (for minimising a reproducer).
 pub fn run_with(data: &[u8], trace: bool) {
-    let mut b = Bytes::new(data);
-    let mut w = World {
+    let w = World {
         slots: (0..MAX_INSTANCES).map(|_| None).collect(),
         stale: Vec::new(),
         blobs: Vec::new(),
         big_steps: 0,
         trace,
     };
-    let mut ops = 0;
-    while !b.done() && ops < MAX_OPS {
-        w.one(&mut b);
-        ops += 1;
-    }
-    // Free FMU states of some instances explicitly, leave the rest to fmi3FreeInstance.
-    for i in 0..MAX_INSTANCES {
-        if let Some(slot) = w.slots[i].as_mut() {
-            if slot.states.len() % 2 == 1 {
-                for mut h in std::mem::take(&mut slot.states) {
-                    let s = x::fmi3FreeFMUState(slot.c, &mut h);
-                    assert!(
-                        (0..=3).contains(&s),
-                        "fmi3FreeFMUState at the end returned {s}"
-                    );
-                }
-            }
-        }
-    }
-    w.after_op();
-    w.slots.clear(); // fmi3FreeInstance for each live instance
+    super::run_input(w, data, MAX_OPS);
 }
