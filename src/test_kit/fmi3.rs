@@ -4,12 +4,12 @@
 #![allow(clippy::not_unsafe_ptr_arg_deref)]
 
 use crate::fmi3::interface::Fmi3Interface;
+use crate::test_kit::recorder::{Entry, Journal};
 pub use crate::test_kit::{DISCARD, ERROR, FATAL, OK, WARNING};
 use libc::{c_char, c_int, c_void};
 use std::ffi::{CStr, CString};
 use std::ptr::{null, null_mut};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::atomic::AtomicUsize;
 
 /// Safe-signature wrappers of every fmi3* export, with the same names. Each forwards to the
 /// `unsafe extern "C"` export: the callers keep the standard's pointer rules (a live instance or
@@ -120,61 +120,16 @@ pub mod x {
     }
 }
 
-/// Marks a live Log3, so that the logger can tell a foreign environment.
-const MAGIC: u64 = 0x464c_4558_4152_4d33;
-
-/// Logger calls with a NULL or foreign environment, in the whole process.
-static STRAY_CALLS: AtomicUsize = AtomicUsize::new(0);
-
 /// What the FMU logged: (status, category, message), and the breaches of the logger's contract
 /// (a NULL string, a status outside 0..=4) in `violations()`. A call whose environment is NULL
 /// or not a Log3 cannot be recorded anywhere; it is counted in `stray_calls()`.
-pub struct Log3 {
-    magic: u64,
-    entries: Mutex<Vec<(i32, String, String)>>,
-    violations: Mutex<Vec<String>>,
-}
+pub type Log3 = Journal<(i32, String, String)>;
 
-impl Default for Log3 {
-    fn default() -> Self {
-        Log3 {
-            magic: MAGIC,
-            entries: Mutex::default(),
-            violations: Mutex::default(),
-        }
-    }
-}
-
-impl Log3 {
-    /// The instanceEnvironment that makes `record` write here.
-    pub fn environment(&self) -> *mut c_void {
-        self as *const Log3 as *mut c_void
-    }
-
-    pub fn entries(&self) -> Vec<(i32, String, String)> {
-        self.entries
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
-    }
-
-    pub fn clear(&self) {
-        self.entries
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clear();
-    }
-
-    pub fn violations(&self) -> Vec<String> {
-        self.violations
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
-    }
-
-    /// Logger calls, process-wide, whose environment was NULL or not a live Log3.
-    pub fn stray_calls() -> usize {
-        STRAY_CALLS.load(Ordering::Relaxed)
+impl Entry for (i32, String, String) {
+    const MAGIC: u64 = 0x464c_4558_4152_4d33;
+    fn stray() -> &'static AtomicUsize {
+        static STRAY_CALLS: AtomicUsize = AtomicUsize::new(0);
+        &STRAY_CALLS
     }
 }
 
@@ -185,11 +140,8 @@ pub extern "C" fn record(
     category: *const c_char,
     message: *const c_char,
 ) {
-    // SAFETY: the environment is the Log3 of the instance, which outlives it; the magic check
-    // only catches an FMU that passes some other pointer.
-    let log = unsafe { (env as *const Log3).as_ref() }.filter(|l| l.magic == MAGIC);
-    let Some(log) = log else {
-        STRAY_CALLS.fetch_add(1, Ordering::Relaxed);
+    // SAFETY: the environment is the Log3 of the instance, which outlives it.
+    let Some(log) = (unsafe { Log3::of(env) }) else {
         return;
     };
     let mut broken = Vec::new();
@@ -205,14 +157,8 @@ pub extern "C" fn record(
         unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
     };
     let entry = (status, text("category", category), text("message", message));
-    log.violations
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .extend(broken);
-    log.entries
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push(entry);
+    broken.into_iter().for_each(|b| log.violation(b));
+    log.push(entry);
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -4,7 +4,8 @@
 //!
 //! - `fmi2`: safe-signature wrappers of every fmi2* export and `Fmu`, an instance with a
 //!   recording logger;
-//! - `recorder`: that logger, which also checks the logger's contract;
+//! - `recorder`: that logger, which also checks the logger's contract, and the `Journal` it and
+//!   the FMI 3.0 logger record into;
 //! - `fmi3`: `Fmu3`, the same for the FMI 3.0 exports;
 //! - `vrs`: the value-reference lists the tests share (the measurement coupling of the loop);
 //! - `fuzz`: the fuzz harnesses of both standards, which the libFuzzer targets of `fuzz/` and

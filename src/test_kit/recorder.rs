@@ -15,7 +15,7 @@ use crate::fmi2::exports::{CallbackFunctions, Fmi2Status, Fmi2String, LoggerFn};
 use libc::c_void;
 use std::ffi::CStr;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Mutex, MutexGuard};
 
 /// One call of the logger.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,26 +26,106 @@ pub struct LogEntry {
     pub instance: String,
 }
 
-/// Marks a live Recorder, so that the logger can tell a foreign environment.
-const MAGIC: u64 = 0x464c_4558_4152_4d21;
-
-/// Logger calls with a NULL or foreign environment, in the whole process.
-static STRAY_CALLS: AtomicUsize = AtomicUsize::new(0);
-
+/// What a recording logger keeps: the entries it was given and the breaches of the logger's
+/// contract. The FMI 2.0 `Recorder` and the FMI 3.0 `Log3` are this for their entry types; a
+/// mark tells a live one from a foreign environment. The locks are taken through poisoning: a
+/// test that panicked while logging still leaves a readable record.
 #[derive(Debug)]
-pub struct Recorder {
+pub struct Journal<E> {
     magic: u64,
-    entries: Mutex<Vec<LogEntry>>,
+    entries: Mutex<Vec<E>>,
     violations: Mutex<Vec<String>>,
 }
 
-impl Default for Recorder {
+/// The type of a journal's entries: the mark of a live journal of them, and the count of the
+/// logger calls whose environment was NULL or not a live journal of them.
+pub trait Entry: Clone {
+    const MAGIC: u64;
+    fn stray() -> &'static AtomicUsize;
+}
+
+/// The FMI 2.0 recorder.
+pub type Recorder = Journal<LogEntry>;
+
+impl Entry for LogEntry {
+    const MAGIC: u64 = 0x464c_4558_4152_4d21;
+    fn stray() -> &'static AtomicUsize {
+        static STRAY_CALLS: AtomicUsize = AtomicUsize::new(0);
+        &STRAY_CALLS
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl<E: Entry> Default for Journal<E> {
     fn default() -> Self {
-        Recorder {
-            magic: MAGIC,
+        Journal {
+            magic: E::MAGIC,
             entries: Mutex::default(),
             violations: Mutex::default(),
         }
+    }
+}
+
+impl<E: Entry> Journal<E> {
+    /// The environment pointer that makes the logger write here. The journal must outlive
+    /// every instance made with it (the environment stays valid: FMI 2.0 2.1.5, FMI 3.0 2.3.1).
+    pub fn environment(&self) -> *mut c_void {
+        self as *const Self as *mut c_void
+    }
+
+    /// The journal a logger's environment points to; None (counted in `stray_calls`) if it is
+    /// NULL or not a live journal of these entries.
+    ///
+    /// # Safety
+    /// `env` is NULL or points to memory readable for a `Journal`: the environment an FMU
+    /// passes back is the journal it was given, which outlives the instance; the mark only
+    /// catches an FMU that passes some other pointer.
+    pub(crate) unsafe fn of<'a>(env: *mut c_void) -> Option<&'a Self> {
+        // SAFETY: as the caller promises.
+        let journal = unsafe { (env as *const Self).as_ref() }.filter(|j| j.magic == E::MAGIC);
+        if journal.is_none() {
+            E::stray().fetch_add(1, Ordering::Relaxed);
+        }
+        journal
+    }
+
+    pub fn entries(&self) -> Vec<E> {
+        lock(&self.entries).clone()
+    }
+
+    pub fn len(&self) -> usize {
+        lock(&self.entries).len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Clears the entries (not the violations).
+    pub fn clear(&self) {
+        lock(&self.entries).clear();
+    }
+
+    /// The breaches of the logger's contract seen so far.
+    pub fn violations(&self) -> Vec<String> {
+        lock(&self.violations).clone()
+    }
+
+    /// Logger calls, process-wide, whose environment was NULL or not a live journal of these
+    /// entries.
+    pub fn stray_calls() -> usize {
+        E::stray().load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn push(&self, entry: E) {
+        lock(&self.entries).push(entry);
+    }
+
+    pub(crate) fn violation(&self, what: String) {
+        lock(&self.violations).push(what);
     }
 }
 
@@ -61,51 +141,8 @@ impl Recorder {
             allocate_memory: None,
             free_memory: None,
             step_finished: None,
-            component_environment: self as *const Recorder as *mut c_void,
+            component_environment: self.environment(),
         }
-    }
-
-    pub fn entries(&self) -> Vec<LogEntry> {
-        self.entries
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
-    }
-
-    pub fn len(&self) -> usize {
-        self.entries.lock().unwrap_or_else(|e| e.into_inner()).len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Clears the entries (not the violations).
-    pub fn clear(&self) {
-        self.entries
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clear();
-    }
-
-    /// The breaches of the logger's contract seen so far (see the module comment).
-    pub fn violations(&self) -> Vec<String> {
-        self.violations
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
-    }
-
-    /// Logger calls, process-wide, whose environment was NULL or not a live Recorder.
-    pub fn stray_calls() -> usize {
-        STRAY_CALLS.load(Ordering::Relaxed)
-    }
-
-    fn violation(&self, what: String) {
-        self.violations
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .push(what);
     }
 }
 
@@ -140,11 +177,8 @@ extern "C" fn record(
             unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
         }
     };
-    // SAFETY: the environment is the Recorder that made these callbacks, still alive; the magic
-    // check only catches an FMU that passes some other pointer.
-    let recorder = unsafe { (env as *const Recorder).as_ref() }.filter(|r| r.magic == MAGIC);
-    let Some(recorder) = recorder else {
-        STRAY_CALLS.fetch_add(1, Ordering::Relaxed);
+    // SAFETY: the environment is the Recorder that made these callbacks, still alive.
+    let Some(recorder) = (unsafe { Recorder::of(env) }) else {
         return;
     };
     if !(0..=4).contains(&status) {
@@ -175,9 +209,5 @@ extern "C" fn record(
         message: text(format).replace("%%", "%"),
         instance: text(instance),
     };
-    recorder
-        .entries
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push(entry);
+    recorder.push(entry);
 }
