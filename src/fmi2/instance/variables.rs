@@ -212,16 +212,7 @@ impl Instance {
         if self.state == State::ContinuousTimeMode && vrs.iter().any(|&vr| is_state(self, vr)) {
             return self.set_real_with_states(vrs, values);
         }
-        self.set_values(
-            Func::SetReal,
-            BaseType::Real,
-            vrs,
-            values,
-            |m, vr, x| m.check_real(vr, x),
-            |m, vr, x| m.set_real(vr, x),
-            |m, vr, x| m.set_checked_real(vr, x),
-            |m, vrs, xs| m.set_finite_inputs(vrs, xs),
-        )
+        self.set_values::<Reals>(vrs, values)
     }
 
     /// 3.2.3 cell 5 (with the FMI 2.0.1 clarification): in Continuous-Time Mode a continuous-time
@@ -273,31 +264,20 @@ impl Instance {
         worst
     }
 
-    /// fmi2SetReal/Integer: every reference and value is checked before any is set, so a call
-    /// that breaks a rule sets nothing; a value the model discards leaves the others set. A
-    /// call `batch` takes whole (finite inputs) is set at once; else, when every value passed
-    /// its check, each is set by `set_checked`, without the check again; else by `set`, which
-    /// checks again and says which it discards.
-    #[allow(clippy::too_many_arguments)]
-    fn set_values<T: Copy>(
-        &mut self,
-        f: Func,
-        base: BaseType,
-        vrs: &[u32],
-        values: &[T],
-        check: impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
-        set: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
-        set_checked: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
-        batch: impl Fn(&mut dyn Block, &[u32], &[T]) -> bool,
-    ) -> Status {
+    /// fmi2SetReal/Integer/Boolean: every reference and value is checked before any is set, so
+    /// a call that breaks a rule sets nothing; a value the model discards leaves the others
+    /// set. A call `S::batch` takes whole (finite inputs) is set at once; else, when every value
+    /// passed its check, each is set by `S::set_checked`, without the check again; else by
+    /// `S::set`, which checks again and says which it discards.
+    fn set_values<S: Setter>(&mut self, vrs: &[u32], values: &[S::Value]) -> Status {
         for &vr in vrs {
-            if let Err(s) = self.check_set(f, base, vr) {
+            if let Err(s) = self.check_set(S::FUNC, S::BASE, vr) {
                 return s;
             }
         }
-        let worst = match batch(self.block.as_mut(), vrs, values) {
+        let worst = match S::batch(self.block.as_mut(), vrs, values) {
             true => Status::Ok,
-            false => self.set_each(f, base, vrs, values, check, set, set_checked),
+            false => self.set_each::<S>(vrs, values),
         };
         let starting = matches!(self.state, State::Instantiated | State::InitializationMode);
         if starting && worst < Status::Error {
@@ -308,22 +288,12 @@ impl Instance {
     }
 
     /// `set_values` past the references' checks: each value checked, then each set.
-    #[allow(clippy::too_many_arguments)]
-    fn set_each<T: Copy>(
-        &mut self,
-        f: Func,
-        base: BaseType,
-        vrs: &[u32],
-        values: &[T],
-        check: impl Fn(&dyn Block, u32, T) -> Result<(), Rejection>,
-        set: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
-        set_checked: impl Fn(&mut dyn Block, u32, T) -> Result<(), Rejection>,
-    ) -> Status {
+    fn set_each<S: Setter>(&mut self, vrs: &[u32], values: &[S::Value]) -> Status {
         let mut all_accepted = true;
         for (&vr, &x) in vrs.iter().zip(values) {
-            match check(self.block.as_ref(), vr, x) {
+            match S::check(self.block.as_ref(), vr, x) {
                 Ok(()) => {}
-                Err(Rejection::Error(msg)) => return self.fail(f, &msg),
+                Err(Rejection::Error(msg)) => return self.fail(S::FUNC, &msg),
                 Err(Rejection::Discard(_)) => all_accepted = false,
             }
         }
@@ -331,12 +301,12 @@ impl Instance {
         for (&vr, &x) in vrs.iter().zip(values) {
             let block = self.block.as_mut();
             let result = match all_accepted {
-                true => set_checked(block, vr, x),
-                false => set(block, vr, x),
+                true => S::set_checked(block, vr, x),
+                false => S::set(block, vr, x),
             };
             if let Err(r) = result {
-                let v = self.interface.find(base, vr).expect("checked above");
-                let s = self.rejected(f, v, r);
+                let v = self.interface.find(S::BASE, vr).expect("checked above");
+                let s = self.rejected(S::FUNC, v, r);
                 if s >= Status::Error {
                     return s;
                 }
@@ -347,16 +317,7 @@ impl Instance {
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status {
-        self.set_values(
-            Func::SetInteger,
-            BaseType::Integer,
-            vrs,
-            values,
-            |m, vr, x| m.check_integer(vr, x),
-            |m, vr, x| m.set_integer(vr, x),
-            |m, vr, x| m.set_integer(vr, x),
-            |_, _, _| false,
-        )
+        self.set_values::<Integers>(vrs, values)
     }
 
     /// fmi2GetBoolean: fmi2True is 1, fmi2False 0.
@@ -377,16 +338,7 @@ impl Instance {
 
     /// fmi2SetBoolean: any nonzero value is fmi2True (2.1.2: fmi2Boolean is an int).
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Status {
-        self.set_values(
-            Func::SetBoolean,
-            BaseType::Boolean,
-            vrs,
-            values,
-            |_, _, _| Ok(()),
-            |m, vr, x| m.set_boolean(vr, x != 0),
-            |m, vr, x| m.set_boolean(vr, x != 0),
-            |_, _, _| false,
-        )
+        self.set_values::<Booleans>(vrs, values)
     }
 
     /// String variables: the models have none, but references are still checked.
@@ -409,5 +361,70 @@ impl Instance {
 
     pub fn unsupported(&mut self, f: Func, why: &str) -> Status {
         self.fail(f, &format!("not supported: {why}"))
+    }
+}
+
+/// How fmi2SetReal, fmi2SetInteger and fmi2SetBoolean reach the model: the function, the type
+/// of its references, the model's check of a value and its setters.
+trait Setter {
+    type Value: Copy;
+    const FUNC: Func;
+    const BASE: BaseType;
+    fn check(m: &dyn Block, vr: u32, x: Self::Value) -> Result<(), Rejection>;
+    fn set(m: &mut dyn Block, vr: u32, x: Self::Value) -> Result<(), Rejection>;
+    /// `set` of a value `check` has just accepted.
+    fn set_checked(m: &mut dyn Block, vr: u32, x: Self::Value) -> Result<(), Rejection> {
+        Self::set(m, vr, x)
+    }
+    /// A whole call set at once (true), or none of it (false).
+    fn batch(_m: &mut dyn Block, _vrs: &[u32], _xs: &[Self::Value]) -> bool {
+        false
+    }
+}
+
+struct Reals;
+struct Integers;
+/// Nonzero is fmi2True.
+struct Booleans;
+
+impl Setter for Reals {
+    type Value = f64;
+    const FUNC: Func = Func::SetReal;
+    const BASE: BaseType = BaseType::Real;
+    fn check(m: &dyn Block, vr: u32, x: f64) -> Result<(), Rejection> {
+        m.check_real(vr, x)
+    }
+    fn set(m: &mut dyn Block, vr: u32, x: f64) -> Result<(), Rejection> {
+        m.set_real(vr, x)
+    }
+    fn set_checked(m: &mut dyn Block, vr: u32, x: f64) -> Result<(), Rejection> {
+        m.set_checked_real(vr, x)
+    }
+    fn batch(m: &mut dyn Block, vrs: &[u32], xs: &[f64]) -> bool {
+        m.set_finite_inputs(vrs, xs)
+    }
+}
+
+impl Setter for Integers {
+    type Value = i32;
+    const FUNC: Func = Func::SetInteger;
+    const BASE: BaseType = BaseType::Integer;
+    fn check(m: &dyn Block, vr: u32, x: i32) -> Result<(), Rejection> {
+        m.check_integer(vr, x)
+    }
+    fn set(m: &mut dyn Block, vr: u32, x: i32) -> Result<(), Rejection> {
+        m.set_integer(vr, x)
+    }
+}
+
+impl Setter for Booleans {
+    type Value = i32;
+    const FUNC: Func = Func::SetBoolean;
+    const BASE: BaseType = BaseType::Boolean;
+    fn check(_: &dyn Block, _: u32, _: i32) -> Result<(), Rejection> {
+        Ok(())
+    }
+    fn set(m: &mut dyn Block, vr: u32, x: i32) -> Result<(), Rejection> {
+        m.set_boolean(vr, x != 0)
     }
 }
