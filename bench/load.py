@@ -76,9 +76,14 @@ def core_scaling(n=1_000_000, rounds=3):
 SCALING = 1.9  # below this core_scaling, the machine did not give two processes two cores' work
 
 
-def parallel_verdict(speedup, goal, scaling):
-    """met / NOT met, or no verdict where the cores themselves did not scale (bench.load)."""
+def withheld(scaling):
+    """Why a parallel speedup gets no verdict (the cores themselves did not scale), or None."""
     if scaling is not None and scaling < SCALING:
         return (f"no verdict: two processes at once did {scaling:.3f}x the work of one alone beside it (the host "
                 f"shares the cores; a verdict needs >= {SCALING:g}x)")
-    return "met" if speedup >= goal else "NOT met"
+    return None
+
+
+def parallel_verdict(speedup, goal, scaling):
+    """met / NOT met, or no verdict where the cores themselves did not scale."""
+    return withheld(scaling) or ("met" if speedup >= goal else "NOT met")

@@ -25,7 +25,7 @@ import sys
 import tempfile
 import xml.etree.ElementTree as ET
 
-from bench.load import SCALING, busy_cores, parallel_verdict
+from bench.load import SCALING, busy_cores, withheld
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
@@ -307,9 +307,9 @@ def targets(rows, extra, baseline):
          "cores leaves /proc/stat idle).", "",
          "| target | measured | goal | measure | verdict |", "|---|---|---|---|---|"]
 
-    def line(name, value, goal, measure, met, busy):
+    def line(name, value, goal, measure, met, busy, why_not=None):
         where = "" if busy is None else f", {busy:.2f} cores busy"
-        L.append(f"| {name} | {value} | {goal} | {measure}{where} | {verdict(met, measure, busy)} |")
+        L.append(f"| {name} | {value} | {goal} | {measure}{where} | {why_not or verdict(met, measure, busy)} |")
 
     def missing(name, why):
         L.append(f"| {name} | - | - | - | not measured: {why} |")
@@ -343,12 +343,8 @@ def targets(rows, extra, baseline):
             value = f"{sweep['speedup_' + part]:.2f}x (CPU-time bound {sweep['projected_' + part]:.2f}x"
             value += (f"; two processes at once did {' / '.join(f'{v:.2f}x' for v in pair)} one alone's work, "
                       "before / after the sweeps)" if pair else ")")
-            if pair and min(pair) < SCALING:
-                L.append(f"| {name}, wall-clock speedup over serial | {value} | >= {goal:g}x | wall clock | "
-                         f"{parallel_verdict(sweep['speedup_' + part], goal, min(pair))} |")
-            else:
-                line(f"{name}, wall-clock speedup over serial", value, f">= {goal:g}x", "wall clock",
-                     sweep["speedup_" + part] >= goal, busy.get(part))
+            line(f"{name}, wall-clock speedup over serial", value, f">= {goal:g}x", "wall clock",
+                 sweep["speedup_" + part] >= goal, busy.get(part), withheld(min(pair)) if pair else None)
     else:
         for name in ("a closed-loop run against its native loop", "the sweep serial against the reference revision's",
                      "the sweep on 2 local processes", "the sweep on Dask, 2 workers"):
