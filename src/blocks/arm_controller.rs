@@ -57,6 +57,7 @@ struct Designed {
 pub struct ArmController {
     /// This FMU's description: which of the variants (1 to 8 modes, or the two-mode default).
     interface: &'static Interface,
+    slots: InputSlots,
     gains: ControlParams,
     plant: ArmParams,
     /// `law`, and the plant options the design and the laws follow (see
@@ -75,14 +76,38 @@ pub struct ArmController {
 /// The longest input vector of any variant: 5 + 2 x the most modes.
 const MAX_INPUTS: usize = 5 + 2 * crate::arm::dynamics::MAX_MODES;
 
-/// The slot of an input in `inputs` (the order of `Interface::inputs`). The two-mode FMU numbers
-/// its inputs consecutively, which makes this one comparison; the variants' are found by search.
-#[inline]
-fn input_index(inputs: &[u32], vr: u32) -> Option<usize> {
-    let i = vr.wrapping_sub(inputs[0]) as usize;
-    match inputs.get(i) {
-        Some(&r) if r == vr => Some(i),
-        _ => inputs.iter().position(|&r| r == vr),
+/// Where a value reference lies among the inputs (`Interface::inputs`, in order).
+#[derive(Debug, Clone, Copy)]
+struct InputSlots {
+    interface: &'static Interface,
+    /// Whether the inputs are numbered consecutively from the first (the two-mode FMU's): then
+    /// an input's slot is its offset from the first and a reference past them is none, one
+    /// comparison either way; the variants' are found by search.
+    consecutive: bool,
+}
+
+impl InputSlots {
+    fn new(interface: &'static Interface) -> Self {
+        let inputs = interface.inputs;
+        let consecutive = inputs
+            .iter()
+            .enumerate()
+            .all(|(i, &r)| r.wrapping_sub(inputs[0]) as usize == i);
+        InputSlots {
+            interface,
+            consecutive,
+        }
+    }
+
+    /// The slot of an input in `inputs` (the order of `Interface::inputs`).
+    #[inline]
+    fn index(self, vr: u32) -> Option<usize> {
+        let inputs = self.interface.inputs;
+        if self.consecutive {
+            let i = vr.wrapping_sub(inputs[0]) as usize;
+            return (i < inputs.len()).then_some(i);
+        }
+        inputs.iter().position(|&r| r == vr)
     }
 }
 
@@ -90,6 +115,7 @@ impl ArmController {
     pub fn blank(interface: &'static Interface) -> Self {
         ArmController {
             interface,
+            slots: InputSlots::new(interface),
             gains: ControlParams::paper(),
             plant: ArmParams {
                 a: vec![0.0; interface.modes],
@@ -118,41 +144,45 @@ impl ArmController {
         crate::block::with_start_values(Box::new(Self::blank(interface)))
     }
 
+    /// The design for the present parameters and target, built when first needed: every torque
+    /// read finds it built, so only the check that it still fits is on that path.
+    #[inline]
     fn design(&mut self) -> Result<&Designed, String> {
         let target = self.target();
+        let depends = CompositeDesign::depends_on_target(&self.options.physics);
+        let fits = |d: &Designed| !depends || d.target == target;
+        if !self.designed.as_ref().is_some_and(fits) {
+            self.redesign(target)?;
+        }
+        Ok(self.designed.as_ref().expect("designed above"))
+    }
+
+    /// `design` when there is none for these parameters and `target`.
+    #[cold]
+    #[inline(never)]
+    fn redesign(&mut self, target: f64) -> Result<(), String> {
+        self.designed = None;
         let physics = &self.options.physics;
-        if CompositeDesign::depends_on_target(physics)
-            && self.designed.as_ref().is_some_and(|d| d.target != target)
-        {
-            self.designed = None;
-        }
-        if self.designed.is_none() {
-            let arm = self.options.arm(&self.plant)?;
-            let design = CompositeDesign::for_plant(
-                &arm.mats,
-                &self.gains,
-                physics,
-                self.options.model,
-                target,
-            )
-            .map_err(|e| e.to_string())?;
-            let plant = ArmDynamics::with_options(&arm.params, self.options.model, physics)
-                .map_err(|e| e.0)?;
-            let fast_pole_max = design
-                .fast_eigenvalues
-                .iter()
-                .map(|l| l.norm())
-                .fold(0.0, f64::max)
-                / design.epsilon;
-            self.designed = Some(Designed {
-                omega_clamped: arm.omega_clamped,
-                fast_pole_max,
-                design,
-                plant,
-                target,
-            });
-        }
-        Ok(self.designed.as_ref().unwrap())
+        let arm = self.options.arm(&self.plant)?;
+        let design =
+            CompositeDesign::for_plant(&arm.mats, &self.gains, physics, self.options.model, target)
+                .map_err(|e| e.to_string())?;
+        let plant =
+            ArmDynamics::with_options(&arm.params, self.options.model, physics).map_err(|e| e.0)?;
+        let fast_pole_max = design
+            .fast_eigenvalues
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max)
+            / design.epsilon;
+        self.designed = Some(Designed {
+            omega_clamped: arm.omega_clamped,
+            fast_pole_max,
+            design,
+            plant,
+            target,
+        });
+        Ok(())
     }
 
     /// The design, with its continuous-time loop on the plant's equations stable about the
@@ -175,6 +205,7 @@ impl ArmController {
     }
 
     /// (torque, slow part, fast part) for the current inputs, or why the law has none there.
+    #[inline]
     fn torques(&mut self) -> Result<(f64, f64, f64), String> {
         let law = self.options.law;
         self.design()?;
@@ -216,7 +247,7 @@ impl ArmController {
     #[cold]
     #[inline(never)]
     fn check_real_rest(&self, vr: u32, value: f64) -> Result<(), Rejection> {
-        if let Some(i) = input_index(self.interface.inputs, vr) {
+        if let Some(i) = self.slots.index(vr) {
             return Err(Rejection::Discard(format!(
                 "input {} = {value} must be finite; kept {}",
                 self.interface
@@ -280,7 +311,7 @@ impl Block for ArmController {
     }
 
     fn get_real(&mut self, vr: u32, _x: &[f64]) -> Option<f64> {
-        if let Some(i) = input_index(self.interface.inputs, vr) {
+        if let Some(i) = self.slots.index(vr) {
             return Some(self.inputs[i]);
         }
         match vr {
@@ -297,7 +328,7 @@ impl Block for ArmController {
     #[inline]
     fn check_real(&self, vr: u32, value: f64) -> Result<(), Rejection> {
         // The hot path (every input, every step): one comparison, the rest out of line.
-        match input_index(self.interface.inputs, vr) {
+        match self.slots.index(vr) {
             Some(_) if value.is_finite() => Ok(()),
             _ => self.check_real_rest(vr, value),
         }
@@ -309,14 +340,28 @@ impl Block for ArmController {
     }
 
     fn set_finite_inputs(&mut self, vrs: &[u32], values: &[f64]) -> bool {
-        let inputs = self.interface.inputs;
+        let slots = self.slots;
+        if slots.consecutive {
+            // The slot is the offset from the first input: the check of every value without a
+            // branch, then the stores.
+            let (first, len) = (self.interface.inputs[0], self.inputs.len());
+            let all = vrs.iter().zip(values).fold(true, |all, (&vr, v)| {
+                all & v.is_finite() & ((vr.wrapping_sub(first) as usize) < len)
+            });
+            if all {
+                for (&vr, &v) in vrs.iter().zip(values) {
+                    self.inputs[vr.wrapping_sub(first) as usize] = v;
+                }
+            }
+            return all;
+        }
         let all = vrs
             .iter()
             .zip(values)
-            .all(|(&vr, v)| v.is_finite() && input_index(inputs, vr).is_some());
+            .all(|(&vr, v)| v.is_finite() && slots.index(vr).is_some());
         if all {
             for (&vr, &v) in vrs.iter().zip(values) {
-                if let Some(i) = input_index(inputs, vr) {
+                if let Some(i) = slots.index(vr) {
                     self.inputs[i] = v;
                 }
             }
@@ -326,7 +371,7 @@ impl Block for ArmController {
 
     #[inline]
     fn set_checked_real(&mut self, vr: u32, value: f64) -> Result<(), Rejection> {
-        match input_index(self.interface.inputs, vr) {
+        match self.slots.index(vr) {
             Some(i) => {
                 self.inputs[i] = value;
                 Ok(())
@@ -472,19 +517,23 @@ mod tests {
     use crate::interface::{arm_controller, ARM_CONTROLLER_MODES};
 
     #[test]
-    fn input_index_finds_every_input_and_nothing_else() {
+    fn input_slots_find_every_input_and_nothing_else() {
         let variants = std::iter::once(&arm_controller::INTERFACE).chain(ARM_CONTROLLER_MODES);
         for interface in variants {
             let inputs = interface.inputs;
             assert_eq!(inputs.len(), 5 + 2 * interface.modes);
+            let slots = InputSlots::new(interface);
+            // The two-mode FMU numbers its inputs 1 to 9; the variants' modal ones lie above 1000.
+            let default = std::ptr::eq(interface, &arm_controller::INTERFACE);
+            assert_eq!(slots.consecutive, default, "{}", interface.model_identifier);
             for (i, &vr) in inputs.iter().enumerate() {
-                assert_eq!(input_index(inputs, vr), Some(i));
+                assert_eq!(slots.index(vr), Some(i));
             }
             for v in interface.variables {
                 let expected = inputs.iter().position(|&r| r == v.vr);
-                assert_eq!(input_index(inputs, v.vr), expected, "{}", v.name);
+                assert_eq!(slots.index(v.vr), expected, "{}", v.name);
             }
-            assert_eq!(input_index(inputs, u32::MAX), None);
+            assert_eq!(slots.index(u32::MAX), None);
         }
     }
 }

@@ -68,6 +68,7 @@ pub struct ArmMeasurement<'a> {
 
 /// The controller's inputs in their FMI order, (theta_ref, theta_ref_dot, theta_ref_ddot, theta,
 /// theta_dot, delta_1..n, delta_dot_1..n): the layout `CompositeDesign::torque_gradients` uses.
+#[inline(always)]
 pub fn split_inputs(x: &[f64], n: usize) -> (Reference, ArmMeasurement<'_>) {
     let reference = Reference {
         theta: x[0],
@@ -490,6 +491,7 @@ impl CompositeDesign {
     /// makes the rigid model (13) follow the reference with error dynamics s^2 + k_v s + k_p.
     /// With gravity it adds the hub's gravity torque grav0 at the measured state (the weight's
     /// f1), so the rigid loop keeps those error dynamics and holds any angle without offset.
+    #[inline]
     pub fn computed_torque(&self, reference: Reference, state: &ArmMeasurement) -> f64 {
         let p = &self.params;
         let t = self.m11
@@ -520,6 +522,7 @@ impl CompositeDesign {
     /// `delta_dot` of the wrong length: that is a wiring error, not a runtime condition. Fails
     /// only with geometric stiffening, when the hub turns too fast for a quasi-steady
     /// deflection to exist (the error names the rule and the state).
+    #[inline]
     pub fn fast_torque(&self, t_bar: f64, state: &ArmMeasurement) -> Result<f64, QuasiSteadyError> {
         assert_eq!(
             state.delta.len(),
@@ -531,19 +534,30 @@ impl CompositeDesign {
             self.n,
             "delta_dot must have one entry per mode"
         );
+        if self.is_coupled() || !self.plant.is_paper() {
+            return self.fast_torque_with_terms(t_bar, state);
+        }
         let mut acc = 0.0;
+        for i in 0..self.n {
+            let k_i = self.spring_constants[i];
+            let eta1 = k_i * state.delta[i] - self.zeta_bar_gain[i] * t_bar;
+            let eta2 = self.epsilon * k_i * state.delta_dot[i];
+            acc += self.k_pf[i] * eta1 + self.k_vf[i] * eta2;
+        }
+        Ok(-acc)
+    }
+
+    /// `fast_torque` past the paper's law: the coupled K, the option terms, or both.
+    #[inline(never)]
+    fn fast_torque_with_terms(
+        &self,
+        t_bar: f64,
+        state: &ArmMeasurement,
+    ) -> Result<f64, QuasiSteadyError> {
         if self.is_coupled() {
             return self.fast_torque_coupled(t_bar, state);
         }
-        if self.plant.is_paper() {
-            for i in 0..self.n {
-                let k_i = self.spring_constants[i];
-                let eta1 = k_i * state.delta[i] - self.zeta_bar_gain[i] * t_bar;
-                let eta2 = self.epsilon * k_i * state.delta_dot[i];
-                acc += self.k_pf[i] * eta1 + self.k_vf[i] * eta2;
-            }
-            return Ok(-acc);
-        }
+        let mut acc = 0.0;
         let mut delta_bar = [0.0; MAX_MODES];
         self.quasi_steady_deflection(t_bar, state, &mut delta_bar)?;
         for i in 0..self.n {
