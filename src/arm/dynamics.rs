@@ -160,6 +160,14 @@ impl ArmDynamics {
         (self.energy_without_gravity(y) + gravity, gravity)
     }
 
+    /// `energy_and_gravity` with `n` = `self.n` given: a constant in a caller's copy for the
+    /// two-mode arm (the validity record reads it every step), the same operations.
+    #[inline(always)]
+    pub(crate) fn energy_and_gravity_n(&self, n: usize, y: &[f64]) -> (f64, f64) {
+        let gravity = self.gravity_potential(y);
+        (self.energy_without_gravity_n(n, y) + gravity, gravity)
+    }
+
     /// V_g = g (mg0 sin theta + cos theta G^T delta), with geometric stiffening also
     /// - 1/2 g sin theta delta^T Gg delta; zero in a horizontal plane.
     pub fn gravity_potential(&self, y: &[f64]) -> f64 {
@@ -278,8 +286,9 @@ impl ArmDynamics {
         }
     }
 
+    /// `spurious_power` of the paper's equations, `n` = `self.n` given.
     #[inline(always)]
-    fn spurious_power_n(&self, n: usize, y: &[f64]) -> f64 {
+    pub(crate) fn spurious_power_n(&self, n: usize, y: &[f64]) -> f64 {
         let d = n + 1;
         let mw = &self.mw[..n * n];
         y[d] * y[d] * Self::quad_n(n, mw, &y[d + 1..2 * d], &y[1..d])
@@ -287,9 +296,15 @@ impl ArmDynamics {
 
     /// Tip deflection w(L) = sum_j phi_j(1) delta_j.
     pub fn tip_deflection(&self, y: &[f64]) -> f64 {
-        self.phi_tip
+        self.tip_deflection_n(self.n, y)
+    }
+
+    /// `tip_deflection`, `n` = `self.n` given.
+    #[inline(always)]
+    pub(crate) fn tip_deflection_n(&self, n: usize, y: &[f64]) -> f64 {
+        self.phi_tip[..n]
             .iter()
-            .zip(&y[1..=self.n])
+            .zip(&y[1..=n])
             .map(|(p, d)| p * d)
             .sum()
     }

@@ -83,6 +83,17 @@ impl FlexibleArm {
     /// `breaches` with the hard rules `hard` the state breaks already found.
     #[inline]
     fn breaches_given(&mut self, t: f64, x: &[f64], hard: Breaches) -> Breaches {
+        // Every accepted step records it: the two-mode arm gets its copy with the sizes known
+        // (the same operations in the same order).
+        match self.n() {
+            2 => self.breaches_given_n(2, t, x, hard),
+            n => self.breaches_given_n(n, t, x, hard),
+        }
+    }
+
+    /// `breaches_given` with `n` = `self.n()` given.
+    #[inline(always)]
+    fn breaches_given_n(&mut self, n: usize, t: f64, x: &[f64], hard: Breaches) -> Breaches {
         let (Some(d), Some((_, clamped, _))) = (self.dynamics.as_ref(), self.frequencies.as_ref())
         else {
             return hard;
@@ -94,17 +105,17 @@ impl FlexibleArm {
         // energy, away. The full model creates none: nothing to record.
         let paper = self.options.model == ModelVariant::Paper;
         if paper && hard.is_empty() {
-            let power = d.spurious_power(x);
+            let power = d.spurious_power_n(n, x);
             if let Some((t0, p0)) = self.spurious_sample {
                 self.spurious_work += 0.5 * (p0 + power) * (t - t0);
             }
             self.spurious_sample = Some((t, power));
-            let (energy, gravity) = d.energy_and_gravity(x);
+            let (energy, gravity) = d.energy_and_gravity_n(n, x);
             let energy = (energy - gravity).abs();
             self.energy_max = self.energy_max.max(energy);
         }
-        let w = d.tip_deflection(x).abs();
-        let spin = x[self.n() + 1].abs();
+        let w = d.tip_deflection_n(n, x).abs();
+        let spin = x[n + 1].abs();
         let unstiffened = !self.options.physics.geometric_stiffening;
         hard.with(SMALL_DEFLECTION, w > SMALL_DEFLECTION_SHARE * self.params.l)
             .with(
@@ -115,6 +126,20 @@ impl FlexibleArm {
                 CREATED_ENERGY,
                 paper && self.spurious_work.abs() > SPURIOUS_SHARE * self.energy_max,
             )
+    }
+
+    /// `hard_breaches` with `n` = `self.n()` given.
+    #[inline(always)]
+    fn hard_breaches_n(&self, n: usize, x: &[f64]) -> Breaches {
+        let finite = x.iter().fold(true, |all, v| all & v.is_finite());
+        let limit = self.options.tip_deflection_limit * self.params.l;
+        let beyond = self
+            .dynamics
+            .as_ref()
+            .is_some_and(|d| d.tip_deflection_n(n, x).abs() > limit);
+        Breaches::NONE
+            .with(FINITE_STATE, !finite)
+            .with(TIP_DEFLECTION_LIMIT, beyond)
     }
 
     /// `check_real` past its hot path: a torque that is not finite, the parameters.
@@ -409,15 +434,12 @@ impl Block for FlexibleArm {
     }
 
     fn hard_breaches(&self, x: &[f64]) -> Breaches {
-        let finite = x.iter().all(|v| v.is_finite());
-        let limit = self.options.tip_deflection_limit * self.params.l;
-        let beyond = self
-            .dynamics
-            .as_ref()
-            .is_some_and(|d| d.tip_deflection(x).abs() > limit);
-        Breaches::NONE
-            .with(FINITE_STATE, !finite)
-            .with(TIP_DEFLECTION_LIMIT, beyond)
+        // Every step's end meets them: the two-mode arm's state gets its copy with the length
+        // known, the finite check without a branch per element.
+        match (self.n(), x.len()) {
+            (2, 6) => self.hard_breaches_n(2, &x[..6]),
+            (n, _) => self.hard_breaches_n(n, x),
+        }
     }
 
     fn explain_breach(&self, rule: usize, x: &[f64]) -> String {
