@@ -70,16 +70,21 @@ pub struct ArmMeasurement<'a> {
 /// theta_dot, delta_1..n, delta_dot_1..n): the layout `CompositeDesign::torque_gradients` uses.
 #[inline(always)]
 pub fn split_inputs(x: &[f64], n: usize) -> (Reference, ArmMeasurement<'_>) {
+    // One bounds check for all: the five scalars lie before the modal inputs.
+    let (delta, delta_dot) = x[5..5 + 2 * n].split_at(n);
+    let [theta_ref, theta_ref_dot, theta_ref_ddot, theta, theta_dot] = x[..5] else {
+        unreachable!("x holds the modal inputs after five others")
+    };
     let reference = Reference {
-        theta: x[0],
-        theta_dot: x[1],
-        theta_ddot: x[2],
+        theta: theta_ref,
+        theta_dot: theta_ref_dot,
+        theta_ddot: theta_ref_ddot,
     };
     let measured = ArmMeasurement {
-        theta: x[3],
-        theta_dot: x[4],
-        delta: &x[5..5 + n],
-        delta_dot: &x[5 + n..5 + 2 * n],
+        theta,
+        theta_dot,
+        delta,
+        delta_dot,
     };
     (reference, measured)
 }
@@ -522,7 +527,7 @@ impl CompositeDesign {
     /// `delta_dot` of the wrong length: that is a wiring error, not a runtime condition. Fails
     /// only with geometric stiffening, when the hub turns too fast for a quasi-steady
     /// deflection to exist (the error names the rule and the state).
-    #[inline]
+    #[inline(always)]
     pub fn fast_torque(&self, t_bar: f64, state: &ArmMeasurement) -> Result<f64, QuasiSteadyError> {
         assert_eq!(
             state.delta.len(),
@@ -537,12 +542,15 @@ impl CompositeDesign {
         if self.is_coupled() || !self.plant.is_paper() {
             return self.fast_torque_with_terms(t_bar, state);
         }
+        let n = self.n;
+        let (k, zeta_bar_gain) = (&self.spring_constants[..n], &self.zeta_bar_gain[..n]);
+        let (k_pf, k_vf) = (&self.k_pf[..n], &self.k_vf[..n]);
         let mut acc = 0.0;
-        for i in 0..self.n {
-            let k_i = self.spring_constants[i];
-            let eta1 = k_i * state.delta[i] - self.zeta_bar_gain[i] * t_bar;
+        for i in 0..n {
+            let k_i = k[i];
+            let eta1 = k_i * state.delta[i] - zeta_bar_gain[i] * t_bar;
             let eta2 = self.epsilon * k_i * state.delta_dot[i];
-            acc += self.k_pf[i] * eta1 + self.k_vf[i] * eta2;
+            acc += k_pf[i] * eta1 + k_vf[i] * eta2;
         }
         Ok(-acc)
     }
