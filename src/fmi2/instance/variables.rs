@@ -121,6 +121,8 @@ impl Instance {
         let f = Func::GetReal;
         let mut status = Status::Ok;
         let mut evaluated = false;
+        let read = self.get_time_and_states(vrs, out);
+        let (vrs, out) = (&vrs[read..], &mut out[read..]);
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
             let found = match self.check_get(f, BaseType::Real, vr) {
                 Ok(s) => s,
@@ -152,6 +154,31 @@ impl Instance {
             }
         }
         status
+    }
+
+    /// The leading time and states of an fmi2GetReal call (what a master reads every step)
+    /// written to `out`, in a loop that calls nothing; how many. It stops at the first other
+    /// reference, or a state that is not finite, for `get_real` to go on from with every check
+    /// and report.
+    #[inline]
+    fn get_time_and_states(&self, vrs: &[u32], out: &mut [f64]) -> usize {
+        for (k, (&vr, slot)) in vrs.iter().zip(out.iter_mut()).enumerate() {
+            let role = self
+                .by_vr
+                .get(vr as usize)
+                .and_then(|slots| slots[BaseType::Real as usize])
+                .map(|s| s.role);
+            let value = match role {
+                Some(Role::State(i)) => self.x[i],
+                Some(Role::Independent) => self.clock.time,
+                _ => return k,
+            };
+            if !value.is_finite() {
+                return k;
+            }
+            *slot = value;
+        }
+        vrs.len().min(out.len())
     }
 
     /// fmi2Discard for a result that is not finite (2.1.3: the solver may retry elsewhere).
