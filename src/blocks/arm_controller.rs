@@ -221,6 +221,22 @@ impl ArmController {
         Ok((slow + fast, slow, fast))
     }
 
+    /// `set_finite_inputs` of an FMU whose inputs are numbered consecutively: the slot is the
+    /// offset from the first input, every value checked without a branch, then all stored.
+    #[inline(always)]
+    fn set_consecutive_inputs(&mut self, vrs: &[u32], values: &[f64]) -> bool {
+        let (first, len) = (self.interface.inputs[0], self.inputs.len());
+        let all = vrs.iter().zip(values).fold(true, |all, (&vr, v)| {
+            all & v.is_finite() & ((vr.wrapping_sub(first) as usize) < len)
+        });
+        if all {
+            for (&vr, &v) in vrs.iter().zip(values) {
+                self.inputs[vr.wrapping_sub(first) as usize] = v;
+            }
+        }
+        all
+    }
+
     /// `set_checked_real` of a parameter: a tunable gain changed while running is designed at
     /// once.
     #[cold]
@@ -342,18 +358,12 @@ impl Block for ArmController {
     fn set_finite_inputs(&mut self, vrs: &[u32], values: &[f64]) -> bool {
         let slots = self.slots;
         if slots.consecutive {
-            // The slot is the offset from the first input: the check of every value without a
-            // branch, then the stores.
-            let (first, len) = (self.interface.inputs[0], self.inputs.len());
-            let all = vrs.iter().zip(values).fold(true, |all, (&vr, v)| {
-                all & v.is_finite() & ((vr.wrapping_sub(first) as usize) < len)
-            });
-            if all {
-                for (&vr, &v) in vrs.iter().zip(values) {
-                    self.inputs[vr.wrapping_sub(first) as usize] = v;
-                }
-            }
-            return all;
+            // The measurement of the two-mode arm (six values, every step) gets its copy with
+            // the length known.
+            return match (<&[u32; 6]>::try_from(vrs), <&[f64; 6]>::try_from(values)) {
+                (Ok(vrs), Ok(values)) => self.set_consecutive_inputs(vrs, values),
+                _ => self.set_consecutive_inputs(vrs, values),
+            };
         }
         let all = vrs
             .iter()
