@@ -170,10 +170,18 @@ impl ArmDynamics {
 
     /// V_g = g (mg0 sin theta + cos theta G^T delta), with geometric stiffening also
     /// - 1/2 g sin theta delta^T Gg delta; zero in a horizontal plane.
+    #[inline]
     pub fn gravity_potential(&self, y: &[f64]) -> f64 {
+        // Inline, the loaded case out of line: the validity record asks every step.
         if self.g == 0.0 {
             return 0.0;
         }
+        self.gravity_potential_loaded(y)
+    }
+
+    /// `gravity_potential` with gravity on.
+    #[inline(never)]
+    fn gravity_potential_loaded(&self, y: &[f64]) -> f64 {
         let load: f64 = self
             .gravity_delta
             .iter()
