@@ -3,7 +3,7 @@
 use flexarm_fmu::interface::arm_controller::{vr, INTERFACE};
 use flexarm_fmu::interface::{flexible_arm, Causality, Start};
 use flexarm_fmu::test_kit::fmi2::*;
-use flexarm_fmu::test_kit::vrs::measured_names;
+use flexarm_fmu::test_kit::vrs::{measured_names, CONTROLLER_MEASURED};
 
 fn controller(setup: impl Fn(&Fmu)) -> Fmu {
     let fmu = Fmu::instantiate(INTERFACE.guid).expect("the controller instantiates");
@@ -132,6 +132,60 @@ fn a_non_finite_input_is_discarded() {
     let before = fmu.get_real(vr::TORQUE);
     assert_eq!(fmu.set_real(vr::THETA, f64::NAN), DISCARD);
     assert_eq!(fmu.get_real(vr::TORQUE), before);
+}
+
+/// The measurement the closed loop sets every step, six inputs in one call, is set whole when
+/// every value is finite; a NaN among them is kept at what it was and the five others are set; a
+/// call of six references of which one is a parameter (or past the inputs) sets each by its own
+/// rule: the inputs, and the parameter as a parameter (the design follows it).
+#[test]
+fn the_six_input_measurement_is_set_by_the_rules_of_one_value_each() {
+    let fmu = controller(|_| {});
+    fmu.initialize();
+    let start = fmu.reals(&CONTROLLER_MEASURED);
+    let finite = [0.25, -1.5, 1e-3, -2e-4, 0.5, -0.125];
+    assert_eq!(
+        fmi2SetReal(fmu.c, CONTROLLER_MEASURED.as_ptr(), 6, finite.as_ptr()),
+        OK
+    );
+    assert_eq!(fmu.reals(&CONTROLLER_MEASURED), finite);
+
+    let mut with_nan = [0.5, 1.0, 2e-3, 3e-4, -0.25, 0.0625];
+    with_nan[3] = f64::NAN;
+    assert_eq!(
+        fmi2SetReal(fmu.c, CONTROLLER_MEASURED.as_ptr(), 6, with_nan.as_ptr()),
+        DISCARD
+    );
+    let mut kept = with_nan;
+    kept[3] = finite[3];
+    assert_eq!(fmu.reals(&CONTROLLER_MEASURED), kept);
+    assert_ne!(start, kept);
+
+    // K_p in place of delta[2], the other five inputs as they are: the gain is set as a
+    // parameter. The slow torque (2) is M11 (k_p (theta_ref - theta) - k_v theta_dot) with
+    // theta_ref = pi/2 at rest: k_p from 16 to 25 scales it by the ratio of the brackets.
+    let slow_before = fmu.get_real(vr::TORQUE_SLOW);
+    let mut mixed = CONTROLLER_MEASURED;
+    mixed[3] = vr::K_P;
+    let mut values = kept;
+    values[3] = 25.0;
+    assert_eq!(fmi2SetReal(fmu.c, mixed.as_ptr(), 6, values.as_ptr()), OK);
+    assert_eq!(fmu.get_real(vr::K_P), 25.0);
+    assert_eq!(fmu.reals(&CONTROLLER_MEASURED), kept);
+    let (e, theta_dot) = (std::f64::consts::FRAC_PI_2 - kept[0], kept[1]);
+    let ratio = (25.0 * e - 8.0 * theta_dot) / (16.0 * e - 8.0 * theta_dot);
+    let slow_after = fmu.get_real(vr::TORQUE_SLOW);
+    assert!(
+        (slow_after / slow_before - ratio).abs() < 1e-12,
+        "{slow_before} -> {slow_after}, ratio {ratio}"
+    );
+
+    // A reference past the inputs (the torque, an output) makes the call an error that sets
+    // none of the values.
+    let mut past = CONTROLLER_MEASURED;
+    past[5] = vr::TORQUE;
+    assert_eq!(fmi2SetReal(fmu.c, past.as_ptr(), 6, finite.as_ptr()), ERROR);
+    assert_eq!(fmu.reals(&CONTROLLER_MEASURED), kept);
 }
 
 /// One fmi2SetReal of several inputs: a value the controller discards is kept at what it was

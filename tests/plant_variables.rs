@@ -183,3 +183,46 @@ fn inputs_can_be_set_before_initialization() {
     fmu.initialize();
     assert_eq!(fmu.get_real(vr::TORQUE), 0.5);
 }
+
+/// One fmi2GetReal of states, the time, outputs and a derivative in any order gives what the
+/// same references give read one at a time and in the reverse order (the states and time before
+/// the first other reference take a path of their own); an unknown reference after them is an
+/// error with the values before it written.
+#[test]
+fn a_read_of_states_and_other_variables_in_any_order_gives_each_ones_value() {
+    let fmu = Fmu::plant();
+    fmu.initialize();
+    fmu.run_torque(0.0, 1e-3, 200, |t| if t < 0.1 { 5.0 } else { -5.0 });
+    let time = 0;
+    let der_theta = 40;
+    let refs = [
+        vr::THETA,
+        time,
+        vr::DELTA_1,
+        vr::TIP_DEFLECTION,
+        vr::DELTA_2,
+        der_theta,
+        vr::THETA_DOT,
+        vr::TORQUE,
+    ];
+    let together = fmu.reals(&refs);
+    let one_by_one: Vec<f64> = refs.iter().map(|&r| fmu.reals(&[r])[0]).collect();
+    let mut reversed = refs;
+    reversed.reverse();
+    let mut backwards = fmu.reals(&reversed);
+    backwards.reverse();
+    assert_eq!(together, one_by_one);
+    assert_eq!(together, backwards);
+    assert!((together[1] - 0.2).abs() < 1e-12, "time {}", together[1]);
+    assert_eq!(together[5], together[6], "der(theta) is theta_dot");
+    assert_eq!(together[7], -5.0);
+
+    let mut out = [f64::NAN; 3];
+    let with_unknown = [vr::THETA, vr::DELTA_1, 9999];
+    assert_eq!(
+        fmi2GetReal(fmu.c, with_unknown.as_ptr(), 3, out.as_mut_ptr()),
+        ERROR
+    );
+    assert_eq!(out[..2], [together[0], together[2]]);
+    assert!(fmu.last_message().contains("unknown value reference 9999"));
+}

@@ -205,7 +205,6 @@ impl ArmController {
     }
 
     /// (torque, slow part, fast part) for the current inputs, or why the law has none there.
-    #[inline]
     fn torques(&mut self) -> Result<(f64, f64, f64), String> {
         let law = self.options.law;
         self.design()?;

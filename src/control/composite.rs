@@ -496,7 +496,6 @@ impl CompositeDesign {
     /// makes the rigid model (13) follow the reference with error dynamics s^2 + k_v s + k_p.
     /// With gravity it adds the hub's gravity torque grav0 at the measured state (the weight's
     /// f1), so the rigid loop keeps those error dynamics and holds any angle without offset.
-    #[inline]
     pub fn computed_torque(&self, reference: Reference, state: &ArmMeasurement) -> f64 {
         let p = &self.params;
         let t = self.m11
