@@ -183,29 +183,33 @@ def main():
     # ROUNDS rounds, each the serial, local and Dask sweeps one after the other, so that each
     # speedup is a ratio of times taken seconds apart (the median of the rounds'); every sweep
     # linearizes its designs anew (forked workers would inherit the serial sweep's kept operating
-    # points, Dask workers their own). The cluster lives through the rounds: the local sweeps fork
-    # beside its idle threads, whose CPU counts against them.
+    # points, Dask workers their own). Each round starts its own cluster after the serial and
+    # local sweeps and closes it after the Dask ones, so that an idle cluster's threads (its
+    # heartbeats and monitors) take nothing from the sweeps that are not Dask's.
     from dask.distributed import Client, LocalCluster
-    scaling["before"] = core_scaling()  # forked before the cluster's threads start
+    scaling["before"] = core_scaling()
     times = {part: {"wall": [], "cpu": []} for part in ("serial", "local", "dask")}
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
-            Client(cluster) as client:
-        cold, dask1 = timed(lambda: sweep(client=client))
-        busy["serial"] = busy_cores()
-        for _ in range(ROUNDS):
-            flexarm.stability.clear_memo()
-            c0 = time.process_time()
-            wall, serial = timed(lambda: sweep(processes=1))
-            times["serial"]["wall"].append(wall)
-            times["serial"]["cpu"].append(time.process_time() - c0)
-            flexarm.stability.clear_memo()
-            c0, k0 = time.process_time(), children_cpu()
-            wall, local = timed(lambda: sweep(processes=2))
-            times["local"]["wall"].append(wall)
-            times["local"]["cpu"].append(time.process_time() - c0 + children_cpu() - k0)
+    times["dask"]["client_cpu"] = []  # this process: the client and the LocalCluster's scheduler
+    busy["serial"], cold = busy_cores(), None
+    for _ in range(ROUNDS):
+        flexarm.stability.clear_memo()
+        c0 = time.process_time()
+        wall, serial = timed(lambda: sweep(processes=1))
+        times["serial"]["wall"].append(wall)
+        times["serial"]["cpu"].append(time.process_time() - c0)
+        flexarm.stability.clear_memo()
+        c0, k0 = time.process_time(), children_cpu()
+        wall, local = timed(lambda: sweep(processes=2))
+        times["local"]["wall"].append(wall)
+        times["local"]["cpu"].append(time.process_time() - c0 + children_cpu() - k0)
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+                Client(cluster) as client:
+            first, dask1 = timed(lambda: sweep(client=client))  # ships the FMUs, imports flexarm
+            cold = first if cold is None else cold
             client.run(flexarm.stability.clear_memo)
-            w0 = workers_cpu(client)
+            w0, c0 = workers_cpu(client), time.process_time()
             wall, dask2 = timed(lambda: sweep(client=client))
+            times["dask"]["client_cpu"].append(time.process_time() - c0)
             times["dask"]["wall"].append(wall)
             times["dask"]["cpu"].append(workers_cpu(client) - w0)
     scaling["after"] = core_scaling()
@@ -218,8 +222,9 @@ def main():
                for p in ("local", "dask")}
     for other in (local, dask1, dask2):
         pd.testing.assert_frame_equal(serial, other, check_exact=True)
-    result.update(cpu_serial=cpu1, cpu_local_2=cpu2, cpu_dask_2_workers=cpu3,
-                  projected_local=2 * cpu1 / cpu2, projected_dask=2 * cpu1 / cpu3)
+    cpu_client = statistics.median(times["dask"]["client_cpu"])
+    result.update(cpu_serial=cpu1, cpu_local_2=cpu2, cpu_dask_2_workers=cpu3, cpu_dask_client=cpu_client,
+                  projected_local=2 * cpu1 / cpu2, projected_dask=2 * cpu1 / (cpu3 + cpu_client))
     result.update(serial=wall1, local_2=wall2, dask_2_cold=cold, dask_2=wall3,
                   speedup_local=speedup["local"], speedup_dask=speedup["dask"], identical=True,
                   ok_runs=int((serial["status"] == "ok").sum()))
@@ -263,10 +268,11 @@ def main():
 
         "Wall-clock speedups need the machine to itself. What does not depend on the load is the CPU time each "
         f"sweep consumed: serial {cpu1:.2f} s; on 2 local processes {cpu2:.2f} s in all (parent and workers); on the "
-        f"2 Dask workers {cpu3:.2f} s (the client's own share not counted). With the work spread evenly over 2 idle "
+        f"2 Dask workers {cpu3:.2f} s, and {cpu_client:.2f} s more in the client's process, where the LocalCluster's "
+        "scheduler runs (both on the same 2 cores). With the work spread evenly over 2 idle "
         f"cores ({n} runs of ~{cpu1 / n * 1e3:.0f} ms, in {len(sys.modules['flexarm.sweep']._batches(todo, 2))} batches of "
         "decreasing size), the speedup is at most 2 x serial CPU / "
-        f"parallel CPU: {2 * cpu1 / cpu2:.2f}x on local processes, {2 * cpu1 / cpu3:.2f}x on Dask.", "",
+        f"parallel CPU: {2 * cpu1 / cpu2:.2f}x on local processes, {2 * cpu1 / (cpu3 + cpu_client):.2f}x on Dask.", "",
         "Where one run's time goes (serial, CPU time, medians):", "",
         f"- reset + initialize (the controller's Riccati design) + one step, both FMUs in the container (a run "
         "reuses the container's instance through fmi2Reset; a new instance costs about 3.5 ms more): "
