@@ -342,19 +342,16 @@ impl OdeSystem for ArmDynamics {
         self.state_len()
     }
 
-    #[inline]
     fn rhs(&self, y: &[f64], dy: &mut [f64]) {
         // The FMU's two modes get their own copy with the sizes known at compile time: the same
         // operations in the same order (so the same bits), unrolled and without bounds checks.
         // The options' forces (damping, gravity) get copies of their own, so the default
-        // equations run exactly the paper's operations, with no option code in between. The
-        // default equations of the two-mode arm, of either variant, are the copies inline
-        // here (a caller's evaluation is then one call, with no other copy's registers to
-        // save); every other case is out of line.
-        match (self.n, self.option_forces, self.variant) {
-            (2, false, ModelVariant::Paper) => self.rhs_n::<false>(2, false, y, dy),
-            (2, false, ModelVariant::Full) => self.rhs_n::<false>(2, true, y, dy),
-            _ => self.rhs_other(y, dy),
+        // equations run exactly the paper's operations, with no option code in between.
+        match (self.n, self.option_forces) {
+            (2, false) => self.rhs_n::<false>(2, y, dy),
+            (n, false) => self.rhs_n::<false>(n, y, dy),
+            (2, true) => self.rhs_n::<true>(2, y, dy),
+            (n, true) => self.rhs_n::<true>(n, y, dy),
         }
     }
 }
@@ -371,20 +368,8 @@ impl ArmDynamics {
         acc
     }
 
-    /// `rhs` past its two inline copies.
-    #[inline(never)]
-    fn rhs_other(&self, y: &[f64], dy: &mut [f64]) {
-        let full = self.variant == ModelVariant::Full;
-        match (self.n, self.option_forces) {
-            (n, false) => self.rhs_n::<false>(n, full, y, dy),
-            (2, true) => self.rhs_n::<true>(2, full, y, dy),
-            (n, true) => self.rhs_n::<true>(n, full, y, dy),
-        }
-    }
-
-    /// The right-hand side for `n` = `self.n` modes and `full` = the full model's equations.
     #[inline(always)]
-    fn rhs_n<const OPTIONS: bool>(&self, n: usize, full: bool, y: &[f64], dy: &mut [f64]) {
+    fn rhs_n<const OPTIONS: bool>(&self, n: usize, y: &[f64], dy: &mut [f64]) {
         let d = n + 1;
         let y = &y[..2 * d];
         let dy = &mut dy[..2 * d];
@@ -397,6 +382,7 @@ impl ArmDynamics {
         let mw = &self.mw[..n * n];
         let k = &self.k[..n * n];
         let m0_inv = &self.m0_inv[..d * d];
+        let full = self.variant == ModelVariant::Full;
         let g1 = if full {
             2.0 * theta_dot * Self::quad_n(n, mw, delta, &qd[1..])
         } else {
