@@ -7,6 +7,7 @@ import math
 import multiprocessing
 import os
 import pathlib
+import pickle
 import shutil
 import sys
 import tempfile
@@ -105,10 +106,12 @@ def _batch(batch):
 
 
 def _batch_shipped(batch, blobs):
-    """A batch of runs on a Dask worker (one task per batch: Dask's per-task cost is a few ms)."""
+    """A batch of runs on a Dask worker (one task per batch: Dask's per-task cost is a few ms),
+    its rows pickled into one bytes object: Dask walks every object of a result it moves, and
+    sends bytes as they are."""
     paths = _materialize(blobs)
-    return _batch([(index, paths["plant"], paths["controller"], run, stop, output_interval)
-                   for index, _, _, run, stop, output_interval in batch])
+    return pickle.dumps(_batch([(index, paths["plant"], paths["controller"], run, stop, output_interval)
+                                for index, _, _, run, stop, output_interval in batch]), pickle.HIGHEST_PROTOCOL)
 
 
 def _batches(tasks, workers, share=2, smallest=4):
@@ -185,7 +188,7 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
             workers = max(1, sum(client.nthreads().values()))
             futures = client.map(_batch_shipped, _batches(tasks, workers), blobs=shipped, pure=False)
             for future in as_completed(futures):
-                for i, row, breached in future.result():
+                for i, row, breached in pickle.loads(future.result()):
                     rows[i] = (row, breached)
                     if bar is not None:
                         bar.update()
