@@ -55,6 +55,24 @@ def children_cpu():
     return t.children_user + t.children_system
 
 
+def pair_wall(f):
+    """Wall seconds of f run twice at once, in this process and in a forked one that shares
+    nothing with it: the work two cores give this sweep, with no coordination at all."""
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            os.write(write, repr(timed(f)[0]).encode())
+        finally:
+            os._exit(0)
+    os.close(write)
+    mine = timed(f)[0]
+    os.waitpid(pid, 0)
+    with os.fdopen(read) as pipe:
+        other = float(pipe.read())
+    return max(mine, other)
+
+
 def workers_cpu(client):
     def cpu():
         import psutil
@@ -189,6 +207,7 @@ def main():
     from dask.distributed import Client, LocalCluster
     scaling["before"] = core_scaling()
     times = {part: {"wall": [], "cpu": []} for part in ("serial", "local", "dask")}
+    times["pair"] = {"wall": []}  # two serial sweeps at once (pair_wall)
     times["dask"]["client_cpu"] = []  # this process: the client and the LocalCluster's scheduler
     busy["serial"], cold = busy_cores(), None
     for _ in range(ROUNDS):
@@ -197,6 +216,8 @@ def main():
         wall, serial = timed(lambda: sweep(processes=1))
         times["serial"]["wall"].append(wall)
         times["serial"]["cpu"].append(time.process_time() - c0)
+        flexarm.stability.clear_memo()
+        times["pair"]["wall"].append(pair_wall(lambda: sweep(processes=1)))
         flexarm.stability.clear_memo()
         c0, k0 = time.process_time(), children_cpu()
         wall, local = timed(lambda: sweep(processes=2))
@@ -220,13 +241,14 @@ def main():
                                                  for kind in ("wall", "cpu"))
     speedup = {p: statistics.median(s / w for s, w in zip(times["serial"]["wall"], times[p]["wall"]))
                for p in ("local", "dask")}
+    ceiling = statistics.median(2 * s / w for s, w in zip(times["serial"]["wall"], times["pair"]["wall"]))
     for other in (local, dask1, dask2):
         pd.testing.assert_frame_equal(serial, other, check_exact=True)
     cpu_client = statistics.median(times["dask"]["client_cpu"])
     result.update(cpu_serial=cpu1, cpu_local_2=cpu2, cpu_dask_2_workers=cpu3, cpu_dask_client=cpu_client,
                   projected_local=2 * cpu1 / cpu2, projected_dask=2 * cpu1 / (cpu3 + cpu_client))
     result.update(serial=wall1, local_2=wall2, dask_2_cold=cold, dask_2=wall3,
-                  speedup_local=speedup["local"], speedup_dask=speedup["dask"], identical=True,
+                  speedup_local=speedup["local"], speedup_dask=speedup["dask"], pair_scaling=ceiling, identical=True,
                   ok_runs=int((serial["status"] == "ok").sum()))
     busy["breakdown"] = busy_cores()
     result["breakdown"] = breakdown(5 if QUICK else 20)
@@ -253,7 +275,10 @@ def main():
         + (f"Just before and just after the rounds, two processes started together did {scaling['before']:.2f}x and "
            f"{scaling['after']:.2f}x the work of one alone in the same time (bench.load.core_scaling; 2 where the "
            "machine has its two cores to itself): the most any parallel sweep could gain then."
-           if low is not None else ""), "",
+           if low is not None else "")
+        + (f" Two serial sweeps at once, in two processes sharing nothing, did {ceiling:.2f}x the work of one (the "
+           "median of the rounds' 2 x serial / their wall): what the two cores gave this work itself, with no "
+           "coordination to pay for."), "",
     ]
     ref = result.get("reference")
     if ref:

@@ -341,6 +341,8 @@ def targets(rows, extra, baseline):
                                  ("dask", "the sweep on a Dask LocalCluster of 2 workers (warm)", 1.7)):
             pair = [scaling[k] for k in ("before", "after") if scaling.get(k) is not None]
             value = f"{sweep['speedup_' + part]:.2f}x (CPU-time bound {sweep['projected_' + part]:.2f}x"
+            if "pair_scaling" in sweep:
+                value += f"; two serial sweeps at once {sweep['pair_scaling']:.2f}x"
             value += (f"; two processes at once did {' / '.join(f'{v:.2f}x' for v in pair)} one alone's work, "
                       "before / after the sweeps)" if pair else ")")
             line(f"{name}, wall-clock speedup over serial", value, f">= {goal:g}x", "wall clock",
