@@ -258,7 +258,8 @@ def main():
         pass
     b = result["breakdown"]
     per_run = wall1 / n
-    low = None if None in scaling.values() else min(scaling.values())
+    # The verdicts need both probes and the two serial sweeps at once to show two whole cores.
+    low = None if None in scaling.values() else min(*scaling.values(), ceiling)
     lines = [
         "# Sweep benchmark (flexarm.sweep)", "",
         f"{n} closed-loop runs (J_h x m_payload x both laws, {STOP:g} s each at a {STEP * 1e3:g} ms step, outputs "

@@ -340,13 +340,14 @@ def targets(rows, extra, baseline):
         for part, name, goal in (("local", "the sweep on 2 local processes", 1.85),
                                  ("dask", "the sweep on a Dask LocalCluster of 2 workers (warm)", 1.7)):
             pair = [scaling[k] for k in ("before", "after") if scaling.get(k) is not None]
+            gate = pair + ([sweep["pair_scaling"]] if pair and "pair_scaling" in sweep else [])
             value = f"{sweep['speedup_' + part]:.2f}x (CPU-time bound {sweep['projected_' + part]:.2f}x"
             if "pair_scaling" in sweep:
                 value += f"; two serial sweeps at once {sweep['pair_scaling']:.2f}x"
             value += (f"; two processes at once did {' / '.join(f'{v:.2f}x' for v in pair)} one alone's work, "
                       "before / after the sweeps)" if pair else ")")
             line(f"{name}, wall-clock speedup over serial", value, f">= {goal:g}x", "wall clock",
-                 sweep["speedup_" + part] >= goal, busy.get(part), withheld(min(pair)) if pair else None)
+                 sweep["speedup_" + part] >= goal, busy.get(part), withheld(min(gate)) if gate else None)
     else:
         for name in ("a closed-loop run against its native loop", "the sweep serial against the reference revision's",
                      "the sweep on 2 local processes", "the sweep on Dask, 2 workers"):
