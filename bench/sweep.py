@@ -258,8 +258,10 @@ def main():
         pass
     b = result["breakdown"]
     per_run = wall1 / n
-    # The verdicts need both probes and the two serial sweeps at once to show two whole cores.
-    low = None if None in scaling.values() else min(*scaling.values(), ceiling)
+    # A verdict needs the two serial sweeps at once, run in the same rounds on the same work, to
+    # show two whole cores: a host that takes the cores' time or caches fails a parallel figure
+    # that the code would meet. The tight-loop probes at either end are reported beside it.
+    low = ceiling
     lines = [
         "# Sweep benchmark (flexarm.sweep)", "",
         f"{n} closed-loop runs (J_h x m_payload x both laws, {STOP:g} s each at a {STEP * 1e3:g} ms step, outputs "
@@ -275,8 +277,8 @@ def main():
          "Dask, one after the other: the times are the medians, a speedup the median of the rounds' ratios. ")
         + (f"Just before and just after the rounds, two processes started together did {scaling['before']:.2f}x and "
            f"{scaling['after']:.2f}x the work of one alone in the same time (bench.load.core_scaling; 2 where the "
-           "machine has its two cores to itself): the most any parallel sweep could gain then."
-           if low is not None else "")
+           "machine has its two cores to itself, on a loop that fits in their caches)."
+           if None not in scaling.values() else "")
         + (f" Two serial sweeps at once, in two processes sharing nothing, did {ceiling:.2f}x the work of one (the "
            "median of the rounds' 2 x serial / their wall): what the two cores gave this work itself, with no "
            "coordination to pay for."), "",

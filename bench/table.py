@@ -340,7 +340,7 @@ def targets(rows, extra, baseline):
         for part, name, goal in (("local", "the sweep on 2 local processes", 1.85),
                                  ("dask", "the sweep on a Dask LocalCluster of 2 workers (warm)", 1.7)):
             pair = [scaling[k] for k in ("before", "after") if scaling.get(k) is not None]
-            gate = pair + ([sweep["pair_scaling"]] if pair and "pair_scaling" in sweep else [])
+            gate = [sweep["pair_scaling"]] if "pair_scaling" in sweep else pair  # bench/sweep.py: `low`
             value = f"{sweep['speedup_' + part]:.2f}x (CPU-time bound {sweep['projected_' + part]:.2f}x"
             if "pair_scaling" in sweep:
                 value += f"; two serial sweeps at once {sweep['pair_scaling']:.2f}x"
