@@ -86,7 +86,7 @@ impl fmt::Display for LoopError {
                 residual,
             } => write!(
                 f,
-                "the closed loop has no equilibrium near theta_ref = {theta_ref} rad (Newton on \
+                "the closed loop has no equilibrium near theta_ref = {theta_ref:.6} rad (Newton on \
                  its equations left an acceleration residual of {residual:.3e}): the design \
                  cannot hold the arm at the target"
             ),
@@ -102,8 +102,8 @@ impl fmt::Display for LoopError {
                 fastest,
             } => write!(
                 f,
-                "the closed loop linearized about the target (theta_ref = {theta_ref} rad, held \
-                 at theta = {theta} rad) has {unstable} eigenvalue(s) in the right half plane, \
+                "the closed loop linearized about the target (theta_ref = {theta_ref:.6} rad, held \
+                 at theta = {theta:.6} rad) has {unstable} eigenvalue(s) in the right half plane, \
                  the rightmost {:.4} {} {:.4}j rad/s (fastest pole {fastest:.4} rad/s): this \
                  design on these equations cannot give a stable loop at the target, a deviation \
                  from it grows until it runs away or the nonlinear terms bound it in a swing",
