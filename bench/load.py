@@ -3,7 +3,7 @@ wall-clock figures taken beside other work are what the machine gave, not a verd
 The 1-minute load average lags (a build that just ended still counts), so the cores' busy time
 over a short window is read from /proc/stat instead. A machine whose cores the host shares
 with other guests looks idle from inside and still runs two processes at less than twice the work
-of one: core_scaling measures that before a parallel part."""
+of one: core_scaling measures that on a tight loop, and withheld() takes such a scaling."""
 import os
 import statistics
 import time
@@ -73,7 +73,7 @@ def core_scaling(n=1_000_000, rounds=3):
     return statistics.median(ratios)
 
 
-SCALING = 1.9  # below this core_scaling, the machine did not give two processes two cores' work
+SCALING = 1.9  # below this scaling (two processes at once against one), the machine did not give two cores' work
 
 
 def withheld(scaling):

@@ -209,6 +209,7 @@ def main():
     times = {part: {"wall": [], "cpu": []} for part in ("serial", "local", "dask")}
     times["pair"] = {"wall": []}  # two serial sweeps at once (pair_wall)
     times["dask"]["client_cpu"] = []  # this process: the client and the LocalCluster's scheduler
+    sweep(processes=1)  # untimed: the first sweep in a process pays its lazy imports and first calls
     busy["serial"], cold = busy_cores(), None
     for _ in range(ROUNDS):
         flexarm.stability.clear_memo()
@@ -241,6 +242,9 @@ def main():
                                                  for kind in ("wall", "cpu"))
     speedup = {p: statistics.median(s / w for s, w in zip(times["serial"]["wall"], times[p]["wall"]))
                for p in ("local", "dask")}
+    # The parallel verdicts need the two serial sweeps at once, run in the same rounds on the same
+    # work, to show two whole cores: a host that takes the cores' time or caches would fail a
+    # figure the code meets. The tight-loop probes at either end are reported beside them.
     ceiling = statistics.median(2 * s / w for s, w in zip(times["serial"]["wall"], times["pair"]["wall"]))
     for other in (local, dask1, dask2):
         pd.testing.assert_frame_equal(serial, other, check_exact=True)
@@ -258,10 +262,6 @@ def main():
         pass
     b = result["breakdown"]
     per_run = wall1 / n
-    # A verdict needs the two serial sweeps at once, run in the same rounds on the same work, to
-    # show two whole cores: a host that takes the cores' time or caches fails a parallel figure
-    # that the code would meet. The tight-loop probes at either end are reported beside it.
-    low = ceiling
     lines = [
         "# Sweep benchmark (flexarm.sweep)", "",
         f"{n} closed-loop runs (J_h x m_payload x both laws, {STOP:g} s each at a {STEP * 1e3:g} ms step, outputs "
@@ -269,8 +269,8 @@ def main():
         f"Load average before: {result['load_before'][0]:.2f} (1 min); {result.get('uptime', '')}.", "",
         "| where | wall | speedup over serial | target |", "|---|---|---|---|",
         f"| serial (1 process) | {wall1:.2f} s | 1 | |",
-        f"| 2 local processes | {wall2:.2f} s | {speedup['local']:.2f}x | >= 1.85x: {parallel_verdict(speedup['local'], 1.85, low)} |",
-        f"| Dask LocalCluster, 2 worker processes (warm) | {wall3:.2f} s | {speedup['dask']:.2f}x | >= 1.7x: {parallel_verdict(speedup['dask'], 1.7, low)} |",
+        f"| 2 local processes | {wall2:.2f} s | {speedup['local']:.2f}x | >= 1.85x: {parallel_verdict(speedup['local'], 1.85, ceiling)} |",
+        f"| Dask LocalCluster, 2 worker processes (warm) | {wall3:.2f} s | {speedup['dask']:.2f}x | >= 1.7x: {parallel_verdict(speedup['dask'], 1.7, ceiling)} |",
         f"| the same, first sweep (workers build their container) | {cold:.2f} s | {wall1 / cold:.2f}x | |", "",
         "The three DataFrames are identical bit for bit (pandas assert_frame_equal, check_exact).", "",
         ("The sweeps ran once each. " if ROUNDS == 1 else f"The sweeps ran in {ROUNDS} rounds of serial, local and "

@@ -302,9 +302,9 @@ def targets(rows, extra, baseline):
     L = ["", "## Targets", "",
          "Each line names how many cores other work kept busy when its part started (a 1 s sample of /proc/stat). "
          "Instruction counts and CPU times do not depend on the load the way wall-clock times do; a wall-clock "
-         f"verdict needs at most {BUSY:g} cores busy, and a parallel speedup's that two processes started together "
-         f"did at least {SCALING:g}x one alone's work just before (bench.load.core_scaling: a host that shares the "
-         "cores leaves /proc/stat idle).", "",
+         f"verdict needs at most {BUSY:g} cores busy, and a parallel speedup's that two serial sweeps run at once "
+         f"in the same rounds did at least {SCALING:g}x the work of one (bench/sweep.py: a host that shares the cores "
+         "leaves /proc/stat idle).", "",
          "| target | measured | goal | measure | verdict |", "|---|---|---|---|---|"]
 
     def line(name, value, goal, measure, met, busy, why_not=None):
@@ -340,14 +340,12 @@ def targets(rows, extra, baseline):
         for part, name, goal in (("local", "the sweep on 2 local processes", 1.85),
                                  ("dask", "the sweep on a Dask LocalCluster of 2 workers (warm)", 1.7)):
             pair = [scaling[k] for k in ("before", "after") if scaling.get(k) is not None]
-            gate = [sweep["pair_scaling"]] if "pair_scaling" in sweep else pair  # bench/sweep.py: `low`
-            value = f"{sweep['speedup_' + part]:.2f}x (CPU-time bound {sweep['projected_' + part]:.2f}x"
-            if "pair_scaling" in sweep:
-                value += f"; two serial sweeps at once {sweep['pair_scaling']:.2f}x"
+            value = (f"{sweep['speedup_' + part]:.2f}x (CPU-time bound {sweep['projected_' + part]:.2f}x; two serial "
+                     f"sweeps at once {sweep['pair_scaling']:.2f}x")
             value += (f"; two processes at once did {' / '.join(f'{v:.2f}x' for v in pair)} one alone's work, "
                       "before / after the sweeps)" if pair else ")")
             line(f"{name}, wall-clock speedup over serial", value, f">= {goal:g}x", "wall clock",
-                 sweep["speedup_" + part] >= goal, busy.get(part), withheld(min(gate)) if gate else None)
+                 sweep["speedup_" + part] >= goal, busy.get(part), withheld(sweep["pair_scaling"]))
     else:
         for name in ("a closed-loop run against its native loop", "the sweep serial against the reference revision's",
                      "the sweep on 2 local processes", "the sweep on Dask, 2 workers"):
