@@ -4,6 +4,7 @@
 use flexarm_fmu::interface::flexible_arm::{vr, INTERFACE};
 use flexarm_fmu::interface::{BaseType, Causality, VarType, Variability};
 use flexarm_fmu::test_kit::fmi2::*;
+use flexarm_fmu::test_kit::vrs::vr_of;
 
 /// One source of truth: every variable of the modelDescription reaches the model through the
 /// generated table, and the GUID is the hash of the XML text.
@@ -193,8 +194,8 @@ fn a_read_of_states_and_other_variables_in_any_order_gives_each_ones_value() {
     let fmu = Fmu::plant();
     fmu.initialize();
     fmu.run_torque(0.0, 1e-3, 200, |t| if t < 0.1 { 5.0 } else { -5.0 });
-    let time = 0;
-    let der_theta = 40;
+    let time = vr::TIME;
+    let der_theta = vr_of(&INTERFACE, "der(theta)");
     let refs = [
         vr::THETA,
         time,

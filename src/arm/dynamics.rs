@@ -246,12 +246,7 @@ impl ArmDynamics {
     }
 
     fn energy_without_gravity(&self, y: &[f64]) -> f64 {
-        // The validity record of the paper's equations reads it every step: the two-mode arm
-        // gets its copy with the sizes known (the same operations in the same order).
-        match self.n {
-            2 => self.energy_without_gravity_n(2, y),
-            n => self.energy_without_gravity_n(n, y),
-        }
+        self.energy_without_gravity_n(self.n, y)
     }
 
     #[inline(always)]
@@ -289,7 +284,6 @@ impl ArmDynamics {
     pub fn spurious_power(&self, y: &[f64]) -> f64 {
         match (self.variant, self.n) {
             (ModelVariant::Full, _) => 0.0,
-            (ModelVariant::Paper, 2) => self.spurious_power_n(2, y),
             (ModelVariant::Paper, n) => self.spurious_power_n(n, y),
         }
     }

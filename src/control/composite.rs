@@ -68,6 +68,7 @@ pub struct ArmMeasurement<'a> {
 
 /// The controller's inputs in their FMI order, (theta_ref, theta_ref_dot, theta_ref_ddot, theta,
 /// theta_dot, delta_1..n, delta_dot_1..n): the layout `CompositeDesign::torque_gradients` uses.
+// Inline into the controller's torque read, which every communication step makes.
 #[inline(always)]
 pub fn split_inputs(x: &[f64], n: usize) -> (Reference, ArmMeasurement<'_>) {
     // One bounds check for all: the five scalars lie before the modal inputs.
@@ -526,6 +527,8 @@ impl CompositeDesign {
     /// `delta_dot` of the wrong length: that is a wiring error, not a runtime condition. Fails
     /// only with geometric stiffening, when the hub turns too fast for a quasi-steady
     /// deflection to exist (the error names the rule and the state).
+    // Inline into the controller's torque read, which every communication step makes; the
+    // coupled and option laws stay out of line.
     #[inline(always)]
     pub fn fast_torque(&self, t_bar: f64, state: &ArmMeasurement) -> Result<f64, QuasiSteadyError> {
         assert_eq!(

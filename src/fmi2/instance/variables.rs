@@ -70,8 +70,10 @@ impl Instance {
     /// variables at that point and abort on an error, and every value is defined by then.
     /// The role of a Real variable, without reporting anything.
     pub(super) fn slot_quiet(&self, vr: u32) -> Option<Role> {
-        let slot = self.by_vr.get(vr as usize)?[BaseType::Real as usize]?;
-        Some(slot.role)
+        self.by_vr
+            .get(vr as usize)
+            .and_then(|slots| slots[BaseType::Real as usize])
+            .map(|s| s.role)
     }
 
     #[inline]
@@ -163,12 +165,7 @@ impl Instance {
     #[inline]
     fn get_time_and_states(&self, vrs: &[u32], out: &mut [f64]) -> usize {
         for (k, (&vr, slot)) in vrs.iter().zip(out.iter_mut()).enumerate() {
-            let role = self
-                .by_vr
-                .get(vr as usize)
-                .and_then(|slots| slots[BaseType::Real as usize])
-                .map(|s| s.role);
-            let value = match role {
+            let value = match self.slot_quiet(vr) {
                 Some(Role::State(i)) => self.x[i],
                 Some(Role::Independent) => self.clock.time,
                 _ => return k,

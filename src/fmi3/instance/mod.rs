@@ -1244,12 +1244,17 @@ impl Instance {
                 i += 1;
             }
         }
+        self.follow_start_values();
+        worst
+    }
+
+    /// Until initialization ends, the states are the ones the parameters and inputs start from.
+    #[inline]
+    fn follow_start_values(&mut self) {
         if matches!(self.state, State::Instantiated | State::InitializationMode) {
-            // Until initialization ends, the states are the ones the parameters start from.
             let core = &mut self.core;
             core.block.start_states(&mut core.x);
         }
-        worst
     }
 
     /// Why variable k may not be set in this state, reported.
@@ -1266,11 +1271,7 @@ impl Instance {
     #[inline(always)]
     pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> Status {
         if self.set_finite_inputs(vrs, values) {
-            if matches!(self.state, State::Instantiated | State::InitializationMode) {
-                // Until initialization ends, the states are the ones the inputs start from.
-                let core = &mut self.core;
-                core.block.start_states(&mut core.x);
-            }
+            self.follow_start_values();
             return Status::Ok;
         }
         self.set_values(
