@@ -5,12 +5,15 @@ import atexit
 import itertools
 import math
 import multiprocessing
+import multiprocessing.connection
 import os
 import pathlib
 import pickle
 import shutil
+import signal
 import sys
 import tempfile
+import traceback
 import weakref
 
 import pandas as pd
@@ -127,6 +130,120 @@ def _batches(tasks, workers, share=2, smallest=4):
     return out
 
 
+def _serve(connection, batches):
+    """A local worker process: runs the batches whose numbers it is sent until it is sent None,
+    and sends back each one's (results, None), or (None, (exception, traceback)) for the
+    exception that stopped it."""
+    try:
+        while (k := connection.recv()) is not None:
+            try:
+                reply = (_batch(batches[k]), None)
+            except Exception as e:
+                trace = traceback.format_exc()
+                reply = (None, (e if _round_trips(e) else RuntimeError(f"{type(e).__name__}: {e}"), trace))
+            connection.send(reply)
+    except (EOFError, OSError, KeyboardInterrupt):
+        pass  # the sweep stopped: its process closed the pipe, or Ctrl-C reached every process
+
+
+def _round_trips(e):
+    try:
+        pickle.loads(pickle.dumps(e))
+        return True
+    except Exception:
+        return False
+
+
+class _WorkerTraceback(Exception):
+    """Where, in a worker process, the exception that stopped a local sweep was raised."""
+
+    def __str__(self):
+        return "\n" + self.args[0]
+
+
+def _exit_reason(code):
+    try:
+        return f"killed by {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
+    except ValueError:
+        return f"killed by signal {-code}"
+
+
+class _Pool:
+    """The local worker processes of one sweep, each sent the number of the next batch when it is
+    free (forked where the platform can: they inherit the batches and the loaded FMUs). Only the
+    calling thread waits on them: multiprocessing.Pool's worker-handler thread spins for every
+    result in its queue until another thread reads it, and a Pool whose worker dies (an FMU that
+    crashes its process) waits for that worker's results forever."""
+
+    def __init__(self, batches, processes):
+        context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else None)
+        self.batches, self.sent = batches, 0
+        self.processes = {}  # connection -> its process, while the process may be sent work
+        self.running = {}  # connection -> the number of the batch it runs
+        try:
+            for _ in range(processes):
+                mine, theirs = context.Pipe()
+                process = context.Process(target=_serve, args=(theirs, batches), daemon=True)
+                process.start()
+                theirs.close()
+                self.processes[mine] = process
+                self._next(mine)
+        except BaseException:
+            self.close()
+            raise
+
+    def _next(self, connection):
+        if self.sent < len(self.batches):
+            self.running[connection] = self.sent
+            self.sent += 1
+            try:
+                connection.send(self.running[connection])
+            except OSError:
+                raise self._lost(connection) from None
+
+    def results(self):
+        """Each batch's results as it comes back (in the order the batches finish)."""
+        while self.running:
+            for connection in multiprocessing.connection.wait(list(self.running)):
+                try:
+                    rows, failure = connection.recv()
+                except (EOFError, OSError):
+                    raise self._lost(connection) from None
+                del self.running[connection]
+                if failure is not None:
+                    error, trace = failure
+                    raise error from _WorkerTraceback(trace)
+                self._next(connection)
+                yield rows
+
+    def _lost(self, connection):
+        process, batch = self.processes[connection], self.batches[self.running[connection]]
+        process.join(5.0)
+        runs = f"run {batch[0][0]}" if len(batch) == 1 else f"runs {batch[0][0]} to {batch[-1][0]}"
+        return RuntimeError(f"a worker process of the sweep (pid {process.pid}) ended ({_exit_reason(process.exitcode)}) while "
+                            f"it had {runs} (their indices in runs()), and the sweep "
+                            "stopped: a crash in an FMU ends the process it runs in (run those runs with processes=1 "
+                            "under python -X faulthandler to see where)")
+
+    def close(self):
+        """Ends the processes: those still running a batch are terminated, the others sent None."""
+        for connection, process in self.processes.items():
+            if connection in self.running:
+                process.terminate()
+            else:
+                try:
+                    connection.send(None)
+                except OSError:
+                    pass
+            connection.close()
+        for process in self.processes.values():
+            process.join(5.0)
+            if process.exitcode is None:  # an FMU's own SIGTERM handler kept it
+                process.kill()
+                process.join()
+        self.processes, self.running = {}, {}
+
+
 _SHIPPED = weakref.WeakKeyDictionary()  # client -> (file versions, the future of their bytes)
 
 
@@ -195,15 +312,13 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
         else:
             if not processes:
                 processes = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-            processes = max(1, min(processes, len(tasks)))
-            if processes == 1:
+            batches = _batches(tasks, processes) if processes > 1 else [tasks]
+            if len(batches) <= 1:
                 results = map(_one, tasks)
             else:
                 # Forked before the progress bar starts its monitor thread.
-                method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
-                pool = multiprocessing.get_context(method).Pool(processes)
-                results = (result for batch in pool.imap_unordered(_batch, _batches(tasks, processes))
-                           for result in batch)
+                pool = _Pool(batches, min(processes, len(batches)))
+                results = (result for batch in pool.results() for result in batch)
             bar = _bar(len(tasks), progress)
             for i, row, breached in results:
                 rows[i] = (row, breached)
@@ -212,7 +327,6 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
     finally:
         if pool is not None:
             pool.close()
-            pool.join()
         if bar is not None:
             bar.close()
     frame = pd.DataFrame([row for row, _ in rows])

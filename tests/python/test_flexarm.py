@@ -162,6 +162,57 @@ def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_swee
         pd.testing.assert_frame_equal(serial_sweep, frame, check_exact=True)
 
 
+_DYING_WORKER = """
+import multiprocessing, os, signal, sys
+import flexarm
+sweep = sys.modules["flexarm.sweep"]
+one = sweep._one
+def crash(task):
+    if task[0] == 5:
+        os.kill(os.getpid(), signal.SIGSEGV)
+    return one(task)
+sweep._one = crash
+try:
+    flexarm.sweep({"J_h": [0.5, 1.0, 1.5, 2.0, 2.5]}, laws=(1, 2), stop=0.2, plant=sys.argv[1], controller=sys.argv[2],
+                  processes=2, progress=False)
+except RuntimeError as e:
+    print(e)
+print("left:", len(multiprocessing.active_children()))
+"""
+
+
+def test_a_local_sweep_whose_worker_crashes_stops_with_an_error(plant, controller):
+    """A crash in an FMU ends the worker process it runs in (here a SIGSEGV in run 5, in the
+    second batch of 10 runs on 2 processes: runs 4 to 7): the sweep stops and names the runs,
+    where it waited for the lost batch forever, and leaves no process behind."""
+    out = subprocess.run([sys.executable, "-c", _DYING_WORKER, plant, controller], capture_output=True, text=True,
+                         timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert "ended (killed by SIGSEGV) while it had runs 4 to 7" in lines[0], out.stdout
+    assert lines[-1] == "left: 0"
+
+
+def test_an_exception_in_a_local_worker_is_raised_with_where_it_was_raised(plant, controller, monkeypatch):
+    """An exception a run raises (not a failed run: those are rows) reaches the caller as the
+    serial sweep raises it, its cause the worker's traceback; the other worker is stopped."""
+    sweep = sys.modules["flexarm.sweep"]
+    one = sweep._one
+
+    def failing(task):
+        if task[0] == 2:
+            raise KeyError("no such variable: phi")
+        return one(task)
+    monkeypatch.setattr(sweep, "_one", failing)
+    grid = {"J_h": [0.5, 1.0, 1.5, 2.0, 2.5]}
+    for processes in (1, 2):
+        with pytest.raises(KeyError, match="no such variable: phi") as raised:
+            flexarm.sweep(grid, laws=(1, 2), stop=0.2, plant=plant, controller=controller, processes=processes)
+    assert "in failing" in str(raised.value.__cause__)
+    import multiprocessing
+    assert multiprocessing.active_children() == []
+
+
 def test_sweep_batches_cover_the_runs_in_order_and_shrink():
     """Guided self-scheduling: the batches are the runs in order, each no larger than the one
     before, each half a worker's share of what is left or 4 runs, so the last
