@@ -303,12 +303,16 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
             shipped = _shipped(client, plant, controller)
             bar = _bar(len(tasks), progress)
             workers = max(1, sum(client.nthreads().values()))
-            futures = client.map(_batch_shipped, _batches(tasks, workers), blobs=shipped, pure=False)
-            for future in as_completed(futures):
-                for i, row, breached in pickle.loads(future.result()):
+            batches = _batches(tasks, workers)
+            futures = client.map(_batch_shipped, batches, blobs=shipped, pure=False)
+            if bar is not None:
+                size = {future.key: len(batch) for future, batch in zip(futures, batches)}
+                for future in as_completed(futures):
+                    bar.update(size[future.key])
+            # One gather for all: a gather per result costs messages to the scheduler and a worker each.
+            for result in client.gather(futures):
+                for i, row, breached in pickle.loads(result):
                     rows[i] = (row, breached)
-                    if bar is not None:
-                        bar.update()
         else:
             if not processes:
                 processes = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()

@@ -134,7 +134,7 @@ def test_sweep_rows_are_the_runs_metrics(serial_sweep, plant, controller):
     assert (co["settling_time"] < ct["settling_time"]).all()
 
 
-def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_sweep, plant, controller, tmp_path):
+def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_sweep, plant, controller, tmp_path, capsys):
     kwargs = dict(laws=("computed_torque", "composite"), steps=(1e-3,), stop=3.0, controller=controller)
     local = flexarm.sweep(GRID, processes=2, plant=plant, **kwargs)
     pd.testing.assert_frame_equal(serial_sweep, local, check_exact=True)
@@ -149,8 +149,10 @@ def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_swee
         workers = client.run(lambda: __import__("os").getpid())
         # The FMUs reach the workers once per client: a second sweep of the same files sends nothing,
         # one whose data the cluster lost sends them anew, and so does one of a changed file.
-        again = flexarm.sweep(GRID, client=client, plant=plant, **kwargs)
+        again = flexarm.sweep(GRID, client=client, plant=plant, progress=True, **kwargs)
         assert len(scattered) == 1
+        err = capsys.readouterr().err  # the bar follows the batches as they finish
+        assert "flexarm sweep" in err and "8/8" in err
         client.cancel(sweep_module._SHIPPED[client][1])
         lost = flexarm.sweep(GRID, client=client, plant=plant, **kwargs)
         assert len(scattered) == 2
