@@ -30,7 +30,7 @@ GRID["m_payload"] = [0.05, 0.1, 0.2, 0.4] if QUICK else list(np.linspace(0.05, 0
 STEP, STOP = 1e-3, 5.0
 REFERENCE = "python-sampling"  # bench.table.NAMED_REVISIONS
 THIRD = 0.37  # "about a third" of the reference's serial time, with a tenth of slack
-ROUNDS = 1 if QUICK else 3  # times each sweep is timed (the figures are medians)
+ROUNDS = 1 if QUICK else 5  # times each sweep is timed (the figures are medians)
 
 
 def load():
