@@ -133,14 +133,17 @@ def _batches(tasks, workers, share=2, smallest=4):
 def _serve(connection, batches):
     """A local worker process: runs the batches whose numbers it is sent until it is sent None,
     and sends back each one's (results, None), or (None, (exception, traceback)) for the
-    exception that stopped it."""
+    exception that stopped that batch."""
     try:
         while (k := connection.recv()) is not None:
             try:
                 reply = (_batch(batches[k]), None)
             except Exception as e:
                 trace = traceback.format_exc()
-                reply = (None, (e if _round_trips(e) else RuntimeError(f"{type(e).__name__}: {e}"), trace))
+                if not _round_trips(e):
+                    e = RuntimeError(f"{type(e).__name__}: {e} (raised in a worker process of the sweep; the "
+                                     "exception itself cannot be pickled)")
+                reply = (None, (e, trace))
             connection.send(reply)
     except (EOFError, OSError, KeyboardInterrupt):
         pass  # the sweep stopped: its process closed the pipe, or Ctrl-C reached every process
@@ -178,15 +181,15 @@ class _Pool:
     def __init__(self, batches, processes):
         context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else None)
         self.batches, self.sent = batches, 0
-        self.processes = {}  # connection -> its process, while the process may be sent work
+        self.workers = {}  # connection -> its process
         self.running = {}  # connection -> the number of the batch it runs
         try:
             for _ in range(processes):
                 mine, theirs = context.Pipe()
                 process = context.Process(target=_serve, args=(theirs, batches), daemon=True)
                 process.start()
+                self.workers[mine] = process
                 theirs.close()
-                self.processes[mine] = process
                 self._next(mine)
         except BaseException:
             self.close()
@@ -194,12 +197,12 @@ class _Pool:
 
     def _next(self, connection):
         if self.sent < len(self.batches):
-            self.running[connection] = self.sent
-            self.sent += 1
             try:
-                connection.send(self.running[connection])
+                connection.send(self.sent)
             except OSError:
                 raise self._lost(connection) from None
+            self.running[connection] = self.sent
+            self.sent += 1
 
     def results(self):
         """Each batch's results as it comes back (in the order the batches finish)."""
@@ -217,17 +220,22 @@ class _Pool:
                 yield rows
 
     def _lost(self, connection):
-        process, batch = self.processes[connection], self.batches[self.running[connection]]
+        process = self.workers[connection]
         process.join(5.0)
-        runs = f"run {batch[0][0]}" if len(batch) == 1 else f"runs {batch[0][0]} to {batch[-1][0]}"
-        return RuntimeError(f"a worker process of the sweep (pid {process.pid}) ended ({_exit_reason(process.exitcode)}) while "
-                            f"it had {runs} (their indices in runs()), and the sweep "
-                            "stopped: a crash in an FMU ends the process it runs in (run those runs with processes=1 "
-                            "under python -X faulthandler to see where)")
+        k = self.running.get(connection)
+        if k is None:
+            had = "between two batches"
+        else:
+            batch = self.batches[k]
+            had = (f"while it had run {batch[0][0]}" if len(batch) == 1 else
+                   f"while it had runs {batch[0][0]} to {batch[-1][0]}") + " (their indices in runs())"
+        return RuntimeError(f"a worker process of the sweep (pid {process.pid}) ended ({_exit_reason(process.exitcode)}) "
+                            f"{had}, and the sweep stopped: a crash in an FMU ends the process it runs in (run those "
+                            "runs with processes=1 under python -X faulthandler to see where)")
 
     def close(self):
         """Ends the processes: those still running a batch are terminated, the others sent None."""
-        for connection, process in self.processes.items():
+        for connection, process in self.workers.items():
             if connection in self.running:
                 process.terminate()
             else:
@@ -236,12 +244,12 @@ class _Pool:
                 except OSError:
                     pass
             connection.close()
-        for process in self.processes.values():
+        for process in self.workers.values():
             process.join(5.0)
             if process.exitcode is None:  # an FMU's own SIGTERM handler kept it
                 process.kill()
                 process.join()
-        self.processes, self.running = {}, {}
+        self.workers, self.running = {}, {}
 
 
 _SHIPPED = weakref.WeakKeyDictionary()  # client -> (file versions, the future of their bytes)
@@ -308,6 +316,8 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
             if bar is not None:
                 size = {future.key: len(batch) for future, batch in zip(futures, batches)}
                 for future in as_completed(futures):
+                    if future.status != "finished":
+                        break  # the gather below raises its error now, not once every batch has run
                     bar.update(size[future.key])
             # One gather for all: a gather per result costs messages to the scheduler and a worker each.
             for result in client.gather(futures):
@@ -316,10 +326,11 @@ def sweep(parameters=None, laws=(1, 2), steps=(1e-3,), stop=5.0, plant=None, con
         else:
             if not processes:
                 processes = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-            batches = _batches(tasks, processes) if processes > 1 else [tasks]
-            if len(batches) <= 1:
+            processes = max(1, min(processes, len(tasks)))
+            if processes == 1:
                 results = map(_one, tasks)
             else:
+                batches = _batches(tasks, processes)
                 # Forked before the progress bar starts its monitor thread.
                 pool = _Pool(batches, min(processes, len(batches)))
                 results = (result for batch in pool.results() for result in batch)

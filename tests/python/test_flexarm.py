@@ -2,10 +2,12 @@
 processes, Dask, bit for bit), linearization, plots; checked against independent truth (the rigid
 arm's sampled loop solved here, the SciPy model of study/arm_reference.py, direct runs)."""
 import math
+import multiprocessing
 import pathlib
 import shutil
 import subprocess
 import sys
+import time
 
 import fmpy
 import numpy as np
@@ -151,7 +153,7 @@ def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_swee
         # one whose data the cluster lost sends them anew, and so does one of a changed file.
         again = flexarm.sweep(GRID, client=client, plant=plant, progress=True, **kwargs)
         assert len(scattered) == 1
-        err = capsys.readouterr().err  # the bar follows the batches as they finish
+        err = capsys.readouterr().err  # the bar counts runs, not batches
         assert "flexarm sweep" in err and "8/8" in err
         client.cancel(sweep_module._SHIPPED[client][1])
         lost = flexarm.sweep(GRID, client=client, plant=plant, **kwargs)
@@ -159,14 +161,35 @@ def test_sweep_is_identical_on_local_processes_and_on_a_dask_cluster(serial_swee
         copy = shutil.copy(plant, tmp_path / "FlexibleArm.fmu")
         flexarm.sweep({"J_h": [0.5]}, laws=(1,), stop=0.2, client=client, plant=copy, controller=controller)
         assert len(scattered) == 3
+        # A batch that raises stops the sweep at once, bar or not: here the other batch would take 4 s.
+        client.run(_fail_first_run_slow_others)
+        for progress in (False, True):
+            start = time.perf_counter()
+            with pytest.raises(KeyError, match="no such variable: phi"):
+                flexarm.sweep(GRID, client=client, plant=plant, progress=progress, **kwargs)
+            assert time.perf_counter() - start < 2.0, progress
     assert len(set(workers.values())) == 2
     for frame in (on_dask, again, lost):
         pd.testing.assert_frame_equal(serial_sweep, frame, check_exact=True)
 
 
+def _fail_first_run_slow_others():
+    """On a Dask worker: run 0 raises, every other run takes 1 s more."""
+    sweep = sys.modules["flexarm.sweep"]
+    one = sweep._one
+
+    def patched(task):
+        if task[0] == 0:
+            raise KeyError("no such variable: phi")
+        time.sleep(1.0)
+        return one(task)
+    sweep._one = patched
+
+
 _DYING_WORKER = """
-import multiprocessing, os, signal, sys
+import multiprocessing, os, resource, signal, sys
 import flexarm
+resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
 sweep = sys.modules["flexarm.sweep"]
 one = sweep._one
 def crash(task):
@@ -183,10 +206,15 @@ print("left:", len(multiprocessing.active_children()))
 """
 
 
+FORKS = pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(),
+                           reason="the worker processes inherit the patched run only when forked")
+
+
+@FORKS
 def test_a_local_sweep_whose_worker_crashes_stops_with_an_error(plant, controller):
     """A crash in an FMU ends the worker process it runs in (here a SIGSEGV in run 5, in the
-    second batch of 10 runs on 2 processes: runs 4 to 7): the sweep stops and names the runs,
-    where it waited for the lost batch forever, and leaves no process behind."""
+    second batch of 10 runs on 2 processes: runs 4 to 7): the sweep stops, names the runs, and
+    leaves no process behind."""
     out = subprocess.run([sys.executable, "-c", _DYING_WORKER, plant, controller], capture_output=True, text=True,
                          timeout=120, cwd=ROOT)
     assert out.returncode == 0, out.stderr
@@ -195,6 +223,7 @@ def test_a_local_sweep_whose_worker_crashes_stops_with_an_error(plant, controlle
     assert lines[-1] == "left: 0"
 
 
+@FORKS
 def test_an_exception_in_a_local_worker_is_raised_with_where_it_was_raised(plant, controller, monkeypatch):
     """An exception a run raises (not a failed run: those are rows) reaches the caller as the
     serial sweep raises it, its cause the worker's traceback; the other worker is stopped."""
@@ -207,12 +236,12 @@ def test_an_exception_in_a_local_worker_is_raised_with_where_it_was_raised(plant
         return one(task)
     monkeypatch.setattr(sweep, "_one", failing)
     grid = {"J_h": [0.5, 1.0, 1.5, 2.0, 2.5]}
+    before = {p.pid for p in multiprocessing.active_children()}
     for processes in (1, 2):
         with pytest.raises(KeyError, match="no such variable: phi") as raised:
             flexarm.sweep(grid, laws=(1, 2), stop=0.2, plant=plant, controller=controller, processes=processes)
     assert "in failing" in str(raised.value.__cause__)
-    import multiprocessing
-    assert multiprocessing.active_children() == []
+    assert {p.pid for p in multiprocessing.active_children()} == before
 
 
 def test_sweep_batches_cover_the_runs_in_order_and_shrink():
