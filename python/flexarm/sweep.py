@@ -224,14 +224,14 @@ class _Pool:
         process.join(5.0)
         k = self.running.get(connection)
         if k is None:
-            had = "between two batches"
+            had, hint = "between two batches", ""
         else:
             batch = self.batches[k]
-            had = (f"while it had run {batch[0][0]}" if len(batch) == 1 else
-                   f"while it had runs {batch[0][0]} to {batch[-1][0]}") + " (their indices in runs())"
+            runs = f"run {batch[0][0]}" if len(batch) == 1 else f"runs {batch[0][0]} to {batch[-1][0]}"
+            had = f"while it had {runs} (their indices in runs())"
+            hint = " (run those runs with processes=1 under python -X faulthandler to see where)"
         return RuntimeError(f"a worker process of the sweep (pid {process.pid}) ended ({_exit_reason(process.exitcode)}) "
-                            f"{had}, and the sweep stopped: a crash in an FMU ends the process it runs in (run those "
-                            "runs with processes=1 under python -X faulthandler to see where)")
+                            f"{had}, and the sweep stopped: a crash in an FMU ends the process it runs in{hint}")
 
     def close(self):
         """Ends the processes: those still running a batch are terminated, the others sent None."""
